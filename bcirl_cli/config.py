@@ -1,0 +1,107 @@
+"""Configs as pydantic models; the paper's hyperparameters (appendix tables) as named presets.
+
+Where the paper and the authors' release disagree we follow the paper and say so in a comment.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from bcirl_cli.errors import BcirlError
+
+
+class _Config(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class PPOConfig(_Config):
+    """One PPO update = ``epochs`` passes over a batch of ``num_envs * num_steps`` transitions."""
+
+    num_envs: int = Field(256, ge=1)
+    num_steps: int = Field(5, ge=1, description="steps per env per rollout (a whole episode here)")
+    lr: float = Field(1e-4, gt=0)
+    lr_decay: bool = True  # linear to 0 over the run
+    epochs: int = Field(4, ge=1)
+    minibatches: int = Field(4, ge=1)
+    gamma: float = 0.99
+    gae_lambda: float = 0.95
+    clip: float = 0.2
+    ent_coef: float = 1e-4
+    vf_coef: float = 0.5
+    max_grad_norm: float | None = 0.5
+    norm_adv: bool = True
+    hidden: tuple[int, ...] = (128, 128)
+    init_log_std: float = 0.0
+    adam_eps: float = 1e-5
+
+    @property
+    def batch_size(self) -> int:
+        return self.num_envs * self.num_steps
+
+    @model_validator(mode="after")
+    def _divisible(self) -> "PPOConfig":
+        if self.batch_size % self.minibatches:
+            raise ValueError(f"batch {self.batch_size} is not divisible into {self.minibatches} minibatches")
+        return self
+
+
+class TrainConfig(_Config):
+    """Plain PPO on a fixed reward (experts, transfer)."""
+
+    ppo: PPOConfig = PPOConfig()
+    total_steps: int = Field(5_000_000, ge=1)
+    reward: Literal["gt-dense", "gt-sparse", "learned"] = "gt-dense"
+    eval_every: int = Field(100, ge=1, description="updates between evaluations on the curve")
+    eval_episodes: int = Field(100, ge=1)
+
+
+class BCIRLConfig(_Config):
+    """BC-IRL-PPO (Algorithm 2): the reward is stepped through K differentiable PPO updates."""
+
+    ppo: PPOConfig = PPOConfig()
+    total_steps: int = Field(5_000_000, ge=1, description="env steps of the inner policy, all updates")
+    inner_updates: int = Field(1, ge=1, description="K: differentiable PPO updates per reward step")
+    reward_lr: float = Field(1e-4, gt=0)
+    reward_lr_decay: bool = True
+    reward_batch: int = Field(20, ge=1, description="demo transitions per BC loss")
+    reward_hidden: tuple[int, ...] = (128,)  # paper: 1 hidden layer of 128 tanh units
+    # Adam moments of the inner policy optimiser: "carry" keeps them (detached) across reward
+    # steps like ordinary PPO; "fresh" restarts them every update as the authors' release does.
+    inner_adam: Literal["carry", "fresh"] = "carry"
+    eval_every: int = Field(100, ge=1, description="outer iterations between evaluations")
+    eval_episodes: int = Field(100, ge=1)
+
+
+PRESETS: dict[str, dict[str, _Config]] = {}
+
+
+def _pm_ppo(**kw: object) -> PPOConfig:
+    return PPOConfig(**kw)  # type: ignore[arg-type]
+
+
+# Point mass (paper Table "2D navigation without obstacle"): policy batch 1280 = 256 envs x 5
+# steps, 4 minibatches x 4 epochs (the release uses 2 epochs for BC-IRL), entropy 1e-4.
+PRESETS["pointmass"] = {
+    "bcirl": BCIRLConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), reward_lr=1e-4, reward_batch=20),
+    "expert": TrainConfig(ppo=_pm_ppo(lr=3e-4, lr_decay=True), total_steps=2_000_000),
+    "transfer": TrainConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), total_steps=5_000_000, reward="learned"),
+}
+# Point mass with obstacle: T = 50, policy batch 6400 = 128 envs x 50, policy lr 3e-4, reward
+# batch 256, 15M steps of reward learning (the paper; the release uses 2e7).
+_pmo = dict(num_envs=128, num_steps=50, lr=3e-4, lr_decay=True)
+PRESETS["pointmass-obstacle"] = {
+    "bcirl": BCIRLConfig(ppo=_pm_ppo(**_pmo), total_steps=15_000_000, reward_lr=1e-4, reward_batch=256),
+    "expert": TrainConfig(ppo=_pm_ppo(**_pmo), total_steps=5_000_000),
+    "transfer": TrainConfig(ppo=_pm_ppo(**_pmo), total_steps=5_000_000, reward="learned"),
+}
+
+
+def preset(env: str, method: str) -> _Config:
+    """The paper's config for (env, method); a clear error when there is none."""
+    try:
+        return PRESETS[env][method]
+    except KeyError:
+        have = ", ".join(sorted(PRESETS.get(env, {}))) or "none"
+        raise BcirlError(f"no preset for --env {env!r} with method {method!r} (have: {have})") from None
