@@ -34,6 +34,9 @@ class PPOConfig(_Config):
     norm_adv: bool = True
     hidden: tuple[int, ...] = (128, 128)
     init_log_std: float = 0.0
+    # Gain of the critic's output layer at init (CleanRL: 1.0). A learned reward starts near
+    # zero, and a critic whose random values dwarf it makes the first advantages pure noise.
+    critic_init_gain: float = Field(1.0, gt=0)
     adam_eps: float = 1e-5
 
     @property
@@ -67,9 +70,14 @@ class BCIRLConfig(_Config):
     reward_lr_decay: bool = True
     reward_batch: int = Field(20, ge=1, description="demo transitions per BC loss")
     reward_hidden: tuple[int, ...] = (128,)  # paper: 1 hidden layer of 128 tanh units
+    # Scale applied to the reward's random initial output layer (1 = PyTorch's default init).
+    reward_init_gain: float = Field(1.0, gt=0)
     # Adam moments of the inner policy optimiser: "carry" keeps them (detached) across reward
     # steps like ordinary PPO; "fresh" restarts them every update as the authors' release does.
     inner_adam: Literal["carry", "fresh"] = "carry"
+    # BC loss measured on executed actions: a demo action at the [-1, 1] bound is matched by any
+    # command past it (see methods/bcirl.bc_loss). False = the authors' plain squared error.
+    clip_aware_bc: bool = True
     eval_every: int = Field(100, ge=1, description="outer iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
 
@@ -105,3 +113,32 @@ def preset(env: str, method: str) -> _Config:
     except KeyError:
         have = ", ".join(sorted(PRESETS.get(env, {}))) or "none"
         raise BcirlError(f"no preset for --env {env!r} with method {method!r} (have: {have})") from None
+
+
+# ---- Fetch and TriFinger reach presets (paper appendix tables; envs/fetch.py, envs/trifinger.py) ----
+# Both use 1 hidden layer of 128 tanh units for policy and reward (paper appendix).
+# Fetch: policy batch 4096 in the paper; rollouts here are whole 20-step episodes, so the batch is
+# 205 envs x 20 steps = 4100 (the nearest multiple of 20 that splits into 4 minibatches).
+# 4 minibatches x 4 epochs, entropy 0, policy lr 3e-4 without decay, reward lr 3e-4, reward batch
+# 128, 1M env steps for reward learning and for each test setting. The paper gives no numbers
+# for the expert's PPO; it reuses the policy settings on the hand-engineered dense reward.
+_fetch_ppo = PPOConfig(
+    num_envs=205, num_steps=20, lr=3e-4, lr_decay=False, epochs=4, minibatches=4, ent_coef=0.0, hidden=(128,)
+)
+PRESETS["fetch"] = {
+    "bcirl": BCIRLConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128),
+    "expert": TrainConfig(ppo=_fetch_ppo, total_steps=1_000_000),
+    "transfer": TrainConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward="learned"),
+}
+# TriFinger: policy batch 40 = 8 envs x 5 steps, 4 minibatches x 2 epochs, entropy 0.005, policy
+# lr 1e-4 without decay, reward lr 1e-3, reward batch 6; 500k steps of reward learning and 100k
+# for each test-time policy. Expert: same PPO settings, 500k steps on the dense reward.
+_trifinger_ppo = PPOConfig(
+    num_envs=8, num_steps=5, lr=1e-4, lr_decay=False, epochs=2, minibatches=4, ent_coef=0.005, hidden=(128,)
+)
+PRESETS["trifinger"] = {
+    "bcirl": BCIRLConfig(ppo=_trifinger_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6),
+    "expert": TrainConfig(ppo=_trifinger_ppo, total_steps=500_000),
+    "transfer": TrainConfig(ppo=_trifinger_ppo, total_steps=100_000, reward="learned"),
+}
+# ---- end of Fetch and TriFinger reach presets ----

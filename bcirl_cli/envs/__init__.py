@@ -52,3 +52,10 @@ for _cls in list(ENVS.values()):
     register_env(_cls)
 
 __all__ = ["ENVS", "BatchedEnv", "SingleEnv", "StepResult", "env_class", "make_env", "register_env"]
+
+# Fetch and TriFinger reach (torch kinematic models + pybullet backends)
+from bcirl_cli.envs.fetch import FetchReachEnv  # noqa: E402
+from bcirl_cli.envs.trifinger import TriFingerReachEnv  # noqa: E402
+
+register_env(FetchReachEnv)
+register_env(TriFingerReachEnv)

@@ -10,11 +10,42 @@ from __future__ import annotations
 import math
 
 import torch
+from dataclasses import dataclass
+
 from pydantic import BaseModel, ConfigDict
+import torch.nn.functional as F
 from torch import nn
 from torch.func import functional_call
 
-Params = dict[str, torch.Tensor]
+# A network's parameters as ONE flat vector: an Adam step is then a handful of tensor ops
+# instead of a handful per parameter tensor, which is what a 2-D task's update time is made of.
+Params = torch.Tensor
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where each named parameter of a module lives inside the flat vector."""
+
+    names: tuple[str, ...]
+    shapes: tuple[torch.Size, ...]
+    sizes: tuple[int, ...]
+
+    @staticmethod
+    def of(module: nn.Module) -> "Layout":
+        named = list(module.named_parameters())
+        return Layout(
+            names=tuple(n for n, _ in named),
+            shapes=tuple(p.shape for _, p in named),
+            sizes=tuple(p.numel() for _, p in named),
+        )
+
+    def flatten(self, tensors: dict[str, torch.Tensor]) -> torch.Tensor:
+        return torch.cat([tensors[n].reshape(-1) for n in self.names])
+
+    def unflatten(self, flat: torch.Tensor) -> dict[str, torch.Tensor]:
+        if flat.shape != (sum(self.sizes),):
+            raise ValueError(f"flat parameters of shape {tuple(flat.shape)}, layout wants {sum(self.sizes)}")
+        return {n: t.view(s) for n, t, s in zip(self.names, flat.split(self.sizes), self.shapes)}
 
 
 def mlp(sizes: tuple[int, ...], *, out_gain: float = 1.0) -> nn.Sequential:
@@ -31,6 +62,17 @@ def mlp(sizes: tuple[int, ...], *, out_gain: float = 1.0) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def mlp_apply(p: dict[str, torch.Tensor], prefix: str, x: torch.Tensor) -> torch.Tensor:
+    """``mlp``'s forward pass with the given parameters (the same ops, without module dispatch)."""
+    i = 0
+    while f"{prefix}.{i}.weight" in p:
+        if i:
+            x = torch.tanh(x)
+        x = F.linear(x, p[f"{prefix}.{i}.weight"], p[f"{prefix}.{i}.bias"])
+        i += 2
+    return x
+
+
 class Actor(nn.Module):
     """Gaussian policy: unsquashed tanh-MLP mean, state-independent log-std."""
 
@@ -42,14 +84,22 @@ class Actor(nn.Module):
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         return self.mean(obs), self.log_std.expand(obs.shape[0], -1)
 
+    @staticmethod
+    def pure(p: dict[str, torch.Tensor], obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return mlp_apply(p, "mean", obs), p["log_std"].expand(obs.shape[0], -1)
+
 
 class Critic(nn.Module):
-    def __init__(self, *, obs_dim: int, hidden: tuple[int, ...]):
+    def __init__(self, *, obs_dim: int, hidden: tuple[int, ...], out_gain: float = 1.0):
         super().__init__()
-        self.v = mlp((obs_dim, *hidden, 1), out_gain=1.0)
+        self.v = mlp((obs_dim, *hidden, 1), out_gain=out_gain)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.v(obs).squeeze(-1)
+
+    @staticmethod
+    def pure(p: dict[str, torch.Tensor], obs: torch.Tensor) -> torch.Tensor:
+        return mlp_apply(p, "v", obs).squeeze(-1)
 
 
 class RewardSpec(BaseModel):
@@ -64,10 +114,22 @@ class RewardSpec(BaseModel):
 class RewardNet(nn.Module):
     """State-only reward r_psi(s'), evaluated on the state an action leads to."""
 
-    def __init__(self, spec: RewardSpec):
+    def __init__(self, spec: RewardSpec, *, out_gain: float = 1.0):
         super().__init__()
         self.spec = spec
-        self.net = mlp((spec.obs_dim, *spec.hidden, 1), out_gain=1.0)
+        # PyTorch's default (uniform fan-in) init, not the policy's orthogonal one: on a 2-D input
+        # an orthogonal layer scaled by sqrt(2) has rows of norm ~0.18, so every tanh unit is
+        # nearly linear over the arena and the reward starts as a tilted plane. BC-IRL then only
+        # re-tilts the plane and the policy swings between walls; with fan-in init the units
+        # bend inside the arena and the reward can grow a peak at the goal.
+        sizes = (spec.obs_dim, *spec.hidden, 1)
+        layers: list[nn.Module] = []
+        for a, b in zip(sizes[:-1], sizes[1:]):
+            layers += [nn.Linear(a, b), nn.Tanh()]
+        self.net = nn.Sequential(*layers[:-1])
+        with torch.no_grad():
+            self.net[-1].weight.mul_(out_gain)
+            self.net[-1].bias.mul_(out_gain)
 
     def forward(self, next_obs: torch.Tensor) -> torch.Tensor:
         r = self.net(next_obs).squeeze(-1)
@@ -76,10 +138,25 @@ class RewardNet(nn.Module):
         return r
 
 
-def params_of(module: nn.Module) -> Params:
-    """A detached copy of a module's parameters, the dict the functional code passes around."""
-    return {k: v.detach().clone() for k, v in module.named_parameters()}
+class Functional:
+    """A module used as a pure function of a flat parameter vector: ``f(params, *inputs)``."""
 
+    def __init__(self, module: nn.Module) -> None:
+        self.module = module
+        self.layout = Layout.of(module)
 
-def call(module: nn.Module, params: Params, *args: torch.Tensor):
-    return functional_call(module, params, args)
+    def init_params(self) -> Params:
+        """A detached copy of the module's own (initial) parameters, as a flat leaf tensor."""
+        flat = self.layout.flatten(dict(self.module.named_parameters())).detach().clone()
+        return flat.requires_grad_(True)
+
+    def __call__(self, params: Params, *args: torch.Tensor):
+        # A module's ``pure`` forward, where it has one, is functional_call without the
+        # per-call module bookkeeping (it matters: these nets are called ~50 times an update).
+        pure = getattr(self.module, "pure", None)
+        if pure is not None:
+            return pure(self.layout.unflatten(params), *args)
+        return functional_call(self.module, self.layout.unflatten(params), args)
+
+    def state_dict(self, params: Params) -> dict[str, torch.Tensor]:
+        return {k: v.detach().clone() for k, v in self.layout.unflatten(params).items()}

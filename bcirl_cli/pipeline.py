@@ -1,0 +1,163 @@
+"""The library API behind the CLI: every command is one function here, and tests call them directly.
+
+This layer does the IO (demo files, the registry, expert caches); methods and RL stay pure.
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import torch
+
+from bcirl_cli.artefacts import ArtefactMeta
+from bcirl_cli.config import BCIRLConfig, TrainConfig, preset
+from bcirl_cli.demos import DemoSet, Episode, read_demos, write_demos
+from bcirl_cli.envs import env_class, make_env
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.methods.base import Demos, Progress
+from bcirl_cli.methods.bcirl import learn_bcirl
+from bcirl_cli.registry import Registry
+from bcirl_cli.rl.ppo import Agent, TrainResult, train_ppo
+
+OnUpdate = Callable[[int, int, dict[str, float]], None]
+
+
+def set_determinism(threads: int = 1) -> None:
+    """One intra-op thread: the small matrices here gain nothing from more, and results repeat."""
+    torch.set_num_threads(threads)
+    torch.use_deterministic_algorithms(True, warn_only=True)
+
+
+# -- experts and demos ----------------------------------------------------------------------------
+def train_expert(
+    env_id: str, *, seed: int, cfg: TrainConfig | None = None, cache_dir: Path | None = None,
+    on_update: OnUpdate | None = None,
+) -> tuple[Agent, dict[str, Any]]:
+    """PPO on the env's hand-engineered dense reward; cached by (env, seed, config) when asked."""
+    cfg = cfg or preset(env_id, "expert")  # type: ignore[assignment]
+    assert isinstance(cfg, TrainConfig)
+    from bcirl_cli.artefacts import config_hash
+
+    key = f"{env_id}-s{seed}-{config_hash(cfg)[:12]}.pt"
+    cached = cache_dir / key if cache_dir is not None else None
+    agent = Agent.create(obs_dim=env_class(env_id).obs_dim, act_dim=env_class(env_id).act_dim, cfg=cfg.ppo, seed=seed)
+    if cached is not None and cached.is_file():
+        state = torch.load(cached, weights_only=True)
+        agent.actor_params = agent.actor.layout.flatten(state["actor"]).requires_grad_(True)
+        agent.critic_params = agent.critic.layout.flatten(state["critic"]).requires_grad_(True)
+        return agent, {"cached": str(cached), "config": cfg.model_dump(mode="json")}
+    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed)
+    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1)
+    result = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg.ppo, total_steps=cfg.total_steps,
+                       seed=seed, eval_every=cfg.eval_every, agent=agent, on_update=on_update)
+    if cached is not None:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        buf = io.BytesIO()
+        torch.save(result.agent.state_dict(), buf)
+        tmp = cached.with_suffix(".tmp")
+        tmp.write_bytes(buf.getvalue())
+        tmp.replace(cached)
+    return result.agent, {"config": cfg.model_dump(mode="json"), "expert_train_distance": result.final.mean}
+
+
+def record_episodes(
+    env_id: str, agent: Agent, *, num: int, seed: int, dist: str = "train"
+) -> tuple[list[Episode], torch.Tensor]:
+    """Deterministic expert episodes and their final task metric; stored actions are the
+    commands clipped to [-1, 1]."""
+    env = make_env(env_id, num_envs=num, dist=dist, seed=seed)
+    env.stratified = True  # pointmass: one episode per start angle in turn
+    obs = env.reset_torch(seed)
+    cols: dict[str, list[torch.Tensor]] = {k: [] for k in ("obs", "act", "mean", "next", "rew")}
+    with torch.no_grad():
+        for _ in range(env.horizon):
+            mean, _ = agent.actor(agent.actor_params, obs)
+            action = mean.clamp(-1.0, 1.0)
+            step = env.step_torch(action)
+            for k, v in zip(cols, (obs, action, mean, step.obs, step.reward)):
+                cols[k].append(v)
+            obs = step.obs
+    stacked = {k: torch.stack(v, dim=1) for k, v in cols.items()}  # (num, T, ...)
+    terminals = torch.zeros(num, env.horizon, dtype=torch.bool)
+    terminals[:, -1] = True
+    episodes = [
+        Episode(observations=stacked["obs"][i], actions=stacked["act"][i], next_observations=stacked["next"][i],
+                rewards=stacked["rew"][i], terminals=terminals[i], policy_means=stacked["mean"][i])
+        for i in range(num)
+    ]
+    return episodes, step.info["distance"]
+
+
+def collect_demos(
+    env_id: str, *, num: int, seed: int, out: Path, cache_dir: Path | None = None, on_update: OnUpdate | None = None
+) -> DemoSet:
+    """Train (or reuse) the expert, record ``num`` deterministic train-distribution episodes, write HDF5."""
+    if num < 1:
+        raise BcirlError(f"--num must be at least 1, got {num}")
+    env_class(env_id)  # unknown env -> clear error before any training
+    agent, expert_info = train_expert(env_id, seed=seed, cache_dir=cache_dir, on_update=on_update)
+    episodes, final = record_episodes(env_id, agent, num=num, seed=seed + 7)
+    cls = env_class(env_id)
+    demo_set = DemoSet.build(episodes, env_id=env_id, dist="train", seed=seed, expert_metric=float(final.mean()),
+                             expert_metric_name=cls.metric_name, expert=expert_info)
+    write_demos(out, demo_set)
+    return read_demos(out, env=env_id)
+
+
+def default_demos(env_id: str) -> Path:
+    return Path("demos") / f"{env_id}.h5"
+
+
+def load_demos(path: Path, env_id: str) -> tuple[DemoSet, Demos]:
+    ds = read_demos(path, env=env_id)
+    t = ds.transitions()
+    return ds, Demos(obs=t["obs"], actions=t["actions"], next_obs=t["next_obs"])
+
+
+# -- reward learning --------------------------------------------------------------------------------
+@dataclass
+class LearnOutcome:
+    meta: ArtefactMeta
+    metrics: dict[str, float | None]
+
+
+def learn_reward(
+    *,
+    env_id: str,
+    method: str,
+    registry: Registry,
+    demos_path: Path | None = None,
+    steps: int | None = None,
+    seed: int = 0,
+    cfg: BCIRLConfig | None = None,
+    progress: Progress | None = None,
+) -> LearnOutcome:
+    """Learn a reward with ``method`` and register it (weights, export, lineage, metrics)."""
+    if method != "bcirl":
+        from bcirl_cli.errors import NotYetImplementedError
+
+        raise NotYetImplementedError(f"--method {method!r} is not implemented yet (issue 5: baselines); use bcirl")
+    env_class(env_id)
+    demos_path = demos_path or default_demos(env_id)
+    demo_set, demos = load_demos(demos_path, env_id)
+    cfg = cfg or preset(env_id, method)  # type: ignore[assignment]
+    assert isinstance(cfg, BCIRLConfig)
+    if steps is not None:
+        if steps < cfg.ppo.batch_size * cfg.inner_updates:
+            raise BcirlError(f"--steps {steps} is less than one iteration ({cfg.ppo.batch_size * cfg.inner_updates} env steps)")
+        cfg = cfg.model_copy(update={"total_steps": steps})
+    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed)
+    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1)
+    result = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress)
+    assert result.reward is not None and result.agent is not None
+    buf = io.BytesIO()
+    torch.save(result.agent.state_dict(), buf)
+    meta = registry.register(
+        "reward", env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,
+        demos=str(demos_path), demos_sha256=demo_set.sha256, reward=result.reward,
+        files={"policy.pt": buf.getvalue()}, info={"env_steps": result.env_steps},
+    )
+    return LearnOutcome(meta=meta, metrics=result.metrics)

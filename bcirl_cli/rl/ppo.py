@@ -1,0 +1,307 @@
+"""PPO, written once: rollout, GAE, the clipped-surrogate update over explicit parameter dicts.
+
+Every method that trains a policy calls ``ppo_update``. BC-IRL calls the very same function with
+``differentiable=True``: the functional Adam then keeps the graph, so the updated actor
+parameters remain a function of the reward parameters that produced the advantages.
+
+The critic is never part of that graph: its targets are detached (as in the paper's method), so
+it is updated with plain Adam steps in the same minibatch loop.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import torch
+
+from bcirl_cli.config import PPOConfig
+from bcirl_cli.envs.base import BatchedEnv
+from bcirl_cli.rl.nets import Actor, Critic, Functional, Params
+from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
+
+RewardFn = Callable[[torch.Tensor], torch.Tensor]  # next_obs (..., obs_dim) -> reward (...)
+_LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
+
+
+@dataclass
+class Agent:
+    """Actor and critic modules (the architecture) with their current parameters and optimisers."""
+
+    actor: Functional  # Actor used as f(params, obs) -> (mean, log_std)
+    critic: Functional  # Critic used as f(params, obs) -> value
+    actor_params: Params
+    critic_params: Params
+    actor_opt: AdamState
+    critic_opt: AdamState
+
+    @staticmethod
+    def create(*, obs_dim: int, act_dim: int, cfg: PPOConfig, seed: int) -> "Agent":
+        torch.manual_seed(seed)
+        actor = Functional(Actor(obs_dim=obs_dim, act_dim=act_dim, hidden=cfg.hidden, init_log_std=cfg.init_log_std))
+        critic = Functional(Critic(obs_dim=obs_dim, hidden=cfg.hidden, out_gain=cfg.critic_init_gain))
+        ap, cp = actor.init_params(), critic.init_params()
+        return Agent(actor, critic, ap, cp, AdamState.zeros_like(ap), AdamState.zeros_like(cp))
+
+    def detach_(self) -> None:
+        """Cut the graph to earlier updates (BC-IRL warm-starts the next iteration from here)."""
+        self.actor_params = self.actor_params.detach().requires_grad_(True)
+        self.actor_opt = self.actor_opt.detach()
+
+    def act(self, obs: torch.Tensor, *, deterministic: bool = True, generator=None) -> torch.Tensor:
+        with torch.no_grad():
+            mean, log_std = self.actor(self.actor_params, obs)
+            if deterministic:
+                return mean.clamp(-1.0, 1.0)
+            noise = torch.randn(mean.shape, generator=generator)
+            return mean + log_std.exp() * noise
+
+    def state_dict(self) -> dict[str, dict[str, torch.Tensor]]:
+        return {"actor": self.actor.state_dict(self.actor_params), "critic": self.critic.state_dict(self.critic_params)}
+
+
+def gaussian_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    z = (action - mean) / log_std.exp()
+    return (-0.5 * z * z - log_std - _LOG_SQRT_2PI).sum(-1)
+
+
+@dataclass
+class Rollout:
+    """One whole episode of every env: tensors are (T, N, ...)."""
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    logprobs: torch.Tensor
+    values: torch.Tensor
+    next_obs: torch.Tensor
+    dones: torch.Tensor
+    task_rewards: torch.Tensor
+    final_distance: torch.Tensor  # (N,)
+
+
+def rollout(env: BatchedEnv, agent: Agent, *, generator: torch.Generator) -> Rollout:
+    """Run the stochastic policy for one fixed-horizon episode of every env."""
+    obs = env.reset_torch()
+    buf: dict[str, list[torch.Tensor]] = {k: [] for k in ("obs", "act", "next", "rew")}
+    with torch.no_grad():
+        for _ in range(env.horizon):
+            mean, log_std = agent.actor(agent.actor_params, obs)
+            action = mean + log_std.exp() * torch.randn(mean.shape, generator=generator)
+            step = env.step_torch(action)
+            buf["obs"].append(obs)
+            buf["act"].append(action)
+            buf["next"].append(step.obs)
+            buf["rew"].append(step.reward)
+            obs = step.obs
+        assert step.done, "rollout must cover whole episodes (num_steps == env.horizon)"
+        # log-probs and values of the whole episode in one batched call each
+        all_obs, actions = torch.stack(buf["obs"]), torch.stack(buf["act"])
+        T, N = all_obs.shape[:2]
+        flat_obs = all_obs.reshape(T * N, -1)
+        mean, log_std = agent.actor(agent.actor_params, flat_obs)
+        logprobs = gaussian_logprob(mean, log_std, actions.reshape(T * N, -1)).reshape(T, N)
+        values = agent.critic(agent.critic_params, flat_obs).reshape(T, N)
+    dones = torch.zeros(T, N)
+    dones[-1] = 1.0
+    return Rollout(
+        obs=all_obs,
+        actions=actions,
+        logprobs=logprobs,
+        values=values,
+        next_obs=torch.stack(buf["next"]),
+        dones=dones,
+        task_rewards=torch.stack(buf["rew"]),
+        final_distance=step.info["distance"],
+    )
+
+
+def gae(
+    rewards: torch.Tensor, values: torch.Tensor, dones: torch.Tensor, *, gamma: float, lam: float
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Generalised advantage estimates (T, N) and value targets. Differentiable in ``rewards``.
+
+    The horizon end is terminal (no bootstrap): the tasks are finite-horizon and the state
+    carries no clock.
+    """
+    T = rewards.shape[0]
+    advantages: list[torch.Tensor] = [rewards[0]] * T
+    last = torch.zeros_like(rewards[0])
+    for t in reversed(range(T)):
+        not_done = 1.0 - dones[t]
+        next_value = values[t + 1] if t + 1 < T else torch.zeros_like(values[t])
+        delta = rewards[t] + gamma * next_value * not_done - values[t]
+        last = delta + gamma * lam * not_done * last
+        advantages[t] = last
+    adv = torch.stack(advantages)
+    return adv, adv + values
+
+
+@dataclass
+class Batch:
+    """Flat PPO batch (B, ...). ``advantages`` may carry a graph back to the reward."""
+
+    obs: torch.Tensor
+    actions: torch.Tensor
+    logprobs: torch.Tensor
+    advantages: torch.Tensor
+    returns: torch.Tensor
+
+    @staticmethod
+    def from_rollout(ro: Rollout, rewards: torch.Tensor, cfg: PPOConfig) -> "Batch":
+        adv, ret = gae(rewards, ro.values, ro.dones, gamma=cfg.gamma, lam=cfg.gae_lambda)
+        adv, ret = adv.reshape(-1), ret.reshape(-1).detach()  # value targets never carry psi
+        if cfg.norm_adv:
+            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
+        flat = lambda x: x.reshape(-1, *x.shape[2:])  # noqa: E731
+        return Batch(flat(ro.obs), flat(ro.actions), flat(ro.logprobs), adv, ret)
+
+
+def actor_loss(actor: Functional, params: Params, mb: Batch, cfg: PPOConfig) -> tuple[torch.Tensor, dict]:
+    mean, log_std = actor(params, mb.obs)
+    logratio = gaussian_logprob(mean, log_std, mb.actions) - mb.logprobs
+    ratio = logratio.exp()
+    surrogate = torch.min(ratio * mb.advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * mb.advantages)
+    entropy = (log_std + 0.5 + _LOG_SQRT_2PI).sum(-1).mean()
+    loss = -surrogate.mean() - cfg.ent_coef * entropy
+    with torch.no_grad():
+        clipfrac = ((ratio - 1).abs() > cfg.clip).float().mean()
+        approx_kl = ((ratio - 1) - logratio).mean()
+    return loss, {"clipfrac": clipfrac, "approx_kl": approx_kl, "entropy": entropy.detach()}
+
+
+def critic_loss(critic: Functional, params: Params, mb: Batch, cfg: PPOConfig) -> torch.Tensor:
+    value = critic(params, mb.obs)
+    return cfg.vf_coef * 0.5 * ((value - mb.returns) ** 2).mean()
+
+
+def ppo_update(
+    agent: Agent,
+    batch: Batch,
+    cfg: PPOConfig,
+    *,
+    lr: float,
+    generator: torch.Generator,
+    differentiable: bool = False,
+    update_critic: bool = True,
+) -> dict[str, float]:
+    """``epochs`` x ``minibatches`` clipped-surrogate steps; updates ``agent`` in place.
+
+    With ``differentiable=True`` the actor's new parameters keep the graph through every
+    minibatch step (including the Adam moments), so d(new params)/d(advantages) is exact.
+    """
+    B = batch.obs.shape[0]
+    mb_size = B // cfg.minibatches
+    stats: dict[str, torch.Tensor] = {}
+    fields = ("obs", "actions", "logprobs", "advantages", "returns")
+    for _epoch in range(cfg.epochs):
+        perm = torch.randperm(B, generator=generator)
+        shuffled = [getattr(batch, f)[perm] for f in fields]  # one gather per field per epoch
+        for start in range(0, B, mb_size):
+            mb = Batch(*(x[start : start + mb_size] for x in shuffled))
+
+            with torch.enable_grad():  # also works when called under no_grad (finite differences)
+                loss, stats = actor_loss(agent.actor, agent.actor_params, mb, cfg)
+                (grad,) = torch.autograd.grad(loss, agent.actor_params, create_graph=differentiable)
+            agent.actor_params, agent.actor_opt = adam_step(
+                agent.actor_params,
+                clip_grad_norm(grad, cfg.max_grad_norm),
+                agent.actor_opt,
+                lr=lr,
+                eps=cfg.adam_eps,
+                differentiable=differentiable,
+            )
+
+            if update_critic:
+                with torch.enable_grad():
+                    vloss = critic_loss(agent.critic, agent.critic_params, mb, cfg)
+                    (cgrad,) = torch.autograd.grad(vloss, agent.critic_params)
+                agent.critic_params, agent.critic_opt = adam_step(
+                    agent.critic_params, clip_grad_norm(cgrad, cfg.max_grad_norm), agent.critic_opt,
+                    lr=lr, eps=cfg.adam_eps,
+                )
+                stats["value_loss"] = vloss.detach()
+    out = {k: float(v) for k, v in stats.items()}
+    out["policy_loss"] = float(loss.detach())
+    return out
+
+
+def learning_rate(base: float, *, decay: bool, update: int, total_updates: int) -> float:
+    """Linear decay to 0 over the run (CleanRL's anneal_lr)."""
+    return base * (1.0 - update / total_updates) if decay else base
+
+
+@dataclass
+class Evaluation:
+    mean: float
+    stderr: float
+    success_rate: float
+    distances: torch.Tensor = field(repr=False)
+
+
+def evaluate(env: BatchedEnv, agent: Agent, *, seed: int) -> Evaluation:
+    """Deterministic episodes (clipped mean action), one per env copy; the task metric per episode."""
+    obs = env.reset_torch(seed)
+    while True:
+        step = env.step_torch(agent.act(obs, deterministic=True))
+        obs = step.obs
+        if step.done:
+            break
+    d = step.info["distance"]
+    n = d.numel()
+    se = float(d.std() / math.sqrt(n)) if n > 1 else 0.0
+    return Evaluation(float(d.mean()), se, float((d < env.success_threshold).float().mean()), d)
+
+
+@dataclass
+class TrainResult:
+    agent: Agent
+    curve: list[dict[str, float]]
+    final: Evaluation
+    steps: int
+
+
+def train_ppo(
+    *,
+    env: BatchedEnv,
+    eval_env: BatchedEnv,
+    reward_fn: RewardFn | None,
+    cfg: PPOConfig,
+    total_steps: int,
+    seed: int,
+    eval_every: int = 100,
+    agent: Agent | None = None,
+    on_update: Callable[[int, int, dict[str, float]], None] | None = None,
+) -> TrainResult:
+    """Plain PPO on a fixed reward (``None`` = the env's hand-engineered dense reward).
+
+    ``agent`` warm-starts from an existing policy (fine-tuning); otherwise a fresh one is built.
+    ``on_update(update, steps, stats)`` is called after every update (progress bars, checkpoints).
+    """
+    if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
+        raise ValueError(f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
+                         f"{env.num_envs} x horizon {env.horizon}")
+    gen = torch.Generator().manual_seed(seed)
+    env.reset_torch(seed)
+    if agent is None:
+        agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg, seed=seed)
+    total_updates = max(1, total_steps // cfg.batch_size)
+    curve: list[dict[str, float]] = []
+    steps = 0
+    for update in range(total_updates):
+        ro = rollout(env, agent, generator=gen)
+        with torch.no_grad():
+            rewards = ro.task_rewards if reward_fn is None else reward_fn(ro.next_obs)
+        batch = Batch.from_rollout(ro, rewards, cfg)
+        lr = learning_rate(cfg.lr, decay=cfg.lr_decay, update=update, total_updates=total_updates)
+        stats = ppo_update(agent, batch, cfg, lr=lr, generator=gen)
+        steps += cfg.batch_size
+        stats["train_distance"] = float(ro.final_distance.mean())
+        if (update + 1) % eval_every == 0 or update + 1 == total_updates:
+            ev = evaluate(eval_env, agent, seed=seed + 10_000)
+            curve.append({"step": steps, "distance": ev.mean, "success": ev.success_rate})
+            stats["eval_distance"] = ev.mean
+        if on_update is not None:
+            on_update(update, steps, stats)
+    final = evaluate(eval_env, agent, seed=seed + 20_000)
+    return TrainResult(agent=agent, curve=curve, final=final, steps=steps)
