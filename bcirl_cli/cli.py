@@ -155,17 +155,148 @@ def learn_reward_cmd(
 
 @app.command("transfer")
 def transfer_cmd(
-    reward: str = typer.Option(..., "--reward", help="reward id (r<N>) or gt-dense / gt-sparse"),
-    dist: str = typer.Option(..., "--dist", help="distribution to transfer to"),
+    ctx: typer.Context,
+    reward: str = typer.Option(..., "--reward", help="reward id (r<N>), or gt-dense / gt-sparse (the env's own reward)"),
+    dist: str = typer.Option(..., "--dist", help="distribution to transfer to (e.g. train, test)"),
+    mode: str = typer.Option("reward", "--mode", help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
+    env: Optional[str] = typer.Option(None, "--env", help="env of a gt-dense / gt-sparse reward"),
+    steps: Optional[int] = typer.Option(None, "--steps", help="env steps of PPO (default: the transfer preset)"),
+    episodes: int = typer.Option(100, "--episodes", help="deterministic evaluation episodes"),
+    backend: str = typer.Option("torch", "--backend", help="env backend for training"),
+    eval_backend: Optional[str] = typer.Option(None, "--eval-backend", help="env backend for evaluation (default: --backend)"),
+    seed: int = SeedOpt,
+    as_json: bool = JsonOpt,
 ) -> None:
-    """Train a new policy with a learned reward on a distribution (issue 4)."""
-    raise NotYetImplementedError("transfer is not implemented yet (issue 4)")
+    """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
+    from bcirl_cli import pipeline
+    from bcirl_cli.config import TrainConfig, preset
+    from bcirl_cli.registry import Registry
+    from bcirl_cli.transfer import transfer
+
+    pipeline.set_determinism()
+    gt = reward in ("gt-dense", "gt-sparse")
+    with Registry(_registry_root(ctx), create=gt) as registry:
+        env_id = env if gt else registry.get(reward).env  # a bad id fails here, before any work
+        total = 1
+        if mode != "policy" and env_id is not None:
+            env_class(env_id)
+            cfg = preset(env_id, "transfer")
+            assert isinstance(cfg, TrainConfig)
+            total = max(1, (steps or cfg.total_steps) // cfg.ppo.batch_size)
+        with _progress(f"transfer {reward} -> {dist} ({mode})", total, quiet=as_json) as bar:
+            outcome = transfer(
+                registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps, seed=seed, episodes=episodes,
+                backend=backend, eval_backend=eval_backend, env=env,
+                progress=lambda u, n, s, st: bar(u + 1, {"dist": st["train_distance"]} if "train_distance" in st else {}, s),
+            )
+    m = outcome.meta
+    payload = {"id": m.id, "parent": m.parent, "env": m.env, "method": m.method, "mode": mode, "dist": dist,
+               "seed": seed, "metrics": outcome.metrics}
+    _emit(as_json, payload, _metrics_table(f"registered {m.id}", {"id": m.id, "parent": m.parent or "-",
+                                                                   "mode": mode, "dist": dist, **outcome.metrics}))
 
 
 @app.command("report")
-def report_cmd(table: str = typer.Option("pointmass", "--table")) -> None:
-    """The paper's tables and figures from what the registry holds (issue 4)."""
-    raise NotYetImplementedError("report is not implemented yet (issue 4)")
+def report_cmd(
+    ctx: typer.Context,
+    table: Optional[str] = typer.Option(None, "--table", help="pointmass | pointmass-obstacle"),
+    fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
+    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves"),
+    reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
+    transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
+    out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),
+) -> None:
+    """The paper's tables and figures from what the registry holds."""
+    from bcirl_cli.registry import Registry
+
+    if (table is None) == (figure is None):
+        raise BcirlError("report: give exactly one of --table NAME or --figure NAME")
+    with Registry(_registry_root(ctx), create=False) as registry:
+        if table is not None:
+            from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
+
+            if fmt not in FORMATS:
+                raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+            assembled = build_table(registry, table)
+            if out_path is not None:
+                out_path.parent.mkdir(parents=True, exist_ok=True)
+                out_path.write_text(render(assembled, fmt))
+                err.print(f"wrote {out_path}", highlight=False)
+            elif fmt == "rich":
+                out.print(rich_table(assembled))
+            else:
+                sys.stdout.write(render(assembled, fmt))
+            return
+        from bcirl_cli.report.figures import make_figure
+
+        assert figure is not None
+        paths = make_figure(figure, registry=registry, reward_id=reward, transfer_id=transfer,
+                            out_dir=out_path or Path("figures"))
+    for p in paths:
+        sys.stdout.write(f"{p}\n")
+
+
+@app.command("reproduce")
+def reproduce_cmd(
+    ctx: typer.Context,
+    table: str = typer.Option("pointmass", "--table", help="pointmass | pointmass-obstacle"),
+    methods: Optional[str] = typer.Option(None, "--methods", help="comma-separated (default: bcirl,airl,gcl,maxent,firl)"),
+    seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
+    steps_scale: float = typer.Option(1.0, "--steps-scale", help="multiply every run's env-step budget"),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5; recorded if missing)"),
+    episodes: int = typer.Option(100, "--episodes", help="evaluation episodes per transfer run"),
+    fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json"),
+    out_path: Optional[Path] = typer.Option(None, "--out", help="also write the table to this file"),
+) -> None:
+    """Run (or reuse) every run a paper table needs, then print the table. Rerun to resume."""
+    from bcirl_cli import pipeline
+    from bcirl_cli.registry import Registry
+    from bcirl_cli.report.tables import FORMATS, render, rich_table
+    from bcirl_cli.reproduce import ReproduceEvent, reproduce
+
+    if fmt not in FORMATS:
+        raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    pipeline.set_determinism()
+    wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None
+    progress = Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
+        TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TimeRemainingColumn(), console=err,
+    )
+    task = progress.add_task(f"reproduce {table}", total=None, info="")
+
+    def on_event(ev: ReproduceEvent) -> None:
+        if ev.event in ("skip", "demos"):
+            progress.console.print(f"[yellow]warning:[/yellow] {ev.message}" if ev.event == "skip" else ev.message,
+                                   highlight=False)
+            return
+        if ev.run is None:
+            return
+        info = f"run {ev.index + 1}/{ev.runs}"
+        if ev.event == "done":
+            progress.console.print(f"{'reused' if ev.reused else 'registered'} {ev.artefact_id}: {ev.run.label}",
+                                   highlight=False)
+        elif "train_distance" in ev.stats:
+            info += f"  dist {ev.stats['train_distance']:.3f}"
+        progress.update(task, total=max(ev.steps_total, 1), completed=ev.steps_done, info=info,
+                        description=ev.run.label)
+
+    try:
+        with Registry(_registry_root(ctx)) as registry, progress:
+            outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds, steps_scale=steps_scale,
+                                demos_path=demos, episodes=episodes, progress=on_event)
+    except KeyboardInterrupt:
+        err.print("interrupted: finished runs are registered; rerun the same command to resume")
+        raise typer.Exit(130)
+    err.print(f"{len(outcome.created)} runs made, {len(outcome.reused)} reused"
+              + (f", skipped: {', '.join(outcome.skipped)}" if outcome.skipped else ""), highlight=False)
+    if out_path is not None:
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        out_path.write_text(render(outcome.table, fmt))
+        err.print(f"wrote {out_path}", highlight=False)
+    if fmt == "rich":
+        out.print(rich_table(outcome.table))
+    else:
+        sys.stdout.write(render(outcome.table, fmt))
 
 
 def _add_rewards_group() -> None:
@@ -179,7 +310,8 @@ _add_rewards_group()
 
 def main() -> None:
     try:
-        app(standalone_mode=False)
+        rc = app(standalone_mode=False)  # a command's typer.Exit(code) comes back as the return value
+        sys.exit(rc if isinstance(rc, int) else 0)
     except BcirlError as e:
         err.print(f"[red]error:[/red] {e}", highlight=False, soft_wrap=True)
         sys.exit(e.exit_code)

@@ -93,7 +93,7 @@ def _pm_ppo(**kw: object) -> PPOConfig:
 # steps, 4 minibatches x 4 epochs (the release uses 2 epochs for BC-IRL), entropy 1e-4.
 PRESETS["pointmass"] = {
     "bcirl": BCIRLConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), reward_lr=1e-4, reward_batch=20),
-    "expert": TrainConfig(ppo=_pm_ppo(lr=3e-4, lr_decay=True), total_steps=2_000_000),
+    "expert": TrainConfig(ppo=_pm_ppo(lr=3e-4, lr_decay=True), total_steps=1_000_000),
     "transfer": TrainConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), total_steps=5_000_000, reward="learned"),
 }
 # Point mass with obstacle: T = 50, policy batch 6400 = 128 envs x 50, policy lr 3e-4, reward

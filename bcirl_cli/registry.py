@@ -212,8 +212,12 @@ class Registry:
         folder = self.root / row["path"]  # the row is gone: the folder is now just garbage
         if folder.exists():
             trash = self.root / f".trash-{artefact_id}-{uuid.uuid4().hex}"
-            os.rename(folder, trash)
-            shutil.rmtree(trash, ignore_errors=True)
+            try:
+                os.rename(folder, trash)
+            except OSError as e:  # the index no longer lists it; verify reports the leftover folder
+                log.warning("removed %s from the index but could not move %s away: %s", artefact_id, folder, e)
+            else:
+                shutil.rmtree(trash, ignore_errors=True)
         return kids
 
     # -- reading ----------------------------------------------------------------------------

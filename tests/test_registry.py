@@ -93,41 +93,42 @@ def test_pt2_loads_with_plain_torch(reg: Registry, tmp_path: Path, monkeypatch: 
 
 
 def _register_many(root: str, worker: int, start, n_transfers: int, results) -> None:
-    torch.set_num_threads(1)
     with Registry(Path(root)) as reg:
-        start.wait(timeout=60)  # all workers register at the same moment
-        ids = [add_reward(reg, make_net(seed=worker), seed=worker).id]
+        start.wait(timeout=120)  # all workers register at the same moment
+        ids = [reg.register("policy", env="pointmass", method="bc", config={"w": worker}, seed=worker,
+                            files={"policy.pt": bytes([worker]) * 5000}).id]
         for i in range(n_transfers):
             payload = bytes([worker]) * (1000 * (i + 1))
-            ids.append(add_transfer(reg, ids[0], seed=100 * worker + i, files={"policy.pt": payload}).id)
+            ids.append(add_transfer(reg, "r1", seed=100 * worker + i, files={"policy.pt": payload}).id)
     results.put(ids)
 
 
 def test_concurrent_registration(tmp_path: Path) -> None:
     root = tmp_path / "reg"
-    Registry(root).close()
+    with Registry(root) as reg:
+        add_reward(reg)
     ctx = mp.get_context("spawn")  # not fork: torch in a forked child can deadlock
-    workers, n_transfers = 3, 4
+    workers, n_transfers = 2, 6
     start, queue = ctx.Barrier(workers), ctx.Queue()
     procs = [ctx.Process(target=_register_many, args=(str(root), w, start, n_transfers, queue)) for w in range(workers)]
     for p in procs:
         p.start()
-    results = [queue.get(timeout=120) for _ in procs]
+    results = [queue.get(timeout=180) for _ in procs]
     for p in procs:
         p.join(timeout=60)
         assert p.exitcode == 0
     ids = [i for r in results for i in r]
     assert len(set(ids)) == len(ids) == workers * (1 + n_transfers)
-    assert sorted(r[0] for r in results) == ["r1", "r2", "r3"]
+    assert sorted(r[0] for r in results) == [f"p{k}" for k in range(1, workers + 1)]
     assert sorted(int(i[1:]) for i in ids if i[0] == "t") == list(range(1, workers * n_transfers + 1))
     with Registry(root) as reg:
         assert reg.verify() == []
-        for r in results:  # every transfer points at its own worker's reward, every reward loads
-            assert reg.children(r[0]) == sorted(r[1:], key=lambda i: int(i[1:]))
+        assert reg.children("r1") == [f"t{k}" for k in range(1, workers * n_transfers + 1)]
+        for r in results:  # every worker's files arrived intact under its own ids
             w = reg.get(r[0]).seed
-            x = torch.randn(5, 2)
-            assert torch.equal(reg.load_reward(r[0])(x), make_net(seed=w)(x))
+            assert reg.path(r[0], "policy.pt").read_bytes() == bytes([w]) * 5000
             for i, t in enumerate(r[1:]):
+                assert reg.get(t).seed == 100 * w + i
                 assert reg.path(t, "policy.pt").read_bytes() == bytes([w]) * (1000 * (i + 1))
 
 

@@ -30,7 +30,9 @@ def fetch_expert(
 
     The desired end-effector displacement is the error to the goal capped at ``max_ee_step``
     metres; the joint step dq solves it by damped least squares on the model's Jacobian, and the
-    whole dq is scaled down (direction kept) if any joint would exceed the action bound.
+    whole dq is scaled down (direction kept) if any joint would exceed the action bound. Joints
+    the step would push past a URDF limit are dropped from the Jacobian and the rest re-solve the
+    step (without this, goals above the shoulder stall with the shoulder lift at its limit).
     """
     q, ee, goal = obs[:, env.Q], obs[:, env.EE], obs[:, env.GOAL]
     q = q.double()
@@ -40,7 +42,7 @@ def fetch_expert(
     dx = err * (max_ee_step / norm).clamp(max=1.0)
     lo, hi = env.chain.lower.double(), env.chain.upper.double()
     free = torch.ones_like(q, dtype=torch.bool)
-    for _ in range(3):  # joints a step would push past a limit are frozen and the rest re-solve dx
+    for _ in range(3):
         dq = dls_step(jac * free[:, None, :], dx, damping) / JOINT_STEP
         dq = dq / dq.abs().amax(dim=-1, keepdim=True).clamp(min=1.0)
         target = q + dq * JOINT_STEP

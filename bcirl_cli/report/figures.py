@@ -1,0 +1,293 @@
+"""Figures from the registry (matplotlib, Agg; each written as PNG and PDF).
+
+* ``reward``: a point-mass reward as a heatmap over the arena [-1.5, 1.5]^2, with the demos it was
+  learned from (when the demos file is still there), the start regions, the goal and, on the
+  obstacle task, the obstacle (paper Fig. 1 / 2);
+* ``rollouts``: deterministic rollouts of a policy (a transfer run's, or with a reward id alone the
+  policy trained during reward learning, on the train and test starts) over the reward, early steps
+  darker;
+* ``curves``: learning curves (metric vs env steps), the mean over seeds with a +-1 s.e. band:
+  reward learning of the reward's seeds (same env, method and config) and their transfer runs.
+
+Figures are built on ``matplotlib.figure.Figure`` directly (no pyplot global state).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+from matplotlib.collections import LineCollection
+from matplotlib.figure import Figure
+from matplotlib.patches import Polygon
+
+from bcirl_cli.artefacts import ArtefactMeta
+from bcirl_cli.envs import env_class, make_env
+from bcirl_cli.envs.pointmass import ARENA, OBSTACLE_ANGLE, OBSTACLE_CENTRE, OBSTACLE_SIZE
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry import Registry
+
+POINTMASS_ENVS = ("pointmass", "pointmass-obstacle")
+FIGURES = ("reward", "rollouts", "curves")
+GRID = 151  # heatmap resolution per axis
+DPI = 120
+
+
+def obstacle_corners() -> np.ndarray:
+    """The obstacle rectangle's 4 corners (4, 2), from the env's constants."""
+    (cx, cy), (length, thick), a = OBSTACLE_CENTRE, OBSTACLE_SIZE, OBSTACLE_ANGLE
+    along = np.array([math.cos(a), math.sin(a)])
+    across = np.array([-math.sin(a), math.cos(a)])
+    c = np.array([cx, cy])
+    return np.stack([c + sx * length / 2 * along + sy * thick / 2 * across
+                     for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+
+
+def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for ext in ("png", "pdf"):
+        p = out_dir / f"{stem}.{ext}"
+        fig.savefig(p, dpi=DPI, bbox_inches="tight")
+        paths.append(p)
+    return paths
+
+
+def _require_pointmass(meta: ArtefactMeta, figure: str) -> None:
+    if meta.env not in POINTMASS_ENVS:
+        raise BcirlError(f"figure {figure!r} draws the 2-D point-mass arena; {meta.id} is for {meta.env!r} "
+                         f"(use --figure curves)")
+
+
+def reward_grid(registry: Registry, reward_id: str, n: int = GRID) -> tuple[np.ndarray, np.ndarray]:
+    """(xs, values (n, n)) of the reward on an n x n grid over the arena; values[i, j] at (xs[j], xs[i])."""
+    net = registry.load_reward(reward_id)
+    xs = np.linspace(-ARENA, ARENA, n)
+    gx, gy = np.meshgrid(xs, xs)
+    pts = torch.tensor(np.stack([gx.ravel(), gy.ravel()], axis=1), dtype=torch.float32)
+    with torch.no_grad():
+        values = net(pts).reshape(n, n).numpy()
+    return xs, values
+
+
+def _demo_paths(meta: ArtefactMeta) -> list[np.ndarray]:
+    """The demos' state sequences (T+1, 2), if the artefact's demos file still exists and reads."""
+    if not meta.demos or not Path(meta.demos).is_file():
+        return []
+    from bcirl_cli.demos import read_demos
+
+    try:
+        ds = read_demos(Path(meta.demos), env=meta.env)
+    except BcirlError:
+        return []
+    return [np.concatenate([ep.observations.numpy(), ep.next_observations[-1:].numpy()]) for ep in ds.episodes]
+
+
+def _arena(ax: Any, meta: ArtefactMeta, *, starts: bool = True) -> None:
+    cls = env_class(meta.env)
+    if meta.env == "pointmass-obstacle":
+        ax.add_patch(Polygon(obstacle_corners(), closed=True, facecolor="0.15", edgecolor="white", lw=1.0,
+                             zorder=4, label="obstacle"))
+    if starts:
+        for dist, style in (("train", "-"), ("test", "--")):
+            angles = getattr(cls, "start_angles", {}).get(dist, ())
+            noise = getattr(cls, "start_noise", {}).get(dist, 0.0)
+            for k, deg in enumerate(angles):
+                th = np.linspace(math.radians(deg) - noise, math.radians(deg) + noise, 20)
+                ax.plot(np.cos(th), np.sin(th), style, color="red" if dist == "train" else "orange", lw=4,
+                        zorder=5, label=f"{dist} starts" if k == 0 else None)
+    ax.plot([0], [0], marker="*", ms=14, color="gold", mec="black", zorder=6, ls="", label="goal")
+    ax.set_xlim(-ARENA, ARENA)
+    ax.set_ylim(-ARENA, ARENA)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+
+
+def _heatmap(ax: Any, fig: Figure, registry: Registry, meta: ArtefactMeta, *, alpha: float = 1.0, cmap: str = "viridis",
+             colorbar: bool = True) -> None:
+    _, values = reward_grid(registry, meta.id)
+    im = ax.imshow(values, origin="lower", extent=(-ARENA, ARENA, -ARENA, ARENA), cmap=cmap, alpha=alpha,
+                   interpolation="bilinear", zorder=0)
+    if colorbar:
+        fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="learned reward r(s')")
+
+
+def reward_figure(registry: Registry, reward_id: str, out_dir: Path) -> list[Path]:
+    meta = registry.get(reward_id)
+    if meta.kind != "reward":
+        raise BcirlError(f"--reward {reward_id} is a {meta.kind}, not a reward")
+    _require_pointmass(meta, "reward")
+    fig = Figure(figsize=(5.6, 5))
+    ax = fig.add_subplot()
+    _heatmap(ax, fig, registry, meta)
+    for k, path in enumerate(_demo_paths(meta)):
+        ax.plot(path[:, 0], path[:, 1], "-o", color="white", mec="black", ms=3, lw=1.2, zorder=3,
+                label="demos" if k == 0 else None)
+    _arena(ax, meta)
+    ax.set_title(f"{meta.id}: {meta.method} reward on {meta.env} (seed {meta.seed})")
+    ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
+    return _save(fig, out_dir, f"reward-{meta.id}")
+
+
+def policy_rollouts(agent: Any, env_id: str, dist: str, *, episodes: int, seed: int) -> np.ndarray:
+    """Deterministic rollouts: positions (episodes, T+1, 2)."""
+    env = make_env(env_id, num_envs=episodes, dist=dist, seed=seed)
+    obs = env.reset_torch(seed)
+    states = [obs]
+    while True:
+        step = env.step_torch(agent.act(obs, deterministic=True))
+        obs = step.obs
+        states.append(obs)
+        if step.done:
+            break
+    return torch.stack(states, dim=1).numpy()
+
+
+def _draw_rollouts(ax: Any, paths: np.ndarray, cmap: str) -> None:
+    T = paths.shape[1] - 1
+    t = np.linspace(0.0, 0.85, T)  # 0 = darkest (first step); stop short of white
+    for p in paths:
+        segs = np.stack([p[:-1], p[1:]], axis=1)
+        ax.add_collection(LineCollection(segs, colors=[_cmap(cmap)(x) for x in t], lw=1.5, zorder=3))
+        ax.plot(p[0, 0], p[0, 1], "o", color=_cmap(cmap)(0.0), ms=3, zorder=3)
+
+
+def _cmap(name: str) -> Callable[[float], Any]:
+    from matplotlib import colormaps
+
+    return colormaps[name]
+
+
+def rollouts_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
+                    episodes: int = 24, seed: int = 0) -> list[Path]:
+    from bcirl_cli.transfer import load_policy
+
+    if transfer_id is not None:
+        t = registry.get(transfer_id)
+        if t.kind != "transfer":
+            raise BcirlError(f"--transfer {transfer_id} is a {t.kind}, not a transfer run")
+        _require_pointmass(t, "rollouts")
+        agent = load_policy(registry, transfer_id)
+        panels = [(t.info.get("dist") or t.config.get("dist") or "train", f"{t.id} ({t.info.get('mode', '?')} mode)")]
+        meta, background = t, (registry.get(t.parent) if t.parent else None)
+        stem = f"rollouts-{t.id}"
+    else:
+        if reward_id is None:
+            raise BcirlError("--figure rollouts needs --reward ID or --transfer ID")
+        meta = registry.get(reward_id)
+        if meta.kind != "reward":
+            raise BcirlError(f"--reward {reward_id} is a {meta.kind}, not a reward")
+        _require_pointmass(meta, "rollouts")
+        agent = load_policy(registry, reward_id)
+        panels = [(d, f"{meta.id}'s policy") for d in env_class(meta.env).distributions]
+        background, stem = meta, f"rollouts-{meta.id}"
+    fig = Figure(figsize=(5.2 * len(panels), 5))
+    for i, (dist, what) in enumerate(panels):
+        ax = fig.add_subplot(1, len(panels), i + 1)
+        if background is not None and background.kind == "reward":
+            _heatmap(ax, fig, registry, background, alpha=0.45, cmap="Greys", colorbar=False)
+        paths = policy_rollouts(agent, meta.env, dist, episodes=episodes, seed=seed)
+        _draw_rollouts(ax, paths, "Blues_r")
+        _arena(ax, meta, starts=False)
+        final = np.linalg.norm(paths[:, -1], axis=1).mean()
+        ax.set_title(f"{what} on {dist}: final distance {final:.3f}", fontsize=9)
+    return _save(fig, out_dir, stem)
+
+
+def _mean_band(curves: list[list[dict[str, Any]]], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """Curves interpolated onto the first one's steps: (steps, mean, se)."""
+    series = []
+    for c in curves:
+        pts = [(p["step"], p[key]) for p in c if p.get(key) is not None and p.get("step") is not None]
+        if pts:
+            series.append(np.array(pts, dtype=float))
+    if not series:
+        return None
+    steps = np.unique(np.concatenate([s[:, 0] for s in series]))
+    vals = np.stack([np.interp(steps, s[:, 0], s[:, 1]) for s in series])
+    se = vals.std(axis=0, ddof=1) / math.sqrt(len(series)) if len(series) > 1 else np.zeros(len(steps))
+    return steps, vals.mean(axis=0), se
+
+
+def _plot_group(ax: Any, curves: list[list[dict[str, Any]]], key: str, label: str) -> bool:
+    band = _mean_band(curves, key)
+    if band is None:
+        return False
+    steps, mean, se = band
+    (line,) = ax.plot(steps, mean, "-o", ms=3, label=f"{label} (n={len(curves)})")
+    if len(curves) > 1:
+        ax.fill_between(steps, mean - se, mean + se, color=line.get_color(), alpha=0.25)
+    return True
+
+
+def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None) -> list[Path]:
+    chosen = None
+    if transfer_id is not None:
+        chosen = registry.get(transfer_id)
+        if chosen.kind != "transfer":
+            raise BcirlError(f"--transfer {transfer_id} is a {chosen.kind}, not a transfer run")
+        reward_id = reward_id or chosen.parent
+    if reward_id is None:
+        if chosen is None:
+            raise BcirlError("--figure curves needs --reward ID or --transfer ID")
+        siblings: list[ArtefactMeta] = []
+        meta = chosen
+    else:
+        meta = registry.get(reward_id)
+        if meta.kind != "reward":
+            raise BcirlError(f"--reward {reward_id} is a {meta.kind}, not a reward")
+        siblings = registry.find("reward", env=meta.env, method=meta.method, config_hash=meta.config_hash)
+    ids = {s.id for s in siblings}
+    transfers = [t for t in registry.find("transfer", env=meta.env) if t.parent in ids]
+    if chosen is not None:
+        transfers = [t for t in registry.find("transfer", env=chosen.env, config_hash=chosen.config_hash)
+                     if t.parent == chosen.parent or t.parent in ids or t.id == chosen.id]
+    groups: dict[tuple[str, str, str], list[list[dict[str, Any]]]] = {}
+    for t in transfers:
+        key = (str(t.config.get("mode", t.info.get("mode"))), str(t.config.get("dist", t.info.get("dist"))), t.config_hash)
+        groups.setdefault(key, []).append(t.curve)
+    metric = env_class(meta.env).metric_name
+    key = "success" if metric == "success rate" else "distance"
+    fig = Figure(figsize=(11, 4.2))
+    ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
+    if siblings and not _plot_group(ax1, [s.curve for s in siblings], key, f"{meta.method} on train"):
+        ax1.text(0.5, 0.5, "no curve recorded", transform=ax1.transAxes, ha="center")
+    elif not siblings:
+        ax1.text(0.5, 0.5, "no reward runs", transform=ax1.transAxes, ha="center")
+    ax1.set_title(f"reward learning ({meta.method}, {len(siblings)} seed(s))", fontsize=10)
+    drawn = False
+    for (mode, dist, _), curves in sorted(groups.items()):
+        drawn |= _plot_group(ax2, curves, key, f"{mode} on {dist}")
+    if not drawn:
+        ax2.text(0.5, 0.5, "no transfer runs yet", transform=ax2.transAxes, ha="center")
+    ax2.set_title("transfer (new policy / fine-tuning, frozen reward)", fontsize=10)
+    for ax in (ax1, ax2):
+        ax.set_xlabel("env steps")
+        ax.set_ylabel(metric)
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
+    fig.suptitle(f"{meta.env}: mean over seeds, band = ±1 s.e.", fontsize=11)
+    return _save(fig, out_dir, f"curves-{transfer_id or reward_id}")
+
+
+def make_figure(name: str, *, registry: Registry, reward_id: str | None, transfer_id: str | None = None,
+                out_dir: Path = Path("figures")) -> list[Path]:
+    """Write figure ``name`` as PNG and PDF into ``out_dir``; returns the paths."""
+    if name == "reward":
+        if reward_id is None:
+            if transfer_id is None:
+                raise BcirlError("--figure reward needs --reward ID")
+            reward_id = registry.get(transfer_id).parent
+            if reward_id is None:
+                raise BcirlError(f"transfer {transfer_id} used a hand-engineered reward; there is nothing to draw")
+        return reward_figure(registry, reward_id, out_dir)
+    if name == "rollouts":
+        return rollouts_figure(registry, reward_id, out_dir, transfer_id=transfer_id)
+    if name == "curves":
+        return curves_figure(registry, reward_id, out_dir, transfer_id=transfer_id)
+    raise BcirlError(f"--figure: unknown figure {name!r}; choose one of {', '.join(FIGURES)}")

@@ -1,0 +1,209 @@
+"""Reproduce a paper table: every reward-learning and transfer run it needs, resumable.
+
+For each method and seed the point-mass tables need three runs: learn the reward
+(:func:`bcirl_cli.pipeline.learn_reward`, which also trains the policy of the ``Train`` row), then
+train a new policy with it on the train and on the test distribution
+(:func:`bcirl_cli.transfer.transfer`, mode ``reward``). A run whose artefact is already in the
+registry with the same config hash, seed and demos (and, for a transfer, the same parent reward)
+is reused, so an interrupted reproduction resumes where it stopped. Methods with no
+implementation yet are skipped with a warning and their columns say "no runs".
+
+``steps_scale`` multiplies every run's env-step budget (at least one update each): 1.0 is the
+paper's budget, small values give a quick end-to-end check. The expert that records missing demos
+is not scaled (the demos define the task).
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterable
+
+from bcirl_cli.config import TrainConfig, preset
+from bcirl_cli.errors import BcirlError, NotYetImplementedError
+from bcirl_cli.registry import Registry
+from bcirl_cli.report.tables import PAPER_ORDER, ROW_DIST, TABLES, PaperTable, build_table
+from bcirl_cli.transfer import find_transfer, transfer, transfer_config
+
+log = logging.getLogger("bcirl.reproduce")
+
+#: demonstrations per task (SPEC: 4 for point mass, 100 with the obstacle)
+DEMOS_PER_ENV = {"pointmass": 4, "pointmass-obstacle": 100}
+
+
+@dataclass(frozen=True)
+class Run:
+    kind: str  # "reward" or "transfer"
+    method: str
+    seed: int
+    steps: int  # env steps the run takes
+    dist: str | None = None  # transfers only
+
+    @property
+    def label(self) -> str:
+        what = "learn reward" if self.kind == "reward" else f"transfer to {self.dist}"
+        return f"{self.method} seed {self.seed}: {what}"
+
+
+@dataclass
+class ReproduceEvent:
+    """What ``progress`` receives. ``event``: demos | start | progress | done | skip."""
+
+    event: str
+    index: int = 0  # of the run in the plan
+    runs: int = 0
+    run: Run | None = None
+    steps_done: int = 0  # over the whole reproduction (reused runs count as done)
+    steps_total: int = 0
+    artefact_id: str | None = None
+    reused: bool = False
+    message: str = ""
+    stats: dict[str, float] = field(default_factory=dict)
+
+
+@dataclass
+class ReproduceOutcome:
+    table: PaperTable
+    rewards: dict[tuple[str, int], str] = field(default_factory=dict)  # (method, seed) -> r<N>
+    transfers: dict[tuple[str, int, str], str] = field(default_factory=dict)  # (method, seed, dist) -> t<N>
+    created: list[str] = field(default_factory=list)
+    reused: list[str] = field(default_factory=list)
+    skipped: dict[str, str] = field(default_factory=dict)  # method -> why
+
+
+def scaled(cfg: Any, scale: float, minimum: int) -> Any:
+    """``cfg`` with ``total_steps`` scaled (at least ``minimum``); unchanged at scale 1."""
+    if scale == 1.0:
+        return cfg
+    return cfg.model_copy(update={"total_steps": max(minimum, int(round(cfg.total_steps * scale)))})
+
+
+def _reward_iteration(cfg: Any) -> int:
+    return cfg.ppo.batch_size * getattr(cfg, "inner_updates", 1)
+
+
+def reproduce(
+    *,
+    registry: Registry,
+    table: str = "pointmass",
+    methods: Iterable[str] | None = None,
+    seeds: int = 3,
+    steps_scale: float = 1.0,
+    demos_path: Path | None = None,
+    episodes: int = 100,
+    progress: Callable[[ReproduceEvent], None] | None = None,
+) -> ReproduceOutcome:
+    """Run (or reuse) every run ``table`` needs and return the assembled table."""
+    from bcirl_cli import pipeline
+
+    if table not in TABLES:
+        raise BcirlError(f"--table: unknown table {table!r}; choose one of {', '.join(TABLES)}")
+    if seeds < 1:
+        raise BcirlError(f"--seeds must be at least 1, got {seeds}")
+    if not steps_scale > 0:
+        raise BcirlError(f"--steps-scale must be positive, got {steps_scale}")
+    env = TABLES[table]
+    methods = list(dict.fromkeys(methods)) if methods is not None else list(PAPER_ORDER)
+    from bcirl_cli.config import PRESETS
+
+    known = set(PAPER_ORDER) | {m for m in PRESETS.get(env, {}) if m not in ("expert", "transfer")}
+    unknown = [m for m in methods if m not in known]
+    if unknown or not methods:
+        raise BcirlError(f"--methods: unknown method(s) {', '.join(unknown) or '(none given)'}; "
+                         f"choose from {', '.join(sorted(known))}")
+
+    def emit(ev: ReproduceEvent) -> None:
+        if progress is not None:
+            progress(ev)
+
+    def warn(msg: str) -> None:
+        if progress is None:
+            log.warning(msg)
+        emit(ReproduceEvent("skip", message=msg))
+
+    outcome = ReproduceOutcome(table=None)  # type: ignore[arg-type]
+
+    # -- the plan: configs first, so the total is known before anything runs
+    plan: list[tuple[Run, Any]] = []
+    tcfg = preset(env, "transfer")
+    assert isinstance(tcfg, TrainConfig)
+    transfer_steps = scaled(tcfg, steps_scale, tcfg.ppo.batch_size).total_steps
+    transfer_run_steps = max(1, transfer_steps // tcfg.ppo.batch_size) * tcfg.ppo.batch_size
+    for method in methods:
+        try:
+            cfg = preset(env, method)
+        except BcirlError:
+            outcome.skipped[method] = "not implemented (no preset)"
+            warn(f"{method}: skipped (not implemented: no preset for {env})")
+            continue
+        cfg = scaled(cfg, steps_scale, _reward_iteration(cfg))
+        it = _reward_iteration(cfg)
+        for seed in range(seeds):
+            plan.append((Run("reward", method, seed, max(1, cfg.total_steps // it) * it), cfg))
+            for dist in ROW_DIST.values():
+                plan.append((Run("transfer", method, seed, transfer_run_steps, dist), None))
+    steps_total = sum(r.steps for r, _ in plan)
+
+    # -- demos (shared by every method)
+    demos_path = (Path(demos_path) if demos_path is not None else pipeline.default_demos(env)).absolute()
+    if plan and not demos_path.is_file():
+        emit(ReproduceEvent("demos", message=f"no demos at {demos_path}: training an expert and recording them"))
+        demos_path.parent.mkdir(parents=True, exist_ok=True)
+        pipeline.collect_demos(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
+                               cache_dir=registry.root / "experts")
+    demo_sha = pipeline.load_demos(demos_path, env)[0].sha256 if plan else None
+
+    done = 0
+    for index, (run, cfg) in enumerate(plan):
+        base = dict(index=index, runs=len(plan), run=run, steps_total=steps_total)
+        if run.method in outcome.skipped:
+            done += run.steps
+            continue
+        if run.kind == "reward":
+            hits = [m for m in registry.find("reward", env=env, method=run.method, config=cfg, seed=run.seed)
+                    if m.demos_sha256 == demo_sha]
+            existing = hits[-1] if hits else None
+        else:
+            rid = outcome.rewards[(run.method, run.seed)]
+            tconf = transfer_config(env, mode="reward", dist=run.dist or "", steps=transfer_steps, episodes=episodes)
+            existing = find_transfer(registry, reward_id=rid, env_id=env, config=tconf, seed=run.seed)
+        if existing is not None:
+            done += run.steps
+            outcome.reused.append(existing.id)
+            aid = existing.id
+            reused = True
+        else:
+            emit(ReproduceEvent("start", steps_done=done, **base))
+            start = done
+
+            def on_progress(_i: int, _n: int, steps: int, stats: dict[str, float], start: int = start) -> None:
+                emit(ReproduceEvent("progress", steps_done=start + steps, stats=dict(stats), **base))
+
+            if run.kind == "reward":
+                try:
+                    learned = pipeline.learn_reward(env_id=env, method=run.method, registry=registry,
+                                                    demos_path=demos_path, seed=run.seed, cfg=cfg,
+                                                    progress=on_progress)
+                except NotYetImplementedError as e:
+                    outcome.skipped[run.method] = f"not implemented: {e}"
+                    warn(f"{run.method}: skipped (not implemented)")
+                    done += run.steps
+                    continue
+                aid = learned.meta.id
+            else:
+                aid = transfer(registry=registry, reward_id=outcome.rewards[(run.method, run.seed)],
+                               dist=run.dist or "", mode="reward", steps=transfer_steps, seed=run.seed,
+                               episodes=episodes, progress=on_progress).meta.id
+            done = start + run.steps
+            outcome.created.append(aid)
+            reused = False
+        if run.kind == "reward":
+            outcome.rewards[(run.method, run.seed)] = aid
+        else:
+            outcome.transfers[(run.method, run.seed, run.dist or "")] = aid
+        emit(ReproduceEvent("done", steps_done=done, artefact_id=aid, reused=reused, **base))
+
+    outcome.table = build_table(registry, table, methods=methods, reward_ids=outcome.rewards.values(),
+                                transfer_ids=outcome.transfers.values())
+    return outcome

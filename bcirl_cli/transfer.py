@@ -1,0 +1,231 @@
+"""Transfer: use a learned (or hand-engineered) reward, or the policy trained with it, on a distribution.
+
+Three modes (paper Sec. 5, Fetch tables and the appendix's adapt table):
+
+* ``reward``: a NEW policy trained from scratch by PPO on ``dist`` with the frozen reward;
+* ``policy``: the policy trained during reward learning, run zero-shot on ``dist``;
+* ``policy+reward``: that policy fine-tuned by PPO on ``dist`` with the frozen reward.
+
+``gt-dense`` / ``gt-sparse`` in place of a reward id use the env's hand-engineered rewards
+(``env.task_reward``); they have no policy, so only ``reward`` mode applies.
+
+Each run is registered as a transfer artefact ``t<N>`` whose parent is the reward (none for gt
+rewards). Its config holds everything that determines the result (the PPO ``TrainConfig``, mode,
+distribution, evaluation episodes, backends), so ``reproduce`` can find it again by config hash.
+Training modes store the final policy as ``policy.pt`` (``Agent.state_dict()``); the architecture
+it needs is ``info["agent_ppo"]`` (see :func:`load_policy`).
+"""
+
+from __future__ import annotations
+
+import io
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import torch
+
+from bcirl_cli.artefacts import ArtefactMeta
+from bcirl_cli.config import PPOConfig, TrainConfig, preset
+from bcirl_cli.envs import env_class, make_env
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry import Registry
+from bcirl_cli.rl.ppo import Agent, evaluate, train_ppo
+
+MODES = ("reward", "policy", "policy+reward")
+GT_REWARDS = ("gt-dense", "gt-sparse")
+POLICY_FILE = "policy.pt"
+#: offset of the seed of the final evaluation (train_ppo uses +10_000 and +20_000 for its own)
+FINAL_EVAL_SEED = 30_000
+
+#: progress(update, total_updates, env_steps, stats) after every PPO update
+TransferProgress = Callable[[int, int, int, dict[str, float]], None]
+
+
+@dataclass
+class TransferOutcome:
+    meta: ArtefactMeta
+    metrics: dict[str, float | None]
+    curve: list[dict[str, Any]]
+    agent: Agent
+
+
+def transfer_config(
+    env_id: str, *, mode: str, dist: str, reward: str = "learned", steps: int | None = None,
+    episodes: int = 100, backend: str = "torch", eval_backend: str | None = None,
+) -> dict[str, Any]:
+    """The config a transfer run is registered with (its hash identifies equal runs).
+
+    ``reward`` is ``"learned"`` or a gt reward name; ``train`` is None in zero-shot ``policy`` mode.
+    """
+    train: dict[str, Any] | None = None
+    if mode != "policy":
+        cfg = preset(env_id, "transfer")
+        assert isinstance(cfg, TrainConfig)
+        update: dict[str, Any] = {"reward": reward}
+        if steps is not None:
+            update["total_steps"] = steps
+        train = cfg.model_copy(update=update).model_dump(mode="json")
+    return {"mode": mode, "dist": dist, "reward": reward, "train": train, "episodes": episodes,
+            "backend": backend, "eval_backend": eval_backend or backend}
+
+
+def _agent_from_state(state: dict[str, dict[str, torch.Tensor]], obs_dim: int, act_dim: int,
+                      ppo: PPOConfig, seed: int, where: str) -> Agent:
+    agent = Agent.create(obs_dim=obs_dim, act_dim=act_dim, cfg=ppo, seed=seed)
+    try:
+        agent.actor_params = agent.actor.layout.flatten(state["actor"]).requires_grad_(True)
+        agent.critic_params = agent.critic.layout.flatten(state["critic"]).requires_grad_(True)
+    except (KeyError, RuntimeError, TypeError) as e:
+        raise BcirlError(f"{where}: {POLICY_FILE} does not fit the policy architecture: {e}") from None
+    return agent
+
+
+def load_policy(registry: Registry, artefact_id: str) -> Agent:
+    """The policy stored with a reward artefact (trained during reward learning) or a transfer run.
+
+    A zero-shot (``policy`` mode) transfer stores no policy of its own: its parent's is returned.
+    """
+    meta = registry.get(artefact_id)
+    if meta.kind == "transfer" and POLICY_FILE not in meta.files and meta.parent and meta.info.get("mode") == "policy":
+        return load_policy(registry, meta.parent)
+    if POLICY_FILE not in meta.files:
+        raise BcirlError(f"artefact {artefact_id} has no policy ({POLICY_FILE}); "
+                         f"it was registered without the policy trained with it")
+    ppo_raw = meta.config.get("ppo") if meta.kind == "reward" else meta.info.get("agent_ppo")
+    if ppo_raw is None:
+        raise BcirlError(f"artefact {artefact_id}: no PPO config to rebuild its policy from")
+    ppo = PPOConfig.model_validate(ppo_raw)
+    cls = env_class(meta.env)
+    path = registry.path(artefact_id, POLICY_FILE)
+    try:
+        state = torch.load(path, weights_only=True)
+    except Exception as e:  # noqa: BLE001 - any unreadable pickle
+        raise BcirlError(f"artefact {artefact_id}: {POLICY_FILE} cannot be loaded: {e}") from None
+    return _agent_from_state(state, cls.obs_dim, cls.act_dim, ppo, meta.seed or 0, f"artefact {artefact_id}")
+
+
+def _policy_bytes(agent: Agent) -> bytes:
+    buf = io.BytesIO()
+    torch.save(agent.state_dict(), buf)
+    return buf.getvalue()
+
+
+def transfer(
+    *,
+    registry: Registry,
+    reward_id: str,
+    dist: str,
+    mode: str = "reward",
+    steps: int | None = None,
+    seed: int = 0,
+    episodes: int = 100,
+    backend: str = "torch",
+    eval_backend: str | None = None,
+    env: str | None = None,
+    progress: TransferProgress | None = None,
+) -> TransferOutcome:
+    """Run one transfer (see the module docstring), evaluate it and register it as ``t<N>``.
+
+    ``env`` is needed (and only used) with a gt reward; for a learned reward it may be given to
+    check the reward was learned on that env. ``steps`` overrides the preset's ``total_steps``.
+    """
+    if mode not in MODES:
+        raise BcirlError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+    if episodes < 1:
+        raise BcirlError(f"--episodes must be at least 1, got {episodes}")
+    gt = reward_id if reward_id in GT_REWARDS else None
+    parent: ArtefactMeta | None = None
+    if gt is not None:
+        if env is None:
+            raise BcirlError(f"--reward {gt} is the env's own reward: give --env too")
+        if mode != "reward":
+            raise BcirlError(f"--mode {mode} needs a learned policy; --reward {gt} has none (use --mode reward)")
+        env_id = env
+        env_class(env_id)
+        method = gt
+    else:
+        parent = registry.get(reward_id)  # BcirlError for a malformed or unknown id
+        if parent.kind != "reward":
+            raise BcirlError(f"artefact {reward_id} is a {parent.kind}, not a reward")
+        if env is not None and env != parent.env:
+            raise BcirlError(f"reward {reward_id} was learned on {parent.env!r}, not --env {env!r}")
+        if mode != "reward" and POLICY_FILE not in parent.files:
+            raise BcirlError(f"--mode {mode} needs the policy trained during reward learning, "
+                             f"but reward {reward_id} has no {POLICY_FILE}")
+        env_id, method = parent.env, parent.method
+
+    config = transfer_config(env_id, mode=mode, dist=dist, reward=gt or "learned", steps=steps, episodes=episodes,
+                             backend=backend, eval_backend=eval_backend)
+    cfg = TrainConfig.model_validate(config["train"]) if config["train"] is not None else None
+    if cfg is not None and cfg.total_steps < cfg.ppo.batch_size:
+        raise BcirlError(f"--steps {cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)")
+    ev_backend = config["eval_backend"]
+    # building the envs validates dist and backends before anything is loaded or trained
+    final_env = make_env(env_id, num_envs=episodes, dist=dist, seed=seed + 2, backend=ev_backend)
+    if cfg is not None:
+        train_env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist=dist, seed=seed, backend=backend)
+        curve_env = make_env(env_id, num_envs=cfg.eval_episodes, dist=dist, seed=seed + 1, backend=ev_backend)
+        if cfg.ppo.num_steps != train_env.horizon:
+            raise BcirlError(f"transfer preset for {env_id} rolls out {cfg.ppo.num_steps} steps, "
+                             f"the env's horizon is {train_env.horizon}")
+
+    if gt is not None:
+        kind = gt.removeprefix("gt-")
+        reward_fn = lambda o: final_env.task_reward(o, kind)  # noqa: E731 - the metric is env-independent
+        agent_ppo = cfg.ppo if cfg is not None else None
+        agent = None
+    else:
+        assert parent is not None
+        net = registry.load_reward(reward_id).requires_grad_(False)
+        if net.spec.obs_dim != env_class(env_id).obs_dim:
+            raise BcirlError(f"reward {reward_id} takes {net.spec.obs_dim}-D states; {env_id} has "
+                             f"{env_class(env_id).obs_dim}-D observations")
+
+        def reward_fn(o: torch.Tensor) -> torch.Tensor:
+            with torch.no_grad():
+                return net(o)
+
+        if mode == "reward":
+            agent, agent_ppo = None, cfg.ppo if cfg is not None else None
+        else:
+            agent = load_policy(registry, reward_id)
+            agent_ppo = PPOConfig.model_validate(parent.config["ppo"])
+
+    curve: list[dict[str, Any]] = []
+    env_steps = 0
+    if cfg is not None:
+        if mode == "policy+reward":
+            assert agent is not None
+            ev0 = evaluate(curve_env, agent, seed=seed + 10_000)
+            curve.append({"step": 0, "distance": ev0.mean, "success": ev0.success_rate})
+        total_updates = max(1, cfg.total_steps // cfg.ppo.batch_size)
+        on_update = None
+        if progress is not None:
+            on_update = lambda u, s, st: progress(u, total_updates, s, st)  # noqa: E731
+        result = train_ppo(env=train_env, eval_env=curve_env, reward_fn=reward_fn, cfg=cfg.ppo,
+                           total_steps=cfg.total_steps, seed=seed, eval_every=cfg.eval_every, agent=agent,
+                           on_update=on_update)
+        agent, env_steps = result.agent, result.steps
+        curve += result.curve
+    elif progress is not None:
+        progress(0, 1, 0, {})
+    assert agent is not None and agent_ppo is not None
+
+    final = evaluate(final_env, agent, seed=seed + FINAL_EVAL_SEED)
+    metrics = {"distance": final.mean, "distance_se": final.stderr, "success_rate": final.success_rate,
+               "episodes": float(episodes), "env_steps": float(env_steps)}
+    info = {"mode": mode, "dist": dist, "reward": reward_id, "agent_ppo": agent_ppo.model_dump(mode="json"),
+            "metric_name": env_class(env_id).metric_name, "env_steps": env_steps}
+    if gt is not None:
+        info["gt_reward"] = gt
+    files = {POLICY_FILE: _policy_bytes(agent)} if cfg is not None else {}
+    meta = registry.register("transfer", env=env_id, method=method, config=config, seed=seed, metrics=metrics,
+                             curve=curve, parent=None if parent is None else parent.id, info=info, files=files)
+    return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
+
+
+def find_transfer(registry: Registry, *, reward_id: str, env_id: str, config: dict[str, Any], seed: int) -> ArtefactMeta | None:
+    """The latest registered transfer of ``reward_id`` (or gt name) with this config and seed, if any."""
+    parent = None if reward_id in GT_REWARDS else reward_id
+    hits = [m for m in registry.find("transfer", env=env_id, config=config, seed=seed) if m.parent == parent]
+    return hits[-1] if hits else None

@@ -1,0 +1,98 @@
+"""The CLI end to end on tiny budgets: exit codes, one-line errors, --json, nothing lost."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SHIPPED = ROOT / "demos" / "pointmass.h5"
+
+
+def bcirl(*args: str, registry: Path, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args],
+        capture_output=True, text=True, cwd=cwd or ROOT, timeout=600,
+    )
+
+
+def test_help_lists_the_commands(tmp_path):
+    res = bcirl("--help", registry=tmp_path)
+    assert res.returncode == 0
+    for cmd in ("collect-demos", "learn-reward", "transfer", "report", "rewards"):
+        assert cmd in res.stdout
+
+
+def _bad_demos(tmp_path: Path) -> dict[str, Path]:
+    files = {}
+    files["missing"] = tmp_path / "nope.h5"
+    (tmp_path / "text.h5").write_text("not hdf5")
+    files["not-hdf5"] = tmp_path / "text.h5"
+    good = h5py.File(SHIPPED, "r")
+    for name, edit in {
+        "nan": lambda f: f["episodes/000000/observations"].__setitem__((0, 0), np.nan),
+        "wrong-size": None,
+    }.items():
+        path = tmp_path / f"{name}.h5"
+        path.write_bytes(SHIPPED.read_bytes())
+        with h5py.File(path, "r+") as f:
+            if name == "wrong-size":
+                for ep in f["episodes"].values():
+                    data = ep["observations"][...]
+                    del ep["observations"]
+                    ep["observations"] = np.concatenate([data, data[:, :1]], axis=1)
+                f.attrs["obs_dim"] = 3
+            else:
+                edit(f)
+        files[name] = path
+    good.close()
+    return files
+
+
+@pytest.mark.parametrize("case", ["missing", "not-hdf5", "nan", "wrong-size"])
+def test_bad_demos_give_one_line_exit_2_and_registry_intact(tmp_path, case):
+    registry = tmp_path / "reg"
+    path = _bad_demos(tmp_path)[case]
+    res = bcirl("learn-reward", "--env", "pointmass", "--demos", str(path), "--steps", "1280", registry=registry)
+    assert res.returncode == 2, res.stderr
+    lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
+    assert path.name in lines[0]
+    assert not (registry / "r1").exists()
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["learn-reward", "--env", "cartpole"], "--env"),
+    (["collect-demos", "--env", "cartpole"], "--env"),
+    (["learn-reward", "--env", "pointmass", "--method", "sorcery"], "sorcery"),
+])
+def test_bad_options_are_one_line_errors(tmp_path, args, needle):
+    res = bcirl(*args, registry=tmp_path / "reg")
+    assert res.returncode == 2
+    assert needle in res.stderr and "Traceback" not in res.stderr
+
+
+def test_learn_reward_registers_r1_with_lineage(tmp_path):
+    registry = tmp_path / "reg"
+    res = bcirl("learn-reward", "--env", "pointmass", "--steps", str(1280 * 20), "--seed", "3", "--json",
+                registry=registry)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["id"] == "r1" and out["metrics"]["train_distance"] is not None
+    show = bcirl("rewards", "show", "r1", "--json", registry=registry)
+    assert show.returncode == 0, show.stderr
+    meta = json.loads(show.stdout)
+    text = json.dumps(meta)
+    for needle in ("pointmass", "bcirl", "demos_sha256", "git_revision", "package_version", "train_distance"):
+        assert needle in text
+    # a second run gets the next id and leaves r1 intact
+    res2 = bcirl("learn-reward", "--env", "pointmass", "--steps", "1280", "--json", registry=registry)
+    assert json.loads(res2.stdout)["id"] == "r2"
+    verify = bcirl("rewards", "verify", "--json", registry=registry)
+    assert verify.returncode == 0, verify.stdout + verify.stderr
