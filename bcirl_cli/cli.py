@@ -169,20 +169,15 @@ def transfer_cmd(
 ) -> None:
     """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
     from bcirl_cli import pipeline
-    from bcirl_cli.config import TrainConfig, preset
     from bcirl_cli.registry import Registry
-    from bcirl_cli.transfer import transfer
+    from bcirl_cli.transfer import prepare_transfer, transfer
 
     pipeline.set_determinism()
     gt = reward in ("gt-dense", "gt-sparse")
     with Registry(_registry_root(ctx), create=gt) as registry:
-        env_id = env if gt else registry.get(reward).env  # a bad id fails here, before any work
-        total = 1
-        if mode != "policy" and env_id is not None:
-            env_class(env_id)
-            cfg = preset(env_id, "transfer")
-            assert isinstance(cfg, TrainConfig)
-            total = max(1, (steps or cfg.total_steps) // cfg.ppo.batch_size)
+        plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
+                                episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
+        total = plan.total_updates  # bad input fails above, before the progress bar
         with _progress(f"transfer {reward} -> {dist} ({mode})", total, quiet=as_json) as bar:
             outcome = transfer(
                 registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps, seed=seed, episodes=episodes,

@@ -34,6 +34,7 @@ class PPOConfig(_Config):
     norm_adv: bool = True
     hidden: tuple[int, ...] = (128, 128)
     init_log_std: float = 0.0
+    squash_mean: bool = False  # tanh on the Gaussian's mean (the release: unsquashed)
     # Gain of the critic's output layer at init (CleanRL: 1.0). A learned reward starts near
     # zero, and a critic whose random values dwarf it makes the first advantages pure noise.
     critic_init_gain: float = Field(1.0, gt=0)
@@ -80,6 +81,7 @@ class BCIRLConfig(_Config):
     clip_aware_bc: bool = True
     eval_every: int = Field(100, ge=1, description="outer iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
+    checkpoint_every: int = Field(500, ge=1, description="outer iterations between checkpoints")
 
 
 PRESETS: dict[str, dict[str, _Config]] = {}
@@ -120,14 +122,19 @@ def preset(env: str, method: str) -> _Config:
 # Fetch: policy batch 4096 in the paper; rollouts here are whole 20-step episodes, so the batch is
 # 205 envs x 20 steps = 4100 (the nearest multiple of 20 that splits into 4 minibatches).
 # 4 minibatches x 4 epochs, entropy 0, policy lr 3e-4 without decay, reward lr 3e-4, reward batch
-# 128, 1M env steps for reward learning and for each test setting. The paper gives no numbers
-# for the expert's PPO; it reuses the policy settings on the hand-engineered dense reward.
+# 128, 1M env steps for reward learning and for each test setting.
 _fetch_ppo = PPOConfig(
     num_envs=205, num_steps=20, lr=3e-4, lr_decay=False, epochs=4, minibatches=4, ent_coef=0.0, hidden=(128,)
 )
+# Expert (the paper gives no numbers for it): PPO on the hand-engineered dense reward -distance
+# with the policy settings above, except lr 1e-3 and an initial log-std of -1 (std 0.37 of the
+# [-1, 1] action box). With the policy's own lr 3e-4 and std 1, 1M steps reach 55-100% train
+# success depending on the seed; with these two changes every seed tried (0-5) is at 100% by 200k
+# steps and ends at a mean final distance of ~0.01 m (success threshold 0.1 m).
+_fetch_expert_ppo = _fetch_ppo.model_copy(update={"lr": 1e-3, "init_log_std": -1.0})
 PRESETS["fetch"] = {
     "bcirl": BCIRLConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128),
-    "expert": TrainConfig(ppo=_fetch_ppo, total_steps=1_000_000),
+    "expert": TrainConfig(ppo=_fetch_expert_ppo, total_steps=1_000_000),
     "transfer": TrainConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward="learned"),
 }
 # TriFinger: policy batch 40 = 8 envs x 5 steps, 4 minibatches x 2 epochs, entropy 0.005, policy

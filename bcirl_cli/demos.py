@@ -254,6 +254,9 @@ def write_demos(path: Path, demo_set: DemoSet) -> None:
                     g.create_dataset(name, data=getattr(ep, name).numpy().astype(dtype))
         with open(tmp, "rb") as fh:
             os.fsync(fh.fileno())
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; demo files are ordinary data
         os.replace(tmp, path)
     except BaseException:
         with contextlib.suppress(OSError):

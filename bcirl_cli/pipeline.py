@@ -34,23 +34,24 @@ def set_determinism(threads: int = 1) -> None:
 # -- experts and demos ----------------------------------------------------------------------------
 def train_expert(
     env_id: str, *, seed: int, cfg: TrainConfig | None = None, cache_dir: Path | None = None,
-    on_update: OnUpdate | None = None,
+    on_update: OnUpdate | None = None, backend: str = "torch",
 ) -> tuple[Agent, dict[str, Any]]:
-    """PPO on the env's hand-engineered dense reward; cached by (env, seed, config) when asked."""
+    """PPO on the env's hand-engineered dense reward; cached by (env, backend, seed, config) when asked."""
     cfg = cfg or preset(env_id, "expert")  # type: ignore[assignment]
     assert isinstance(cfg, TrainConfig)
     from bcirl_cli.artefacts import config_hash
 
-    key = f"{env_id}-s{seed}-{config_hash(cfg)[:12]}.pt"
+    tag = env_id if backend == "torch" else f"{env_id}-{backend}"  # torch keys unchanged
+    key = f"{tag}-s{seed}-{config_hash(cfg)[:12]}.pt"
     cached = cache_dir / key if cache_dir is not None else None
     agent = Agent.create(obs_dim=env_class(env_id).obs_dim, act_dim=env_class(env_id).act_dim, cfg=cfg.ppo, seed=seed)
     if cached is not None and cached.is_file():
         state = torch.load(cached, weights_only=True)
         agent.actor_params = agent.actor.layout.flatten(state["actor"]).requires_grad_(True)
         agent.critic_params = agent.critic.layout.flatten(state["critic"]).requires_grad_(True)
-        return agent, {"cached": str(cached), "config": cfg.model_dump(mode="json")}
-    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed)
-    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1)
+        return agent, {"cached": str(cached), "config": cfg.model_dump(mode="json"), "backend": backend}
+    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed, backend=backend)
+    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1, backend=backend)
     result = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg.ppo, total_steps=cfg.total_steps,
                        seed=seed, eval_every=cfg.eval_every, agent=agent, on_update=on_update)
     if cached is not None:
@@ -60,15 +61,16 @@ def train_expert(
         tmp = cached.with_suffix(".tmp")
         tmp.write_bytes(buf.getvalue())
         tmp.replace(cached)
-    return result.agent, {"config": cfg.model_dump(mode="json"), "expert_train_distance": result.final.mean}
+    return result.agent, {"config": cfg.model_dump(mode="json"), "expert_train_distance": result.final.mean,
+                          "backend": backend}
 
 
 def record_episodes(
-    env_id: str, agent: Agent, *, num: int, seed: int, dist: str = "train"
+    env_id: str, agent: Agent, *, num: int, seed: int, dist: str = "train", backend: str = "torch"
 ) -> tuple[list[Episode], torch.Tensor]:
     """Deterministic expert episodes and their final task metric; stored actions are the
     commands clipped to [-1, 1]."""
-    env = make_env(env_id, num_envs=num, dist=dist, seed=seed)
+    env = make_env(env_id, num_envs=num, dist=dist, seed=seed, backend=backend)
     env.stratified = True  # pointmass: one episode per start angle in turn
     obs = env.reset_torch(seed)
     cols: dict[str, list[torch.Tensor]] = {k: [] for k in ("obs", "act", "mean", "next", "rew")}
@@ -92,16 +94,20 @@ def record_episodes(
 
 
 def collect_demos(
-    env_id: str, *, num: int, seed: int, out: Path, cache_dir: Path | None = None, on_update: OnUpdate | None = None
+    env_id: str, *, num: int, seed: int, out: Path, cache_dir: Path | None = None, on_update: OnUpdate | None = None,
+    backend: str = "torch",
 ) -> DemoSet:
     """Train (or reuse) the expert, record ``num`` deterministic train-distribution episodes, write HDF5."""
     if num < 1:
         raise BcirlError(f"--num must be at least 1, got {num}")
     env_class(env_id)  # unknown env -> clear error before any training
-    agent, expert_info = train_expert(env_id, seed=seed, cache_dir=cache_dir, on_update=on_update)
-    episodes, final = record_episodes(env_id, agent, num=num, seed=seed + 7)
+    agent, expert_info = train_expert(env_id, seed=seed, cache_dir=cache_dir, on_update=on_update, backend=backend)
+    episodes, final = record_episodes(env_id, agent, num=num, seed=seed + 7, backend=backend)
     cls = env_class(env_id)
-    demo_set = DemoSet.build(episodes, env_id=env_id, dist="train", seed=seed, expert_metric=float(final.mean()),
+    # the metric named by the env: mean final distance, or the success rate (Fetch)
+    metric = (final < cls.success_threshold).float().mean() if cls.metric_name == "success rate" else final.mean()
+    expert_info = {**expert_info, "demo_final_distance": float(final.mean())}
+    demo_set = DemoSet.build(episodes, env_id=env_id, dist="train", seed=seed, expert_metric=float(metric),
                              expert_metric_name=cls.metric_name, expert=expert_info)
     write_demos(out, demo_set)
     return read_demos(out, env=env_id)
@@ -151,7 +157,20 @@ def learn_reward(
         cfg = cfg.model_copy(update={"total_steps": steps})
     env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed)
     eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1)
-    result = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress)
+    from bcirl_cli.artefacts import config_hash
+
+    ckpt_dir = registry.root / "checkpoints" / f"{env_id}-{method}-s{seed}-{config_hash(cfg)[:12]}"
+
+    def checkpoint(iteration: int, reward: Any, agent: Agent) -> None:
+        """Latest reward and policy, so a crashed run's work is not all lost (not an artefact)."""
+        ckpt_dir.mkdir(parents=True, exist_ok=True)
+        tmp = ckpt_dir / "latest.pt.tmp"
+        torch.save({"iteration": iteration, "reward": reward.state_dict(), "agent": agent.state_dict(),
+                    "config": cfg.model_dump(mode="json")}, tmp)
+        tmp.replace(ckpt_dir / "latest.pt")
+
+    result = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
+                         checkpoint=checkpoint)
     assert result.reward is not None and result.agent is not None
     buf = io.BytesIO()
     torch.save(result.agent.state_dict(), buf)

@@ -110,25 +110,27 @@ def _policy_bytes(agent: Agent) -> bytes:
     return buf.getvalue()
 
 
-def transfer(
-    *,
-    registry: Registry,
-    reward_id: str,
-    dist: str,
-    mode: str = "reward",
-    steps: int | None = None,
-    seed: int = 0,
-    episodes: int = 100,
-    backend: str = "torch",
-    eval_backend: str | None = None,
-    env: str | None = None,
-    progress: TransferProgress | None = None,
-) -> TransferOutcome:
-    """Run one transfer (see the module docstring), evaluate it and register it as ``t<N>``.
+@dataclass
+class TransferPlan:
+    """A checked transfer request: what ``transfer`` will run (no training has happened yet)."""
 
-    ``env`` is needed (and only used) with a gt reward; for a learned reward it may be given to
-    check the reward was learned on that env. ``steps`` overrides the preset's ``total_steps``.
-    """
+    env_id: str
+    method: str
+    parent: ArtefactMeta | None  # the reward artefact (None for a gt reward)
+    gt: str | None
+    config: dict[str, Any]
+    cfg: TrainConfig | None  # None in zero-shot policy mode
+
+    @property
+    def total_updates(self) -> int:
+        return 1 if self.cfg is None else max(1, self.cfg.total_steps // self.cfg.ppo.batch_size)
+
+
+def prepare_transfer(
+    *, registry: Registry, reward_id: str, dist: str, mode: str = "reward", steps: int | None = None,
+    episodes: int = 100, backend: str = "torch", eval_backend: str | None = None, env: str | None = None,
+) -> TransferPlan:
+    """Check a transfer request (ids, mode, distribution, backends, budget); BcirlError when bad."""
     if mode not in MODES:
         raise BcirlError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(MODES)}")
     if episodes < 1:
@@ -159,15 +161,46 @@ def transfer(
     cfg = TrainConfig.model_validate(config["train"]) if config["train"] is not None else None
     if cfg is not None and cfg.total_steps < cfg.ppo.batch_size:
         raise BcirlError(f"--steps {cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)")
+    cls = env_class(env_id)
+    if dist not in cls.distributions:
+        raise BcirlError(f"--dist: unknown distribution {dist!r} for env {env_id!r}; "
+                         f"choose one of {', '.join(cls.distributions)}")
+    for opt, b in (("--backend", backend), ("--eval-backend", config["eval_backend"])):
+        if b not in cls.backends:
+            raise BcirlError(f"{opt}: env {env_id!r} has no backend {b!r}; choose one of {', '.join(cls.backends)}")
+    if cfg is not None and cfg.ppo.num_steps != cls.horizon:
+        raise BcirlError(f"transfer preset for {env_id} rolls out {cfg.ppo.num_steps} steps, "
+                         f"the env's horizon is {cls.horizon}")
+    return TransferPlan(env_id=env_id, method=method, parent=parent, gt=gt, config=config, cfg=cfg)
+
+
+def transfer(
+    *,
+    registry: Registry,
+    reward_id: str,
+    dist: str,
+    mode: str = "reward",
+    steps: int | None = None,
+    seed: int = 0,
+    episodes: int = 100,
+    backend: str = "torch",
+    eval_backend: str | None = None,
+    env: str | None = None,
+    progress: TransferProgress | None = None,
+) -> TransferOutcome:
+    """Run one transfer (see the module docstring), evaluate it and register it as ``t<N>``.
+
+    ``env`` is needed (and only used) with a gt reward; for a learned reward it may be given to
+    check the reward was learned on that env. ``steps`` overrides the preset's ``total_steps``.
+    """
+    plan = prepare_transfer(registry=registry, reward_id=reward_id, dist=dist, mode=mode, steps=steps,
+                            episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
+    env_id, method, parent, gt, config, cfg = plan.env_id, plan.method, plan.parent, plan.gt, plan.config, plan.cfg
     ev_backend = config["eval_backend"]
-    # building the envs validates dist and backends before anything is loaded or trained
     final_env = make_env(env_id, num_envs=episodes, dist=dist, seed=seed + 2, backend=ev_backend)
     if cfg is not None:
         train_env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist=dist, seed=seed, backend=backend)
         curve_env = make_env(env_id, num_envs=cfg.eval_episodes, dist=dist, seed=seed + 1, backend=ev_backend)
-        if cfg.ppo.num_steps != train_env.horizon:
-            raise BcirlError(f"transfer preset for {env_id} rolls out {cfg.ppo.num_steps} steps, "
-                             f"the env's horizon is {train_env.horizon}")
 
     if gt is not None:
         kind = gt.removeprefix("gt-")

@@ -9,6 +9,8 @@ iterations: the graph is cut, the parameters are kept.
 
 from __future__ import annotations
 
+from typing import Callable
+
 import torch
 
 from bcirl_cli.config import BCIRLConfig, PPOConfig
@@ -65,7 +67,9 @@ def learn_bcirl(
     cfg: BCIRLConfig,
     seed: int,
     progress: Progress | None = None,
+    checkpoint: Callable[[int, RewardNet, Agent], None] | None = None,
 ) -> MethodResult:
+    """``checkpoint(iteration, reward, agent)`` is called every ``cfg.checkpoint_every`` iterations."""
     demos.check_env(env)
     ppo = cfg.ppo
     agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seed)
@@ -110,6 +114,8 @@ def learn_bcirl(
             stats["eval_distance"] = ev.mean
         if progress is not None:
             progress(it, iterations, steps, stats)
+        if checkpoint is not None and (it + 1) % cfg.checkpoint_every == 0:
+            checkpoint(it + 1, reward, agent)
 
     final = evaluate(eval_env, agent, seed=seed + 20_000)
     with torch.no_grad():

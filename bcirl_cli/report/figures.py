@@ -149,7 +149,7 @@ def policy_rollouts(agent: Any, env_id: str, dist: str, *, episodes: int, seed: 
 
 def _draw_rollouts(ax: Any, paths: np.ndarray, cmap: str) -> None:
     T = paths.shape[1] - 1
-    t = np.linspace(0.0, 0.85, T)  # 0 = darkest (first step); stop short of white
+    t = np.linspace(0.0, 0.75, T)  # 0 = darkest (first step); stop short of white
     for p in paths:
         segs = np.stack([p[:-1], p[1:]], axis=1)
         ax.add_collection(LineCollection(segs, colors=[_cmap(cmap)(x) for x in t], lw=1.5, zorder=3))

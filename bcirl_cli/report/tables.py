@@ -171,6 +171,10 @@ def build_table(
         if dropped:
             notes.append(f"{METHOD_LABELS.get(method, method)}: {dropped} older reward run(s) of a seed already "
                          f"counted were left out (the latest run per seed counts)")
+        budgets = sorted({r.config.get("total_steps") for r in kept if r.config.get("total_steps")})
+        if len({r.config_hash for r in kept}) > 1:
+            notes.append(f"{METHOD_LABELS.get(method, method)}: runs with different configs are mixed "
+                         f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)")
         for row in ROWS:
             cell = Cell(row=row, method=method, paper=PAPER.get(table, {}).get(row, {}).get(method))
             for r in kept:

@@ -76,17 +76,23 @@ def mlp_apply(p: dict[str, torch.Tensor], prefix: str, x: torch.Tensor) -> torch
 class Actor(nn.Module):
     """Gaussian policy: unsquashed tanh-MLP mean, state-independent log-std."""
 
-    def __init__(self, *, obs_dim: int, act_dim: int, hidden: tuple[int, ...], init_log_std: float = 0.0):
+    def __init__(
+        self, *, obs_dim: int, act_dim: int, hidden: tuple[int, ...], init_log_std: float = 0.0,
+        squash_mean: bool = False,
+    ):
         super().__init__()
         self.mean = mlp((obs_dim, *hidden, act_dim), out_gain=0.01)
         self.log_std = nn.Parameter(torch.full((act_dim,), float(init_log_std)))
+        self.squash_mean = squash_mean
 
     def forward(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return self.mean(obs), self.log_std.expand(obs.shape[0], -1)
+        return self.pure(dict(self.named_parameters()), obs)
 
-    @staticmethod
-    def pure(p: dict[str, torch.Tensor], obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        return mlp_apply(p, "mean", obs), p["log_std"].expand(obs.shape[0], -1)
+    def pure(self, p: dict[str, torch.Tensor], obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        mean = mlp_apply(p, "mean", obs)
+        if self.squash_mean:  # the mean stays inside the action box; samples around it may not
+            mean = torch.tanh(mean)
+        return mean, p["log_std"].expand(obs.shape[0], -1)
 
 
 class Critic(nn.Module):

@@ -39,7 +39,8 @@ class Agent:
     @staticmethod
     def create(*, obs_dim: int, act_dim: int, cfg: PPOConfig, seed: int) -> "Agent":
         torch.manual_seed(seed)
-        actor = Functional(Actor(obs_dim=obs_dim, act_dim=act_dim, hidden=cfg.hidden, init_log_std=cfg.init_log_std))
+        actor = Functional(Actor(obs_dim=obs_dim, act_dim=act_dim, hidden=cfg.hidden, init_log_std=cfg.init_log_std,
+                                 squash_mean=cfg.squash_mean))
         critic = Functional(Critic(obs_dim=obs_dim, hidden=cfg.hidden, out_gain=cfg.critic_init_gain))
         ap, cp = actor.init_params(), critic.init_params()
         return Agent(actor, critic, ap, cp, AdamState.zeros_like(ap), AdamState.zeros_like(cp))

@@ -1,0 +1,153 @@
+"""reproduce: runs what a table needs, skips unimplemented methods, and resumes after an interruption
+by reusing the runs already registered with the same config."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+import torch
+from typer.testing import CliRunner
+
+from bcirl_cli.demos import DemoSet, Episode, write_demos
+from bcirl_cli.envs import make_env
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry import Registry
+from bcirl_cli.reproduce import ReproduceEvent, reproduce
+
+SCALE = 5e-4  # 5M env steps -> 2,500: one BC-IRL iteration and one PPO update per run
+
+
+class Interrupt(Exception):
+    pass
+
+
+def write_demos_file(path: Path, num: int = 4) -> Path:
+    """Proportional-controller demos through the real point-mass env (one per train start)."""
+    env = make_env("pointmass", num_envs=num, dist="train", seed=0)
+    env.stratified = True
+    obs, rows = env.reset_torch(0), []
+    while True:
+        mean = -3.0 * obs
+        step = env.step_torch(mean.clamp(-1, 1))
+        rows.append((obs, mean.clamp(-1, 1), step.obs, step.reward, mean))
+        obs = step.obs
+        if step.done:
+            break
+    term = torch.zeros(len(rows), dtype=torch.bool)
+    term[-1] = True
+    eps = [Episode(observations=torch.stack([r[0][i] for r in rows]), actions=torch.stack([r[1][i] for r in rows]),
+                   next_observations=torch.stack([r[2][i] for r in rows]), rewards=torch.stack([r[3][i] for r in rows]),
+                   terminals=term, policy_means=torch.stack([r[4][i] for r in rows])) for i in range(num)]
+    write_demos(path, DemoSet.build(eps, env_id="pointmass", dist="train", seed=0,
+                                    expert_metric=float(obs.norm(dim=-1).mean())))
+    return path
+
+
+@pytest.fixture(scope="module")
+def interrupted(tmp_path_factory) -> dict:
+    """A reproduction interrupted right after its first run, then rerun to the end."""
+    torch.set_num_threads(1)
+    base = tmp_path_factory.mktemp("reproduce")
+    demos = write_demos_file(base / "pm.h5")
+    root = base / "reg"
+    first: list[ReproduceEvent] = []
+
+    def stop_after_first_run(ev: ReproduceEvent) -> None:
+        first.append(ev)
+        if ev.event == "done":
+            raise Interrupt()
+
+    with Registry(root) as reg:
+        with pytest.raises(Interrupt):
+            reproduce(registry=reg, methods=["bcirl", "airl"], seeds=1, steps_scale=SCALE, demos_path=demos,
+                      progress=stop_after_first_run)
+        after_interrupt = {"rewards": [m.id for m in reg.find("reward")], "transfers": [m.id for m in reg.find("transfer")]}
+        second: list[ReproduceEvent] = []
+        outcome = reproduce(registry=reg, methods=["bcirl", "airl"], seeds=1, steps_scale=SCALE, demos_path=demos,
+                            progress=second.append)
+        final = {"rewards": [m.id for m in reg.find("reward")], "transfers": [m.id for m in reg.find("transfer")]}
+    return {"root": root, "demos": demos, "first": first, "second": second, "after_interrupt": after_interrupt,
+            "outcome": outcome, "final": final}
+
+
+def test_interrupt_leaves_the_finished_run_registered(interrupted):
+    done = [e for e in interrupted["first"] if e.event == "done"]
+    assert len(done) == 1 and done[0].artefact_id == "r1" and not done[0].reused
+    assert done[0].run.kind == "reward" and done[0].run.method == "bcirl"
+    assert interrupted["after_interrupt"] == {"rewards": ["r1"], "transfers": []}
+    skips = [e for e in interrupted["first"] if e.event == "skip"]
+    assert skips and "airl" in skips[0].message and "not implemented" in skips[0].message
+
+
+def test_rerun_reuses_the_first_run_and_does_the_rest(interrupted):
+    out = interrupted["outcome"]
+    done = [e for e in interrupted["second"] if e.event == "done"]
+    assert [(e.artefact_id, e.reused) for e in done] == [("r1", True), ("t1", False), ("t2", False)]
+    assert interrupted["final"] == {"rewards": ["r1"], "transfers": ["t1", "t2"]}  # no duplicate r2
+    assert out.reused == ["r1"] and out.created == ["t1", "t2"]
+    assert out.rewards == {("bcirl", 0): "r1"}
+    assert out.transfers == {("bcirl", 0, "train"): "t1", ("bcirl", 0, "test"): "t2"}
+    assert "airl" in out.skipped
+    # progress: overall steps rise to the total
+    steps = [e.steps_done for e in interrupted["second"] if e.event in ("progress", "done")]
+    assert steps == sorted(steps) and steps[-1] == done[-1].steps_total == 1280 * 3
+
+
+def test_the_table_is_built_from_the_runs(interrupted):
+    t = interrupted["outcome"].table
+    assert t.methods == ["bcirl", "airl"]
+    with Registry(interrupted["root"]) as reg:
+        r1, t1, t2 = reg.get("r1"), reg.get("t1"), reg.get("t2")
+    assert t.cell("Train", "bcirl").values == [r1.metrics["train_distance"]]
+    assert t.cell("Eval (Train)", "bcirl").ids == ["t1"] and t1.config["dist"] == "train" and t1.parent == "r1"
+    assert t.cell("Eval (Test)", "bcirl").values == [t2.metrics["distance"]] and t2.config["dist"] == "test"
+    assert r1.config["total_steps"] == 2500 and t1.config["train"]["total_steps"] == 2500
+    assert all(t.cell(row, "airl").n == 0 for row in t.rows)
+
+
+def test_a_third_run_reuses_everything(interrupted):
+    with Registry(interrupted["root"]) as reg:
+        out = reproduce(registry=reg, methods=["bcirl"], seeds=1, steps_scale=SCALE, demos_path=interrupted["demos"])
+        assert out.created == [] and out.reused == ["r1", "t1", "t2"]
+        assert len(reg.find("reward")) == 1 and len(reg.find("transfer")) == 2
+
+
+def test_a_different_budget_is_a_different_run(interrupted):
+    events: list[ReproduceEvent] = []
+
+    def stop_at_first_start(ev: ReproduceEvent) -> None:
+        events.append(ev)
+        if ev.event == "start":
+            raise Interrupt()
+
+    with Registry(interrupted["root"]) as reg:
+        with pytest.raises(Interrupt):
+            reproduce(registry=reg, methods=["bcirl"], seeds=1, steps_scale=2 * SCALE,
+                      demos_path=interrupted["demos"], progress=stop_at_first_start)
+    assert [e.event for e in events] == ["start"] and events[0].run.kind == "reward"
+
+
+def test_cli_reproduce_prints_the_table(interrupted):
+    from bcirl_cli.cli import app
+
+    res = CliRunner().invoke(app, ["--registry", str(interrupted["root"]), "reproduce", "--methods", "bcirl,airl",
+                                   "--seeds", "1", "--steps-scale", str(SCALE), "--demos", str(interrupted["demos"]),
+                                   "--format", "markdown"])
+    assert res.exit_code == 0, res.output
+    assert "| Train | " in res.stdout and "no runs (paper 0.08)" in res.stdout
+    with Registry(interrupted["root"]) as reg:
+        train = reg.get("r1").metrics["train_distance"]
+    assert f"{train:.3f} (n=1; paper 0.03)" in res.stdout
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    ({"table": "fetch"}, "unknown table"),
+    ({"seeds": 0}, "--seeds"),
+    ({"steps_scale": 0.0}, "--steps-scale"),
+    ({"methods": ["bcril"]}, "unknown method"),
+])
+def test_bad_arguments(tmp_path, kwargs, needle):
+    with Registry(tmp_path / "reg") as reg:
+        with pytest.raises(BcirlError, match=needle):
+            reproduce(registry=reg, **kwargs)
