@@ -94,7 +94,9 @@ def _pm_ppo(**kw: object) -> PPOConfig:
 # Point mass (paper Table "2D navigation without obstacle"): policy batch 1280 = 256 envs x 5
 # steps, 4 minibatches x 4 epochs (the release uses 2 epochs for BC-IRL), entropy 1e-4.
 PRESETS["pointmass"] = {
-    "bcirl": BCIRLConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), reward_lr=1e-4, reward_batch=20),
+    # tanh on the policy mean (the release leaves it unsquashed): PPO pushes an unsquashed mean
+    # far past the action clip, where the reward can no longer steer it (see README, BC-IRL notes)
+    "bcirl": BCIRLConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True, squash_mean=True), reward_lr=1e-4, reward_batch=20),
     "expert": TrainConfig(ppo=_pm_ppo(lr=3e-4, lr_decay=True), total_steps=1_000_000),
     "transfer": TrainConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), total_steps=5_000_000, reward="learned"),
 }

@@ -1,0 +1,33 @@
+"""BC-IRL learns a reward that generalises: it rises toward the goal from starts never demonstrated."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import torch
+
+from bcirl_cli.config import preset
+from bcirl_cli.envs import make_env
+from bcirl_cli.methods.bcirl import learn_bcirl
+from bcirl_cli.pipeline import load_demos
+
+DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
+
+
+@pytest.mark.slow
+def test_reward_increases_toward_goal_along_rays_from_test_starts():
+    torch.set_num_threads(1)
+    cfg = preset("pointmass", "bcirl").model_copy(update={"total_steps": 1_500_000})
+    _, demos = load_demos(DEMOS, "pointmass")
+    env = make_env("pointmass", num_envs=cfg.ppo.num_envs, seed=0)
+    eval_env = make_env("pointmass", num_envs=100, seed=1)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    assert res.metrics["train_distance"] < 0.2  # the inner policy got most of the way (1.0 at start)
+    radii = torch.tensor([1.0, 0.5, 0.1])
+    with torch.no_grad():
+        for deg in (0, 90, 180, 270):  # test starts: no demonstration comes from these directions
+            u = torch.tensor([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
+            r = res.reward(radii[:, None] * u)
+            assert r[0] < r[1] < r[2], f"reward along the {deg}-degree ray: {r.tolist()}"
