@@ -141,13 +141,18 @@ PRESETS["fetch"] = {
 }
 # TriFinger: policy batch 40 = 8 envs x 5 steps, 4 minibatches x 2 epochs, entropy 0.005, policy
 # lr 1e-4 without decay, reward lr 1e-3, reward batch 6; 500k steps of reward learning and 100k
-# for each test-time policy. Expert: same PPO settings, 500k steps on the dense reward.
+# for each test-time policy.
 _trifinger_ppo = PPOConfig(
     num_envs=8, num_steps=5, lr=1e-4, lr_decay=False, epochs=2, minibatches=4, ent_coef=0.005, hidden=(128,)
 )
+# Expert: PPO on the dense reward -distance with the settings above except lr 1e-3 decaying
+# linearly to 0, initial log-std -1, 200k steps. The policy's own settings (lr 1e-4, std 1) take
+# 500k steps and end at 0.005 m (seed 0) with a noisy curve; lr 3e-4 + decay stalls at 0.011 m
+# on seed 1. These settings end at 0.0009-0.0012 m (mean fingertip distance) on seeds 0-2.
+_trifinger_expert_ppo = _trifinger_ppo.model_copy(update={"lr": 1e-3, "lr_decay": True, "init_log_std": -1.0})
 PRESETS["trifinger"] = {
     "bcirl": BCIRLConfig(ppo=_trifinger_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6),
-    "expert": TrainConfig(ppo=_trifinger_ppo, total_steps=500_000),
+    "expert": TrainConfig(ppo=_trifinger_expert_ppo, total_steps=200_000),
     "transfer": TrainConfig(ppo=_trifinger_ppo, total_steps=100_000, reward="learned"),
 }
 # ---- end of Fetch and TriFinger reach presets ----

@@ -96,3 +96,12 @@ def test_learn_reward_registers_r1_with_lineage(tmp_path):
     assert json.loads(res2.stdout)["id"] == "r2"
     verify = bcirl("rewards", "verify", "--json", registry=registry)
     assert verify.returncode == 0, verify.stdout + verify.stderr
+
+
+def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
+    registry = tmp_path / "reg"
+    res = bcirl("learn-reward", "--env", "pointmass-obstacle", "--steps", "6400", "--json", registry=registry)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["id"] == "r1" and out["env"] == "pointmass-obstacle"
+    assert 0.0 <= out["metrics"]["train_distance"] < 3.0

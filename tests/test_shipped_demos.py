@@ -6,7 +6,6 @@ import math
 from pathlib import Path
 
 import h5py
-import pytest
 import torch
 
 from bcirl_cli.demos import read_demos
@@ -37,9 +36,13 @@ def test_pointmass_demos_layout_and_outcome():
     assert torch.allclose(acts, means.clamp(-1, 1))
 
 
-@pytest.mark.skipif(not (DEMOS / "pointmass-obstacle.h5").exists(), reason="obstacle demos not shipped yet")
 def test_obstacle_demos_reach_the_goal_around_the_wall():
     ds = read_demos(DEMOS / "pointmass-obstacle.h5", env="pointmass-obstacle")
     assert ds.attrs.num_episodes == 100
     final = torch.stack([ep.next_observations[-1].norm() for ep in ds.episodes])
-    assert final.mean() < 0.1
+    assert final.max() < 0.05
+    # no demo passes through the wall: the expert goes around it
+    from bcirl_cli.envs.pointmass import inside_obstacle
+
+    for ep in ds.episodes:
+        assert not inside_obstacle(ep.next_observations).any()
