@@ -7,10 +7,9 @@ from pathlib import Path
 
 import pytest
 import torch
+from conftest import write_proportional_demos
 from typer.testing import CliRunner
 
-from bcirl_cli.demos import DemoSet, Episode, write_demos
-from bcirl_cli.envs import make_env
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
 from bcirl_cli.reproduce import ReproduceEvent, reproduce
@@ -22,34 +21,12 @@ class Interrupt(Exception):
     pass
 
 
-def write_demos_file(path: Path, num: int = 4) -> Path:
-    """Proportional-controller demos through the real point-mass env (one per train start)."""
-    env = make_env("pointmass", num_envs=num, dist="train", seed=0)
-    env.stratified = True
-    obs, rows = env.reset_torch(0), []
-    while True:
-        mean = -3.0 * obs
-        step = env.step_torch(mean.clamp(-1, 1))
-        rows.append((obs, mean.clamp(-1, 1), step.obs, step.reward, mean))
-        obs = step.obs
-        if step.done:
-            break
-    term = torch.zeros(len(rows), dtype=torch.bool)
-    term[-1] = True
-    eps = [Episode(observations=torch.stack([r[0][i] for r in rows]), actions=torch.stack([r[1][i] for r in rows]),
-                   next_observations=torch.stack([r[2][i] for r in rows]), rewards=torch.stack([r[3][i] for r in rows]),
-                   terminals=term, policy_means=torch.stack([r[4][i] for r in rows])) for i in range(num)]
-    write_demos(path, DemoSet.build(eps, env_id="pointmass", dist="train", seed=0,
-                                    expert_metric=float(obs.norm(dim=-1).mean())))
-    return path
-
-
 @pytest.fixture(scope="module")
 def interrupted(tmp_path_factory) -> dict:
     """A reproduction interrupted right after its first run, then rerun to the end."""
     torch.set_num_threads(1)
     base = tmp_path_factory.mktemp("reproduce")
-    demos = write_demos_file(base / "pm.h5")
+    demos = write_proportional_demos(base / "pm.h5")
     root = base / "reg"
     first: list[ReproduceEvent] = []
 

@@ -9,12 +9,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import write_proportional_demos
 from matplotlib.image import imread
 from typer.testing import CliRunner
 
 from bcirl_cli.config import preset
-from bcirl_cli.demos import DemoSet, Episode, write_demos
-from bcirl_cli.envs import make_env
 from bcirl_cli.envs.pointmass import OBSTACLE_CENTRE, OBSTACLE_SIZE, inside_obstacle
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
@@ -33,27 +32,6 @@ def bump_reward() -> RewardNet:
         net.net[2].weight.copy_(torch.tensor([[1.0, -1.0, 1.0, -1.0]]))
         net.net[2].bias.zero_()
     return net
-
-
-def write_proportional_demos(path: Path, num: int = 4) -> Path:
-    env = make_env("pointmass", num_envs=num, dist="train", seed=0)
-    env.stratified = True
-    obs, rows = env.reset_torch(0), []
-    while True:
-        mean = -3.0 * obs
-        step = env.step_torch(mean.clamp(-1, 1))
-        rows.append((obs, mean.clamp(-1, 1), step.obs, step.reward, mean))
-        obs = step.obs
-        if step.done:
-            break
-    term = torch.zeros(len(rows), dtype=torch.bool)
-    term[-1] = True
-    eps = [Episode(observations=torch.stack([r[0][i] for r in rows]), actions=torch.stack([r[1][i] for r in rows]),
-                   next_observations=torch.stack([r[2][i] for r in rows]), rewards=torch.stack([r[3][i] for r in rows]),
-                   terminals=term, policy_means=torch.stack([r[4][i] for r in rows])) for i in range(num)]
-    write_demos(path, DemoSet.build(eps, env_id="pointmass", dist="train", seed=0,
-                                    expert_metric=float(obs.norm(dim=-1).mean())))
-    return path
 
 
 @pytest.fixture(scope="module")
