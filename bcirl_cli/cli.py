@@ -78,6 +78,13 @@ def _progress(description: str, total: int, *, quiet: bool = False) -> Iterator[
         yield update
 
 
+def _check_backend(env: str, backend: str) -> None:
+    """Unknown env or backend: a clear error before any work starts."""
+    cls = env_class(env)
+    if backend not in cls.backends:
+        raise BcirlError(f"--backend: env {env!r} has no backend {backend!r}; choose one of {', '.join(cls.backends)}")
+
+
 def _metrics_table(title: str, rows: dict[str, Any]) -> Table:
     table = Table(title=title)
     table.add_column("field")
@@ -94,6 +101,7 @@ def collect_demos_cmd(
     num: int = typer.Option(4, "--num", help="episodes to record"),
     seed: int = SeedOpt,
     out_path: Optional[Path] = typer.Option(None, "--out", help="HDF5 file (default demos/ENV.h5)"),
+    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
@@ -101,14 +109,14 @@ def collect_demos_cmd(
     from bcirl_cli.config import TrainConfig, preset
 
     pipeline.set_determinism()
-    env_class(env)
+    _check_backend(env, backend)
     cfg = preset(env, "expert")
     assert isinstance(cfg, TrainConfig)
     target = out_path or pipeline.default_demos(env)
     total = max(1, cfg.total_steps // cfg.ppo.batch_size)
     with _progress(f"expert PPO on {env}", total, quiet=as_json) as bar:
         demo_set = pipeline.collect_demos(
-            env, num=num, seed=seed, out=target, cache_dir=_registry_root(ctx) / "experts",
+            env, num=num, seed=seed, out=target, cache_dir=_registry_root(ctx) / "experts", backend=backend,
             on_update=lambda u, steps, st: bar(u + 1, {"dist": st["train_distance"]}, steps),
         )
     payload = {"path": str(target), "sha256": demo_set.sha256, **demo_set.attrs.model_dump(exclude={"expert"})}
@@ -124,6 +132,7 @@ def learn_reward_cmd(
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
     seed: int = SeedOpt,
     inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="K differentiable PPO updates per reward step"),
+    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N>."""
@@ -132,7 +141,7 @@ def learn_reward_cmd(
     from bcirl_cli.registry import Registry
 
     pipeline.set_determinism()
-    env_class(env)
+    _check_backend(env, backend)
     cfg = preset(env, method)
     assert isinstance(cfg, BCIRLConfig)
     if inner_updates is not None:
@@ -147,7 +156,7 @@ def learn_reward_cmd(
         with _progress(f"{method} on {env}", iterations, quiet=as_json) as bar:
             outcome = pipeline.learn_reward(
                 env_id=env, method=method, registry=registry, demos_path=demos_path, steps=steps, seed=seed, cfg=cfg,
-                progress=lambda it, n, s, st: bar(it + 1, {"bc": st["bc_loss"], "dist": st["train_distance"]}, s),
+                backend=backend, progress=lambda it, n, s, st: bar(it + 1, {"bc": st["bc_loss"], "dist": st["train_distance"]}, s),
             )
     payload = {"id": outcome.meta.id, "env": env, "method": method, "seed": seed, "metrics": outcome.metrics}
     _emit(as_json, payload, _metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))

@@ -139,6 +139,7 @@ def learn_reward(
     steps: int | None = None,
     seed: int = 0,
     cfg: BCIRLConfig | None = None,
+    backend: str = "torch",
     progress: Progress | None = None,
 ) -> LearnOutcome:
     """Learn a reward with ``method`` and register it (weights, export, lineage, metrics)."""
@@ -155,11 +156,11 @@ def learn_reward(
         if steps < cfg.ppo.batch_size * cfg.inner_updates:
             raise BcirlError(f"--steps {steps} is less than one iteration ({cfg.ppo.batch_size * cfg.inner_updates} env steps)")
         cfg = cfg.model_copy(update={"total_steps": steps})
-    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed)
-    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1)
+    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed, backend=backend)
+    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1, backend=backend)
     from bcirl_cli.artefacts import config_hash
 
-    ckpt_dir = registry.root / "checkpoints" / f"{env_id}-{method}-s{seed}-{config_hash(cfg)[:12]}"
+    ckpt_dir = registry.root / "checkpoints" / f"{env_id}-{backend}-{method}-s{seed}-{config_hash(cfg)[:12]}"
 
     def checkpoint(iteration: int, reward: Any, agent: Agent) -> None:
         """Latest reward and policy, so a crashed run's work is not all lost (not an artefact)."""
@@ -177,6 +178,6 @@ def learn_reward(
     meta = registry.register(
         "reward", env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,
         demos=str(demos_path), demos_sha256=demo_set.sha256, reward=result.reward,
-        files={"policy.pt": buf.getvalue()}, info={"env_steps": result.env_steps},
+        files={"policy.pt": buf.getvalue()}, info={"env_steps": result.env_steps, "backend": backend},
     )
     return LearnOutcome(meta=meta, metrics=result.metrics)

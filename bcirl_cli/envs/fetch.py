@@ -15,6 +15,10 @@ on the real robot, are clamped to +-pi). The pybullet backend commands the veloc
 (q_target - q) / DT to velocity motors for DT seconds of simulated physics. Horizon 20 steps.
 
 Metric: ``distance`` = ||ee - goal||; an episode succeeds if the final distance is under 0.1 m.
+Hand-engineered rewards (``BatchedEnv.task_reward``): dense = -distance of the state reached,
+sparse = success. The expert PPO (``PRESETS["fetch"]["expert"]``) learns on the plain dense reward;
+no extra shaping is needed: 100% deterministic train success within 1M steps (by ~200k) on every
+seed tried. ``demos/fetch.h5`` holds 100 train episodes of that expert (seed 0), all successful.
 
 Distributions (goals uniform in axis-aligned cubes sharing the corner ``GOAL_CORNER``; starts =
 ``HOME`` + uniform joint noise of half-width ``START_NOISE[dist]``, clamped to the limits):

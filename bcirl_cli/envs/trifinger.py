@@ -16,6 +16,9 @@ configuration ``GOAL_Q``; the demonstrated start ``S0_DEMO`` is (0, 0.9, -1.7) f
 a relaxed pose with the tips about 0.21 m below the holder. The fingers travel different distances
 (0.075 m, 0.059 m and 0.122 m from S0_DEMO). Metric ``distance`` = mean over the three fingers of
 ||tip - goal|| (m), at the end of the episode ("final distance").
+Hand-engineered dense reward = -distance of the state reached; the expert PPO
+(``PRESETS["trifinger"]["expert"]``) learns on it, and ``demos/trifinger.h5`` holds its one train
+episode (final distance about 0.001 m).
 
 Distributions: ``train`` starts exactly at S0_DEMO; ``easy``/``medium``/``hard`` draw
 s0 ~ N(S0_DEMO, delta^2 I) with delta = 0.01 / 0.03 / 0.05 rad (standard deviation), clamped to
