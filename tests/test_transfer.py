@@ -49,8 +49,10 @@ def policy_bytes(agent: Agent) -> bytes:
 
 
 def register_reward(reg: Registry, *, policy: bytes | None = None, net: RewardNet | None = None, seed: int = 0,
-                    env: str = "pointmass") -> str:
+                    env: str = "pointmass", ppo_from: str = "bcirl") -> str:
+    """``ppo_from``: the preset whose policy architecture ``policy`` was trained with."""
     cfg = preset(env, "bcirl")
+    cfg = cfg.model_copy(update={"ppo": preset(env, ppo_from).ppo})
     if policy is None and net is None:  # an untrained policy of the preset's architecture
         policy = policy_bytes(Agent.create(obs_dim=2, act_dim=2, cfg=cfg.ppo, seed=seed))
     files = {"policy.pt": policy} if policy is not None else {}
@@ -70,7 +72,7 @@ def trained(tmp_path_factory) -> dict:
         before = reg.load_reward(r1).state_dict()
         gt = transfer(registry=reg, reward_id="gt-dense", env="pointmass", dist="test", steps=20 * UPDATE, seed=0)
         learned = transfer(registry=reg, reward_id=r1, dist="test", steps=20 * UPDATE, seed=0)
-        r2 = register_reward(reg, policy=reg.path(gt.meta.id, "policy.pt").read_bytes(), seed=0)
+        r2 = register_reward(reg, policy=reg.path(gt.meta.id, "policy.pt").read_bytes(), seed=0, ppo_from="transfer")
         after = reg.load_reward(r1).state_dict()
     return {"root": root, "r1": r1, "r2": r2, "gt": gt, "learned": learned, "before": before, "after": after}
 
