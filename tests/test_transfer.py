@@ -23,13 +23,6 @@ from bcirl_cli.transfer import FINAL_EVAL_SEED, find_transfer, load_policy, tran
 UPDATE = 1280  # env steps of one point-mass PPO update (256 envs x 5 steps)
 
 
-@pytest.fixture(autouse=True)
-def _one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
 
 def bump_reward(k: float = 2.0, c: float = 0.5) -> RewardNet:
     """A hand-set 'learned' reward: tanh(k(x+c)) - tanh(k(x-c)) + the same in y, peaked at the goal."""

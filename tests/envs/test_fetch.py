@@ -17,14 +17,6 @@ DISTS = FetchReachEnv.distributions
 G_MAX = {"train": 0.2, "easy": 0.25, "medium": 0.4, "hard": 0.55}
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small batched ops gain nothing from a second thread and crawl when the cores are busy."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
 
 def test_class_attributes():
     assert FetchReachEnv.metric_name == "success rate"

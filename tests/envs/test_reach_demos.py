@@ -20,13 +20,6 @@ FILE_ATTRS = ("format", "format_version", "env_id", "dist", "seed", "expert_metr
               "package_version", "created_at", "num_episodes", "obs_dim", "act_dim", "action_handling")
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
 
 def _check_layout(path: Path, env_id: str, num: int, horizon: int, obs_dim: int, act_dim: int):
     ds = read_demos(path, env=env_id)  # validates the documented layout

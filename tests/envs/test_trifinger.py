@@ -14,14 +14,6 @@ from bcirl_cli.envs.trifinger import GOAL_Q, GOALS, LOWER, S0_DEMO, TARGET_STEP,
 from bcirl_cli.errors import BcirlError
 
 
-@pytest.fixture(autouse=True)
-def _one_torch_thread():
-    """Small batched ops gain nothing from a second thread and crawl when the cores are busy."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
-
 
 def test_class_attributes_and_goals():
     assert TriFingerReachEnv.metric_name == "final distance"
