@@ -7,7 +7,9 @@
   policy trained during reward learning, on the train and test starts) over the reward, early steps
   darker;
 * ``curves``: learning curves (metric vs env steps), the mean over seeds with a +-1 s.e. band:
-  reward learning of the reward's seeds (same env, method and config) and their transfer runs.
+  reward learning of the reward's seeds (same env, method and config) and their transfer runs;
+* ``frames``: a few pybullet camera frames of one deterministic episode of a reach-task policy
+  (a transfer run's, or the one trained during reward learning).
 
 Figures are built on ``matplotlib.figure.Figure`` directly (no pyplot global state).
 """
@@ -31,7 +33,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
 
 POINTMASS_ENVS = ("pointmass", "pointmass-obstacle")
-FIGURES = ("reward", "rollouts", "curves")
+FIGURES = ("reward", "rollouts", "curves", "frames")
 GRID = 151  # heatmap resolution per axis
 DPI = 120
 
@@ -275,6 +277,43 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
     return _save(fig, out_dir, f"curves-{transfer_id or reward_id}")
 
 
+def frames_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
+                  dist: str = "train", count: int = 5, seed: int = 0) -> list[Path]:
+    """``count`` frames, evenly spaced over one episode, rendered by pybullet's camera."""
+    from bcirl_cli.transfer import load_policy
+
+    source = transfer_id or reward_id
+    if source is None:
+        raise BcirlError("--figure frames needs --reward ID or --transfer ID")
+    meta = registry.get(source)
+    cls = env_class(meta.env)
+    if "pybullet" not in cls.backends:
+        raise BcirlError(f"--figure frames: env {meta.env!r} has no pybullet camera (reach tasks only)")
+    agent = load_policy(registry, source)
+    dist = meta.info.get("dist") or dist
+    env = make_env(meta.env, num_envs=1, dist=dist, seed=seed, backend="pybullet")
+    obs = env.reset_torch(seed)
+    shots = {0, *np.linspace(0, env.horizon, count).round().astype(int).tolist()}
+    frames: list[tuple[int, np.ndarray]] = [(0, env.render_rgb())]
+    t = 0
+    while True:
+        step = env.step_torch(agent.act(obs, deterministic=True))
+        obs, t = step.obs, t + 1
+        if t in shots:
+            frames.append((t, env.render_rgb()))
+        if step.done:
+            break
+    env.close()
+    fig = Figure(figsize=(2.6 * len(frames), 2.8))
+    for k, (step_no, img) in enumerate(frames):
+        ax = fig.add_subplot(1, len(frames), k + 1)
+        ax.imshow(img)
+        ax.set_axis_off()
+        ax.set_title(f"step {step_no}", fontsize=9)
+    fig.suptitle(f"{source} on {meta.env} ({dist}), final distance {float(step.info['distance'][0]):.3f} m", fontsize=10)
+    return _save(fig, out_dir, f"frames-{source}")
+
+
 def make_figure(name: str, *, registry: Registry, reward_id: str | None, transfer_id: str | None = None,
                 out_dir: Path = Path("figures")) -> list[Path]:
     """Write figure ``name`` as PNG and PDF into ``out_dir``; returns the paths."""
@@ -290,4 +329,6 @@ def make_figure(name: str, *, registry: Registry, reward_id: str | None, transfe
         return rollouts_figure(registry, reward_id, out_dir, transfer_id=transfer_id)
     if name == "curves":
         return curves_figure(registry, reward_id, out_dir, transfer_id=transfer_id)
+    if name == "frames":
+        return frames_figure(registry, reward_id, out_dir, transfer_id=transfer_id)
     raise BcirlError(f"--figure: unknown figure {name!r}; choose one of {', '.join(FIGURES)}")

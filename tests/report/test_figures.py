@@ -147,3 +147,20 @@ def test_cli_report_figure(root, tmp_path):
     written = [Path(line) for line in res.stdout.split()]
     assert {p.name for p in written} == {"reward-r1.png", "reward-r1.pdf"} and all(p.is_file() for p in written)
     assert math.isfinite(imread(written[0]).var())
+
+
+def test_frames_figure_of_a_reach_policy_and_refusal_on_pointmass(root, tmp_path):
+    import io as _io
+
+    cfg = preset("fetch", "bcirl")
+    agent = Agent.create(obs_dim=13, act_dim=7, cfg=cfg.ppo, seed=0)
+    buf = _io.BytesIO()
+    torch.save(agent.state_dict(), buf)
+    with Registry(tmp_path / "reg") as reg:
+        meta = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
+                            reward=RewardNet(RewardSpec(obs_dim=13)), files={"policy.pt": buf.getvalue()})
+        paths = make_figure("frames", registry=reg, reward_id=meta.id, out_dir=tmp_path / "figs")
+    img = check_image(paths)
+    assert img.shape[1] > 3 * img.shape[0]  # a row of frames
+    with Registry(root) as reg, pytest.raises(BcirlError, match="pybullet"):
+        make_figure("frames", registry=reg, reward_id="r1", out_dir=tmp_path / "x")
