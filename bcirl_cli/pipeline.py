@@ -5,7 +5,6 @@ This layer does the IO (demo files, the registry, expert caches); methods and RL
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -20,7 +19,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos, Progress
 from bcirl_cli.methods.bcirl import learn_bcirl
 from bcirl_cli.registry import Registry
-from bcirl_cli.rl.ppo import Agent, TrainResult, train_ppo
+from bcirl_cli.rl.ppo import Agent, train_ppo
 
 OnUpdate = Callable[[int, int, dict[str, float]], None]
 
@@ -46,9 +45,7 @@ def train_expert(
     cached = cache_dir / key if cache_dir is not None else None
     agent = Agent.create(obs_dim=env_class(env_id).obs_dim, act_dim=env_class(env_id).act_dim, cfg=cfg.ppo, seed=seed)
     if cached is not None and cached.is_file():
-        state = torch.load(cached, weights_only=True)
-        agent.actor_params = agent.actor.layout.flatten(state["actor"]).requires_grad_(True)
-        agent.critic_params = agent.critic.layout.flatten(state["critic"]).requires_grad_(True)
+        agent.load_state(torch.load(cached, weights_only=True))
         return agent, {"cached": str(cached), "config": cfg.model_dump(mode="json"), "backend": backend}
     env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed, backend=backend)
     eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1, backend=backend)
@@ -56,10 +53,8 @@ def train_expert(
                        seed=seed, eval_every=cfg.eval_every, agent=agent, on_update=on_update)
     if cached is not None:
         cached.parent.mkdir(parents=True, exist_ok=True)
-        buf = io.BytesIO()
-        torch.save(result.agent.state_dict(), buf)
         tmp = cached.with_suffix(".tmp")
-        tmp.write_bytes(buf.getvalue())
+        tmp.write_bytes(result.agent.to_bytes())
         tmp.replace(cached)
     return result.agent, {"config": cfg.model_dump(mode="json"), "expert_train_distance": result.final.mean,
                           "backend": backend}
@@ -173,11 +168,9 @@ def learn_reward(
     result = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
                          checkpoint=checkpoint)
     assert result.reward is not None and result.agent is not None
-    buf = io.BytesIO()
-    torch.save(result.agent.state_dict(), buf)
     meta = registry.register(
         "reward", env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,
         demos=str(demos_path), demos_sha256=demo_set.sha256, reward=result.reward,
-        files={"policy.pt": buf.getvalue()}, info={"env_steps": result.env_steps, "backend": backend},
+        files={"policy.pt": result.agent.to_bytes()}, info={"env_steps": result.env_steps, "backend": backend},
     )
     return LearnOutcome(meta=meta, metrics=result.metrics)

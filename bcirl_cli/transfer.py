@@ -18,7 +18,6 @@ it needs is ``info["agent_ppo"]`` (see :func:`load_policy`).
 
 from __future__ import annotations
 
-import io
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -73,8 +72,7 @@ def _agent_from_state(state: dict[str, dict[str, torch.Tensor]], obs_dim: int, a
                       ppo: PPOConfig, seed: int, where: str) -> Agent:
     agent = Agent.create(obs_dim=obs_dim, act_dim=act_dim, cfg=ppo, seed=seed)
     try:
-        agent.actor_params = agent.actor.layout.flatten(state["actor"]).requires_grad_(True)
-        agent.critic_params = agent.critic.layout.flatten(state["critic"]).requires_grad_(True)
+        agent.load_state(state)
     except (KeyError, RuntimeError, TypeError) as e:
         raise BcirlError(f"{where}: {POLICY_FILE} does not fit the policy architecture: {e}") from None
     return agent
@@ -102,12 +100,6 @@ def load_policy(registry: Registry, artefact_id: str) -> Agent:
     except Exception as e:  # noqa: BLE001 - any unreadable pickle
         raise BcirlError(f"artefact {artefact_id}: {POLICY_FILE} cannot be loaded: {e}") from None
     return _agent_from_state(state, cls.obs_dim, cls.act_dim, ppo, meta.seed or 0, f"artefact {artefact_id}")
-
-
-def _policy_bytes(agent: Agent) -> bytes:
-    buf = io.BytesIO()
-    torch.save(agent.state_dict(), buf)
-    return buf.getvalue()
 
 
 @dataclass
@@ -251,7 +243,7 @@ def transfer(
             "metric_name": env_class(env_id).metric_name, "env_steps": env_steps}
     if gt is not None:
         info["gt_reward"] = gt
-    files = {POLICY_FILE: _policy_bytes(agent)} if cfg is not None else {}
+    files = {POLICY_FILE: agent.to_bytes()} if cfg is not None else {}
     meta = registry.register("transfer", env=env_id, method=method, config=config, seed=seed, metrics=metrics,
                              curve=curve, parent=None if parent is None else parent.id, info=info, files=files)
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)

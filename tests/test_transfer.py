@@ -3,7 +3,6 @@ runs zero-shot or is fine-tuned; every run is a registered t<N> with lineage, me
 
 from __future__ import annotations
 
-import io
 import json
 import sys
 from pathlib import Path
@@ -35,19 +34,13 @@ def bump_reward(k: float = 2.0, c: float = 0.5) -> RewardNet:
     return net
 
 
-def policy_bytes(agent: Agent) -> bytes:
-    buf = io.BytesIO()
-    torch.save(agent.state_dict(), buf)
-    return buf.getvalue()
-
-
 def register_reward(reg: Registry, *, policy: bytes | None = None, net: RewardNet | None = None, seed: int = 0,
                     env: str = "pointmass", ppo_from: str = "bcirl") -> str:
     """``ppo_from``: the preset whose policy architecture ``policy`` was trained with."""
     cfg = preset(env, "bcirl")
     cfg = cfg.model_copy(update={"ppo": preset(env, ppo_from).ppo})
     if policy is None and net is None:  # an untrained policy of the preset's architecture
-        policy = policy_bytes(Agent.create(obs_dim=2, act_dim=2, cfg=cfg.ppo, seed=seed))
+        policy = Agent.create(obs_dim=2, act_dim=2, cfg=cfg.ppo, seed=seed).to_bytes()
     files = {"policy.pt": policy} if policy is not None else {}
     meta = reg.register("reward", env=env, method="bcirl", config=cfg, seed=seed, reward=net or bump_reward(),
                         metrics={"train_distance": 0.5}, files=files)

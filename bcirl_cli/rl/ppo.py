@@ -10,6 +10,7 @@ it is updated with plain Adam steps in the same minibatch loop.
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass, field
 from typing import Callable
@@ -60,6 +61,17 @@ class Agent:
 
     def state_dict(self) -> dict[str, dict[str, torch.Tensor]]:
         return {"actor": self.actor.state_dict(self.actor_params), "critic": self.critic.state_dict(self.critic_params)}
+
+    def load_state(self, state: dict[str, dict[str, torch.Tensor]]) -> None:
+        """Parameters from ``state_dict()``'s form (KeyError/RuntimeError if the architecture differs)."""
+        self.actor_params = self.actor.layout.flatten(state["actor"]).requires_grad_(True)
+        self.critic_params = self.critic.layout.flatten(state["critic"]).requires_grad_(True)
+
+    def to_bytes(self) -> bytes:
+        """``state_dict()`` as a torch.save payload (the ``policy.pt`` of an artefact)."""
+        buf = io.BytesIO()
+        torch.save(self.state_dict(), buf)
+        return buf.getvalue()
 
 
 def gaussian_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
