@@ -32,6 +32,8 @@ app = typer.Typer(
 out = Console()
 err = Console(stderr=True)
 
+#: the paper's comparison methods, still to come (they exit 3, not 2: the input is fine)
+BASELINES = ("airl", "gail", "gcl", "maxent", "firl", "bc", "bcirl-mpc")
 EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle")
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
 JsonOpt = typer.Option(False, "--json", help="print one JSON object on stdout")
@@ -142,6 +144,8 @@ def learn_reward_cmd(
 
     pipeline.set_determinism()
     _check_backend(env, backend)
+    if method in BASELINES:
+        raise NotYetImplementedError(f"--method {method!r} is not implemented yet (the baselines issue); use bcirl")
     cfg = preset(env, method)
     assert isinstance(cfg, BCIRLConfig)
     if inner_updates is not None:

@@ -105,3 +105,8 @@ def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
     out = json.loads(res.stdout)
     assert out["id"] == "r1" and out["env"] == "pointmass-obstacle"
     assert 0.0 <= out["metrics"]["train_distance"] < 3.0
+
+
+def test_baseline_methods_say_not_implemented_with_exit_3(tmp_path):
+    res = bcirl("learn-reward", "--env", "pointmass", "--method", "airl", registry=tmp_path / "reg")
+    assert res.returncode == 3 and "not implemented" in res.stderr
