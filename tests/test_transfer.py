@@ -195,3 +195,17 @@ def test_gt_dense_transfer_solves_the_test_distribution(tmp_path):
     with Registry(tmp_path / "reg") as reg:
         out = transfer(registry=reg, reward_id="gt-dense", env="pointmass", dist="test", steps=300 * UPDATE)
     assert out.metrics["distance"] < 0.1, out.metrics
+
+
+def test_zero_shot_on_pybullet_matches_the_torch_model(tmp_path):
+    """Train-side torch, evaluation on pybullet physics: the same policy lands in the same place."""
+    cfg = preset("fetch", "bcirl")
+    agent = Agent.create(obs_dim=13, act_dim=7, cfg=cfg.ppo, seed=0)
+    with Registry(tmp_path / "reg") as reg:
+        rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
+                           reward=RewardNet(RewardSpec(obs_dim=13)), files={"policy.pt": agent.to_bytes()}).id
+        on_torch = transfer(registry=reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0)
+        on_bullet = transfer(registry=reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0,
+                             backend="torch", eval_backend="pybullet")
+    assert on_bullet.meta.config["eval_backend"] == "pybullet"
+    assert on_torch.metrics["distance"] == pytest.approx(on_bullet.metrics["distance"], abs=0.02)
