@@ -124,6 +124,14 @@ class BatchedEnv(gym.vector.VectorEnv):
         self._needs_reset = done
         return StepResult(obs=obs, reward=-dist, done=done, info={"distance": dist})
 
+    def close_extras(self, **kwargs) -> None:
+        """Release simulator handles: the pybullet backend's clients and render scene, if any."""
+        for name in ("bullet", "_viewer"):
+            scene = getattr(self, name, None)
+            if scene is not None:
+                scene.close()
+                setattr(self, name, None)
+
     # -- gymnasium numpy API -----------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         obs = self.reset_torch(seed)

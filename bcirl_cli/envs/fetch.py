@@ -199,9 +199,3 @@ class FetchReachEnv(BatchedEnv):
             scene.reset(s[None, self.Q])
         scene.set_markers(s[None, self.GOAL], radius=0.03)
         return scene.render()
-
-    def close_extras(self, **kwargs) -> None:
-        for scene in (self.bullet, self._viewer):
-            if scene is not None:
-                scene.close()
-        self.bullet = self._viewer = None

@@ -150,9 +150,3 @@ class TriFingerReachEnv(BatchedEnv):
             scene.reset(self.state[:1].double().numpy())
         scene.set_markers(np.asarray(GOALS).reshape(3, 3), radius=0.012)
         return scene.render()
-
-    def close_extras(self, **kwargs) -> None:
-        for scene in (self.bullet, self._viewer):
-            if scene is not None:
-                scene.close()
-        self.bullet = self._viewer = None
