@@ -173,3 +173,6 @@ class SingleEnv(gym.Env):
     def render(self):
         render = getattr(self.batched, "render_rgb", None)
         return None if render is None else render()
+
+    def close(self) -> None:
+        self.batched.close()
