@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import io
 import math
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -205,14 +206,16 @@ def ppo_update(
     """
     B = batch.obs.shape[0]
     mb_size = B // cfg.minibatches
+    # all permutations first, in the order the epochs use them: the critic's steps (independent
+    # of the actor's within an update) then run on the second core while the actor's run here
+    perms = [torch.randperm(B, generator=generator) for _ in range(cfg.epochs)]
+    critic_job = _CRITIC_POOL.submit(_critic_steps, agent, batch, cfg, perms, mb_size, lr) if update_critic else None
     stats: dict[str, torch.Tensor] = {}
-    fields = ("obs", "actions", "logprobs", "advantages", "returns")
-    for _epoch in range(cfg.epochs):
-        perm = torch.randperm(B, generator=generator)
+    fields = ("obs", "actions", "logprobs", "advantages")
+    for perm in perms:
         shuffled = [getattr(batch, f)[perm] for f in fields]  # one gather per field per epoch
         for start in range(0, B, mb_size):
-            mb = Batch(*(x[start : start + mb_size] for x in shuffled))
-
+            mb = Batch(*(x[start : start + mb_size] for x in shuffled), returns=None)  # type: ignore[arg-type]
             with torch.enable_grad():  # also works when called under no_grad (finite differences)
                 loss, stats = actor_loss(agent.actor, agent.actor_params, mb, cfg)
                 (grad,) = torch.autograd.grad(loss, agent.actor_params, create_graph=differentiable)
@@ -224,19 +227,31 @@ def ppo_update(
                 eps=cfg.adam_eps,
                 differentiable=differentiable,
             )
-
-            if update_critic:
-                with torch.enable_grad():
-                    vloss = critic_loss(agent.critic, agent.critic_params, mb, cfg)
-                    (cgrad,) = torch.autograd.grad(vloss, agent.critic_params)
-                agent.critic_params, agent.critic_opt = adam_step(
-                    agent.critic_params, clip_grad_norm(cgrad, cfg.max_grad_norm), agent.critic_opt,
-                    lr=lr, eps=cfg.adam_eps,
-                )
-                stats["value_loss"] = vloss.detach()
+    if critic_job is not None:
+        stats["value_loss"] = critic_job.result()
     out = {k: float(v) for k, v in stats.items()}
     out["policy_loss"] = float(loss.detach())
     return out
+
+
+_CRITIC_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ppo-critic")
+
+
+def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.Tensor], mb_size: int,
+                  lr: float) -> torch.Tensor:
+    """The critic's minibatch steps of one update (plain Adam; its targets carry no graph)."""
+    vloss = torch.zeros(())
+    for perm in perms:
+        obs, ret = batch.obs[perm], batch.returns[perm]
+        for start in range(0, obs.shape[0], mb_size):
+            mb = Batch(obs[start : start + mb_size], None, None, None, ret[start : start + mb_size])  # type: ignore[arg-type]
+            with torch.enable_grad():
+                vloss = critic_loss(agent.critic, agent.critic_params, mb, cfg)
+                (cgrad,) = torch.autograd.grad(vloss, agent.critic_params)
+            agent.critic_params, agent.critic_opt = adam_step(
+                agent.critic_params, clip_grad_norm(cgrad, cfg.max_grad_norm), agent.critic_opt, lr=lr, eps=cfg.adam_eps
+            )
+    return vloss.detach()
 
 
 def learning_rate(base: float, *, decay: bool, update: int, total_updates: int) -> float:
