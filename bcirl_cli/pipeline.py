@@ -66,7 +66,7 @@ def record_episodes(
     """Deterministic expert episodes and their final task metric; stored actions are the
     commands clipped to [-1, 1]."""
     env = make_env(env_id, num_envs=num, dist=dist, seed=seed, backend=backend)
-    env.stratified = True  # pointmass: one episode per start angle in turn
+    env.stratified = True  # one episode per start mode in turn (pointmass: per start angle)
     obs = env.reset_torch(seed)
     cols: dict[str, list[torch.Tensor]] = {k: [] for k in ("obs", "act", "mean", "next", "rew")}
     with torch.no_grad():

@@ -43,6 +43,9 @@ class BatchedEnv(gym.vector.VectorEnv):
     metric_name: ClassVar[str] = "final distance"
     #: distance under which an episode counts as a success (for the sparse reward)
     success_threshold: ClassVar[float] = 0.05
+    #: envs whose start distribution has several modes (pointmass's angles) use them in turn
+    #: when True, instead of at random; the shipped demos are recorded this way
+    stratified: bool = False
     metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
     def __init__(

@@ -36,8 +36,6 @@ class PointMassEnv(BatchedEnv):
         "test": (0.0, 90.0, 180.0, 270.0),
     }
     start_noise: ClassVar[dict[str, float]] = {"train": 0.05, "test": 0.05}
-    #: when True, env i starts at angle i mod (number of angles) instead of a random one
-    stratified: bool = False
 
     def sample_start(self, n: int) -> torch.Tensor:
         angles = torch.tensor(self.start_angles[self.dist]).deg2rad()

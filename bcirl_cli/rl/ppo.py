@@ -184,9 +184,10 @@ def actor_loss(actor: Functional, params: Params, mb: Batch, cfg: PPOConfig) -> 
     return loss, {"clipfrac": clipfrac, "approx_kl": approx_kl, "entropy": entropy.detach()}
 
 
-def critic_loss(critic: Functional, params: Params, mb: Batch, cfg: PPOConfig) -> torch.Tensor:
-    value = critic(params, mb.obs)
-    return cfg.vf_coef * 0.5 * ((value - mb.returns) ** 2).mean()
+def critic_loss(critic: Functional, params: Params, obs: torch.Tensor, returns: torch.Tensor,
+                cfg: PPOConfig) -> torch.Tensor:
+    value = critic(params, obs)
+    return cfg.vf_coef * 0.5 * ((value - returns) ** 2).mean()
 
 
 def ppo_update(
@@ -211,11 +212,10 @@ def ppo_update(
     perms = [torch.randperm(B, generator=generator) for _ in range(cfg.epochs)]
     critic_job = _CRITIC_POOL.submit(_critic_steps, agent, batch, cfg, perms, mb_size, lr) if update_critic else None
     stats: dict[str, torch.Tensor] = {}
-    fields = ("obs", "actions", "logprobs", "advantages")
     for perm in perms:
-        shuffled = [getattr(batch, f)[perm] for f in fields]  # one gather per field per epoch
+        shuffled = Batch(*(x[perm] for x in vars(batch).values()))  # one gather per field per epoch
         for start in range(0, B, mb_size):
-            mb = Batch(*(x[start : start + mb_size] for x in shuffled), returns=None)  # type: ignore[arg-type]
+            mb = Batch(*(x[start : start + mb_size] for x in vars(shuffled).values()))
             with torch.enable_grad():  # also works when called under no_grad (finite differences)
                 loss, stats = actor_loss(agent.actor, agent.actor_params, mb, cfg)
                 (grad,) = torch.autograd.grad(loss, agent.actor_params, create_graph=differentiable)
@@ -244,9 +244,9 @@ def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.
     for perm in perms:
         obs, ret = batch.obs[perm], batch.returns[perm]
         for start in range(0, obs.shape[0], mb_size):
-            mb = Batch(obs[start : start + mb_size], None, None, None, ret[start : start + mb_size])  # type: ignore[arg-type]
             with torch.enable_grad():
-                vloss = critic_loss(agent.critic, agent.critic_params, mb, cfg)
+                vloss = critic_loss(agent.critic, agent.critic_params, obs[start : start + mb_size],
+                                    ret[start : start + mb_size], cfg)
                 (cgrad,) = torch.autograd.grad(vloss, agent.critic_params)
             agent.critic_params, agent.critic_opt = adam_step(
                 agent.critic_params, clip_grad_norm(cgrad, cfg.max_grad_norm), agent.critic_opt, lr=lr, eps=cfg.adam_eps
