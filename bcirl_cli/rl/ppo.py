@@ -171,11 +171,12 @@ class Batch:
         return Batch(flat(ro.obs), flat(ro.actions), flat(ro.logprobs), adv, ret)
 
 
-def actor_loss(actor: Functional, params: Params, mb: Batch, cfg: PPOConfig) -> tuple[torch.Tensor, dict]:
-    mean, log_std = actor(params, mb.obs)
-    logratio = gaussian_logprob(mean, log_std, mb.actions) - mb.logprobs
+def actor_loss(actor: Functional, params: Params, obs: torch.Tensor, actions: torch.Tensor, old_logprobs: torch.Tensor,
+               advantages: torch.Tensor, cfg: PPOConfig) -> tuple[torch.Tensor, dict]:
+    mean, log_std = actor(params, obs)
+    logratio = gaussian_logprob(mean, log_std, actions) - old_logprobs
     ratio = logratio.exp()
-    surrogate = torch.min(ratio * mb.advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * mb.advantages)
+    surrogate = torch.min(ratio * advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * advantages)
     entropy = (log_std + 0.5 + _LOG_SQRT_2PI).sum(-1).mean()
     loss = -surrogate.mean() - cfg.ent_coef * entropy
     with torch.no_grad():
@@ -213,11 +214,12 @@ def ppo_update(
     critic_job = _CRITIC_POOL.submit(_critic_steps, agent, batch, cfg, perms, mb_size, lr) if update_critic else None
     stats: dict[str, torch.Tensor] = {}
     for perm in perms:
-        shuffled = Batch(*(x[perm] for x in vars(batch).values()))  # one gather per field per epoch
+        # one gather per field per epoch; minibatches are then views (returns are the critic's)
+        shuffled = [x[perm] for x in (batch.obs, batch.actions, batch.logprobs, batch.advantages)]
         for start in range(0, B, mb_size):
-            mb = Batch(*(x[start : start + mb_size] for x in vars(shuffled).values()))
+            mb = [x[start : start + mb_size] for x in shuffled]
             with torch.enable_grad():  # also works when called under no_grad (finite differences)
-                loss, stats = actor_loss(agent.actor, agent.actor_params, mb, cfg)
+                loss, stats = actor_loss(agent.actor, agent.actor_params, *mb, cfg)
                 (grad,) = torch.autograd.grad(loss, agent.actor_params, create_graph=differentiable)
             agent.actor_params, agent.actor_opt = adam_step(
                 agent.actor_params,
