@@ -20,7 +20,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 from rich.table import Table
 
 from bcirl_cli.envs import env_class
-from bcirl_cli.errors import BcirlError, NotYetImplementedError
+from bcirl_cli.errors import BcirlError
 
 app = typer.Typer(
     name="bcirl",
@@ -32,8 +32,6 @@ app = typer.Typer(
 out = Console()
 err = Console(stderr=True)
 
-#: the paper's comparison methods, still to come (they exit 3, not 2: the input is fine)
-BASELINES = ("airl", "gail", "gcl", "maxent", "firl", "bc", "bcirl-mpc")
 EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle")
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
 JsonOpt = typer.Option(False, "--json", help="print one JSON object on stdout")
@@ -129,47 +127,51 @@ def collect_demos_cmd(
 def learn_reward_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
-    method: str = typer.Option("bcirl", "--method", help="bcirl (baselines: issue 5)"),
+    method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | bcirl-mpc"),
     demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5)"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
     seed: int = SeedOpt,
-    inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="K differentiable PPO updates per reward step"),
+    inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="bcirl: K differentiable PPO updates per reward step"),
     backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     as_json: bool = JsonOpt,
 ) -> None:
-    """Learn a reward from demonstrations and register it as r<N>."""
+    """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
     from bcirl_cli import pipeline
-    from bcirl_cli.config import BCIRLConfig, preset
+    from bcirl_cli.config import BCIRLConfig, env_steps_per_iteration
+    from bcirl_cli.methods import method_spec
     from bcirl_cli.registry import Registry
 
     pipeline.set_determinism()
+    method_spec(method)  # unknown method: a clear error before anything else
     _check_backend(env, backend)
-    if method in BASELINES:
-        raise NotYetImplementedError(f"--method {method!r} is not implemented yet (the baselines issue); use bcirl")
-    cfg = preset(env, method)
-    assert isinstance(cfg, BCIRLConfig)
+    cfg = pipeline.method_config(env, method, steps=steps)
     if inner_updates is not None:
+        if not isinstance(cfg, BCIRLConfig):
+            raise BcirlError(f"--inner-updates applies to --method bcirl only, not {method!r}")
         if inner_updates < 1:
             raise BcirlError(f"--inner-updates must be at least 1, got {inner_updates}")
         cfg = cfg.model_copy(update={"inner_updates": inner_updates})
     demos_path = demos or pipeline.default_demos(env)
     pipeline.load_demos(demos_path, env)  # fail on bad demos before opening the registry
-    total_steps = steps or cfg.total_steps
-    iterations = max(1, total_steps // (cfg.ppo.batch_size * cfg.inner_updates))
+    per_iteration = env_steps_per_iteration(cfg)
+    iterations = max(1, cfg.total_steps // per_iteration) if per_iteration else cfg.iterations
+    shown = {"bc_loss": "bc", "loss": "loss", "train_distance": "dist"}
     with Registry(_registry_root(ctx)) as registry:
         with _progress(f"{method} on {env}", iterations, quiet=as_json) as bar:
             outcome = pipeline.learn_reward(
-                env_id=env, method=method, registry=registry, demos_path=demos_path, steps=steps, seed=seed, cfg=cfg,
-                backend=backend, progress=lambda it, n, s, st: bar(it + 1, {"bc": st["bc_loss"], "dist": st["train_distance"]}, s),
+                env_id=env, method=method, registry=registry, demos_path=demos_path, seed=seed, cfg=cfg,
+                backend=backend,
+                progress=lambda it, n, s, st: bar(it + 1, {v: st[k] for k, v in shown.items() if k in st}, s),
             )
-    payload = {"id": outcome.meta.id, "env": env, "method": method, "seed": seed, "metrics": outcome.metrics}
+    payload = {"id": outcome.meta.id, "kind": outcome.meta.kind, "env": env, "method": method, "seed": seed,
+               "metrics": outcome.metrics}
     _emit(as_json, payload, _metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))
 
 
 @app.command("transfer")
 def transfer_cmd(
     ctx: typer.Context,
-    reward: str = typer.Option(..., "--reward", help="reward id (r<N>), or gt-dense / gt-sparse (the env's own reward)"),
+    reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), or gt-dense / gt-sparse (the env's own reward)"),
     dist: str = typer.Option(..., "--dist", help="distribution to transfer to (e.g. train, test)"),
     mode: str = typer.Option("reward", "--mode", help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
     env: Optional[str] = typer.Option(None, "--env", help="env of a gt-dense / gt-sparse reward"),
@@ -273,9 +275,8 @@ def reproduce_cmd(
     task = progress.add_task(f"reproduce {table}", total=None, info="")
 
     def on_event(ev: ReproduceEvent) -> None:
-        if ev.event in ("skip", "demos"):
-            progress.console.print(f"[yellow]warning:[/yellow] {ev.message}" if ev.event == "skip" else ev.message,
-                                   highlight=False)
+        if ev.event == "demos":
+            progress.console.print(ev.message, highlight=False)
             return
         if ev.run is None:
             return
@@ -295,8 +296,7 @@ def reproduce_cmd(
     except KeyboardInterrupt:
         err.print("interrupted: finished runs are registered; rerun the same command to resume")
         raise typer.Exit(130)
-    err.print(f"{len(outcome.created)} runs made, {len(outcome.reused)} reused"
-              + (f", skipped: {', '.join(outcome.skipped)}" if outcome.skipped else ""), highlight=False)
+    err.print(f"{len(outcome.created)} runs made, {len(outcome.reused)} reused", highlight=False)
     if out_path is not None:
         out_path.parent.mkdir(parents=True, exist_ok=True)
         out_path.write_text(render(outcome.table, fmt))

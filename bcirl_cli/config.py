@@ -84,6 +84,104 @@ class BCIRLConfig(_Config):
     checkpoint_every: int = Field(500, ge=1, description="outer iterations between checkpoints")
 
 
+class IRLConfig(_Config):
+    """The MaxEnt-family loop (AIRL, GAIL, GCL, f-IRL): each iteration rolls out the policy, takes
+    ``reward_updates`` reward steps on that rollout against demos, relabels it with the updated
+    reward and runs one plain PPO update (methods/irl_loop.py)."""
+
+    ppo: PPOConfig = PPOConfig()
+    total_steps: int = Field(5_000_000, ge=1, description="env steps of the policy, all updates")
+    reward_lr: float = Field(1e-3, gt=0)
+    reward_batch: int = Field(20, ge=1, description="demo transitions (and as many policy ones) per reward step")
+    reward_updates: int = Field(1, ge=1, description="reward steps per PPO update")
+    reward_hidden: tuple[int, ...] = (128,)
+    eval_every: int = Field(100, ge=1, description="iterations between evaluations")
+    eval_episodes: int = Field(100, ge=1)
+    checkpoint_every: int = Field(500, ge=1)
+
+
+class AIRLConfig(IRLConfig):
+    """AIRL (Fu et al. 2018): discriminator logit f - log pi with f = g(s') + gamma h(s') - h(s)."""
+
+    shaping_hidden: tuple[int, ...] = (128,)
+
+
+class GAILConfig(IRLConfig):
+    """GAIL (Ho & Ermon 2016) with a state-only discriminator D(s'); its logit is the pseudo-reward."""
+
+
+class GCLConfig(IRLConfig):
+    """Guided cost learning (Finn et al. 2016): trajectory MaxEnt with an importance-sampled
+    partition function over the policy's own trajectories."""
+
+
+class FIRLConfig(IRLConfig):
+    """f-IRL (Ni et al. 2020), Jensen-Shannon version: the reward follows the analytic gradient of
+    the f-divergence between expert and agent state marginals; the density ratio comes from a
+    state classifier trained alongside."""
+
+    reward_clamp: float = Field(10.0, gt=0, description="reward clamped to [-c, c] (paper: 10)")
+    alpha: float = Field(1.0, gt=0, description="MaxEnt temperature of rho_theta ~ exp(R / alpha)")
+    # The classifier must track the moving policy: with 1 step of lr 3e-4 per PPO update it lags,
+    # calls the states the policy is leaving "expert", and the covariance step then raises the
+    # reward there (the policy ends at the walls: 1.2-1.5 at 640k steps, 3 settings tried). With
+    # these, 0.14 / 0.19 at 640k steps (2 runs); the paper gives no classifier settings.
+    disc_lr: float = Field(1e-3, gt=0)
+    disc_updates: int = Field(10, ge=1)
+    disc_hidden: tuple[int, ...] = (128,)
+
+
+class MaxEntConfig(_Config):
+    """Exact MaxEnt IRL over the state marginal: p(s) = exp r(s) / Z with Z summed on a grid; no
+    policy, no env steps."""
+
+    iterations: int = Field(5_000, ge=1, description="reward gradient steps")
+    reward_lr: float = Field(1e-3, gt=0)
+    reward_batch: int = Field(20, ge=1, description="demo states per step")
+    reward_hidden: tuple[int, ...] = (128,)
+    grid: int = Field(310, ge=2, description="cells per axis of the partition-function grid")
+    eval_every: int = Field(500, ge=1)
+
+
+class BCConfig(_Config):
+    """Behaviour cloning of the policy mean onto demo actions (the policy architecture is ppo's)."""
+
+    ppo: PPOConfig = PPOConfig()
+    iterations: int = Field(5_000, ge=1, description="Adam steps")
+    lr: float = Field(1e-4, gt=0)
+    batch: int = Field(128, ge=1, description="demo transitions per step")
+    clip_aware: bool = True  # see methods/bcirl.bc_loss
+    eval_every: int = Field(500, ge=1)
+    eval_episodes: int = Field(100, ge=1)
+
+
+class BCIRLMPCConfig(_Config):
+    """BC-IRL whose inner loop is gradient-based MPC through the known point-mass dynamics
+    (paper appendix; after Das et al. 2020): plan actions by ``plan_steps`` gradient steps on the
+    reward, then step the reward by the BC loss of the planned first actions."""
+
+    iterations: int = Field(2_000, ge=1, description="reward steps")
+    reward_lr: float = Field(1e-3, gt=0)
+    reward_batch: int = Field(20, ge=1, description="demo states planned from per reward step")
+    reward_hidden: tuple[int, ...] = (128,)
+    plan_steps: int = Field(10, ge=1, description="gradient steps of the planner (all differentiated)")
+    plan_lr: float = Field(0.5, gt=0)
+    eval_every: int = Field(100, ge=1)
+    eval_episodes: int = Field(100, ge=1)
+
+
+MethodConfig = BCIRLConfig | AIRLConfig | GAILConfig | GCLConfig | FIRLConfig | MaxEntConfig | BCConfig | BCIRLMPCConfig
+
+
+def env_steps_per_iteration(cfg: _Config) -> int:
+    """Env steps one outer iteration of a method takes (0 for methods that never touch the env)."""
+    if isinstance(cfg, BCIRLConfig):
+        return cfg.ppo.batch_size * cfg.inner_updates
+    if isinstance(cfg, IRLConfig):
+        return cfg.ppo.batch_size
+    return 0
+
+
 PRESETS: dict[str, dict[str, _Config]] = {}
 
 
@@ -156,3 +254,46 @@ PRESETS["trifinger"] = {
     "transfer": TrainConfig(ppo=_trifinger_ppo, total_steps=100_000, reward="learned"),
 }
 # ---- end of Fetch and TriFinger reach presets ----
+
+
+# ---- Baselines (paper appendix hyperparameter tables; SPEC "Hyperparameters") ----
+# Point mass: the policy settings of every baseline are the paper's per-method policy lr/decay
+# over the shared 256 x 5 batch, 4 x 4 epochs/minibatches, entropy 1e-4; 5M env steps like BC-IRL.
+# MaxEnt's policy settings do not apply here: exact MaxEnt learns no policy (its Train cell is NA).
+def _pm_baselines(ppo_kw: dict, total_steps: int, reward_batch: int, lr_override: float | None = None) -> dict:
+    def ppo(lr: float, decay: bool) -> PPOConfig:
+        return _pm_ppo(**{**ppo_kw, "lr": lr_override or lr, "lr_decay": decay})
+
+    common = dict(total_steps=total_steps, reward_batch=reward_batch)
+    return {
+        "airl": AIRLConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, **common),
+        "gcl": GCLConfig(ppo=ppo(3e-4, True), reward_lr=3e-4, **common),
+        "maxent": MaxEntConfig(reward_lr=1e-3, reward_batch=reward_batch),
+        "firl": FIRLConfig(ppo=ppo(3e-4, False), reward_lr=3e-4, reward_clamp=10.0, **common),
+        "gail": GAILConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, **common),
+        "bc": BCConfig(ppo=ppo(1e-4, False), batch=reward_batch, lr=1e-3),
+        "bcirl-mpc": BCIRLMPCConfig(reward_batch=reward_batch),
+    }
+
+
+PRESETS["pointmass"].update(_pm_baselines({}, 5_000_000, 20))
+# obstacle: policy lr 3e-4 for every method, reward batch 256, policy batch 6400, 15M steps
+PRESETS["pointmass-obstacle"].update(_pm_baselines(_pmo, 15_000_000, 256, lr_override=3e-4))
+# MPC through T = 50 steps costs ~1.1 s an iteration at batch 256; it stalls at the wall from the
+# start (rejected steps give no action gradient; the paper: it fails here), so 250 iterations.
+PRESETS["pointmass-obstacle"]["bcirl-mpc"] = BCIRLMPCConfig(reward_batch=256, iterations=250)
+# Fetch: AIRL and GAIL reward lr 1e-4, reward batch 128, policy lr 1e-4 with decay; BC policy lr
+# 1e-4 without decay; 1M env steps.
+_fetch_adv_ppo = _fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": True})
+PRESETS["fetch"].update({
+    "airl": AIRLConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
+    "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
+    "bc": BCConfig(ppo=_fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
+})
+# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps.
+PRESETS["trifinger"].update({
+    "airl": AIRLConfig(ppo=_trifinger_ppo.model_copy(update={"lr": 1e-3}), total_steps=500_000, reward_lr=1e-3,
+                       reward_batch=6),
+    "bc": BCConfig(ppo=_trifinger_ppo, lr=1e-3, batch=5),
+})
+# ---- end of baselines ----

@@ -15,8 +15,3 @@ class BcirlError(Exception):
     def __init__(self, message: str) -> None:
         super().__init__(" ".join(message.split()))
 
-
-class NotYetImplementedError(BcirlError):
-    """A command or option a later issue fills in; fails loudly rather than pretending."""
-
-    exit_code = 3

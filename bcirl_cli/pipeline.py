@@ -12,12 +12,11 @@ from typing import Any, Callable
 import torch
 
 from bcirl_cli.artefacts import ArtefactMeta
-from bcirl_cli.config import BCIRLConfig, TrainConfig, preset
+from bcirl_cli.config import TrainConfig, preset
 from bcirl_cli.demos import DemoSet, Episode, read_demos, write_demos
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.methods.base import Demos, Progress
-from bcirl_cli.methods.bcirl import learn_bcirl
+from bcirl_cli.methods.base import Demos, MethodResult, Progress
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.ppo import Agent, train_ppo
 
@@ -123,6 +122,27 @@ def load_demos(path: Path, env_id: str) -> tuple[DemoSet, Demos]:
 class LearnOutcome:
     meta: ArtefactMeta
     metrics: dict[str, float | None]
+    result: MethodResult  # the in-memory reward / policy that was registered
+
+
+def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: Any = None) -> Any:
+    """The config a run uses: ``cfg`` or the preset, with ``steps`` as its env-step budget (checked)."""
+    from bcirl_cli.config import env_steps_per_iteration
+    from bcirl_cli.methods import method_spec
+
+    spec = method_spec(method)
+    cfg = cfg or preset(env_id, method)
+    if not isinstance(cfg, spec.config):
+        raise BcirlError(f"method {method!r} needs a {spec.config.__name__}, got {type(cfg).__name__}")
+    per_iteration = env_steps_per_iteration(cfg)
+    if steps is not None:
+        if per_iteration == 0:
+            raise BcirlError(f"--steps: method {method!r} takes no env steps while learning (its budget is "
+                             f"{cfg.iterations} gradient iterations)")
+        if steps < per_iteration:
+            raise BcirlError(f"--steps {steps} is less than one iteration ({per_iteration} env steps)")
+        cfg = cfg.model_copy(update={"total_steps": steps})
+    return cfg
 
 
 def learn_reward(
@@ -133,44 +153,46 @@ def learn_reward(
     demos_path: Path | None = None,
     steps: int | None = None,
     seed: int = 0,
-    cfg: BCIRLConfig | None = None,
+    cfg: Any = None,
     backend: str = "torch",
     progress: Progress | None = None,
 ) -> LearnOutcome:
-    """Learn a reward with ``method`` and register it (weights, export, lineage, metrics)."""
-    if method != "bcirl":
-        from bcirl_cli.errors import NotYetImplementedError
+    """Learn with ``method`` and register what it produces: a reward ``r<N>`` (with the policy
+    trained alongside it as ``policy.pt``, if any) or, for pure imitation, a policy ``p<N>``."""
+    from bcirl_cli.artefacts import config_hash
+    from bcirl_cli.methods import method_spec
 
-        raise NotYetImplementedError(f"--method {method!r} is not implemented yet (issue 5: baselines); use bcirl")
+    spec = method_spec(method)
     env_class(env_id)
     demos_path = demos_path or default_demos(env_id)
     demo_set, demos = load_demos(demos_path, env_id)
-    cfg = cfg or preset(env_id, method)  # type: ignore[assignment]
-    assert isinstance(cfg, BCIRLConfig)
-    if steps is not None:
-        if steps < cfg.ppo.batch_size * cfg.inner_updates:
-            raise BcirlError(f"--steps {steps} is less than one iteration ({cfg.ppo.batch_size * cfg.inner_updates} env steps)")
-        cfg = cfg.model_copy(update={"total_steps": steps})
-    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed, backend=backend)
-    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1, backend=backend)
-    from bcirl_cli.artefacts import config_hash
-
+    cfg = method_config(env_id, method, steps=steps, cfg=cfg)
+    ppo = getattr(cfg, "ppo", None)
+    env = make_env(env_id, num_envs=ppo.num_envs if ppo is not None else 1, dist="train", seed=seed, backend=backend)
+    eval_env = make_env(env_id, num_envs=getattr(cfg, "eval_episodes", 100), dist="train", seed=seed + 1,
+                        backend=backend)
     ckpt_dir = registry.root / "checkpoints" / f"{env_id}-{backend}-{method}-s{seed}-{config_hash(cfg)[:12]}"
 
-    def checkpoint(iteration: int, reward: Any, agent: Agent) -> None:
+    def checkpoint(iteration: int, reward: Any, agent: Agent | None) -> None:
         """Latest reward and policy, so a crashed run's work is not all lost (not an artefact)."""
         ckpt_dir.mkdir(parents=True, exist_ok=True)
         tmp = ckpt_dir / "latest.pt.tmp"
-        torch.save({"iteration": iteration, "reward": reward.state_dict(), "agent": agent.state_dict(),
-                    "config": cfg.model_dump(mode="json")}, tmp)
+        torch.save({"iteration": iteration, "reward": None if reward is None else reward.state_dict(),
+                    "agent": None if agent is None else agent.state_dict(), "config": cfg.model_dump(mode="json")}, tmp)
         tmp.replace(ckpt_dir / "latest.pt")
 
-    result = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
-                         checkpoint=checkpoint)
-    assert result.reward is not None and result.agent is not None
-    meta = registry.register(
-        "reward", env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,
-        demos=str(demos_path), demos_sha256=demo_set.sha256, reward=result.reward,
-        files={"policy.pt": result.agent.to_bytes()}, info={"env_steps": result.env_steps, "backend": backend},
-    )
-    return LearnOutcome(meta=meta, metrics=result.metrics)
+    result = spec.learn()(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
+                          checkpoint=checkpoint)
+    files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
+    info: dict[str, Any] = {"env_steps": result.env_steps, "backend": backend, "method_label": spec.label}
+    if method == "gail":
+        info["pseudo_reward"] = True  # the discriminator logit: GAIL is judged by its policy
+    common = dict(env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,
+                  demos=str(demos_path), demos_sha256=demo_set.sha256, files=files, info=info)
+    if spec.produces == "policy":
+        assert result.agent is not None and result.reward is None
+        meta = registry.register("policy", **common)
+    else:
+        assert result.reward is not None
+        meta = registry.register("reward", reward=result.reward, **common)
+    return LearnOutcome(meta=meta, metrics=result.metrics, result=result)

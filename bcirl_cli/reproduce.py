@@ -5,8 +5,8 @@ For each method and seed the point-mass tables need three runs: learn the reward
 train a new policy with it on the train and on the test distribution
 (:func:`bcirl_cli.transfer.transfer`, mode ``reward``). A run whose artefact is already in the
 registry with the same config hash, seed and demos (and, for a transfer, the same parent reward)
-is reused, so an interrupted reproduction resumes where it stopped. Methods with no
-implementation yet are skipped with a warning and their columns say "no runs".
+is reused, so an interrupted reproduction resumes where it stopped. Only methods that learn a
+reward and have a preset for the table's env fit these tables (not ``bc``).
 
 ``steps_scale`` multiplies every run's env-step budget (at least one update each): 1.0 is the
 paper's budget, small values give a quick end-to-end check. The expert that records missing demos
@@ -15,18 +15,17 @@ is not scaled (the demos define the task).
 
 from __future__ import annotations
 
-import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from bcirl_cli.config import TrainConfig, preset
-from bcirl_cli.errors import BcirlError, NotYetImplementedError
+from bcirl_cli.config import PRESETS, TrainConfig, env_steps_per_iteration, preset
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.tables import PAPER_ORDER, ROW_DIST, TABLES, PaperTable, build_table
 from bcirl_cli.transfer import find_transfer, transfer, transfer_config
 
-log = logging.getLogger("bcirl.reproduce")
 
 #: demonstrations per task (SPEC: 4 for point mass, 100 with the obstacle)
 DEMOS_PER_ENV = {"pointmass": 4, "pointmass-obstacle": 100}
@@ -48,7 +47,7 @@ class Run:
 
 @dataclass
 class ReproduceEvent:
-    """What ``progress`` receives. ``event``: demos | start | progress | done | skip."""
+    """What ``progress`` receives. ``event``: demos | start | progress | done."""
 
     event: str
     index: int = 0  # of the run in the plan
@@ -69,18 +68,25 @@ class ReproduceOutcome:
     transfers: dict[tuple[str, int, str], str] = field(default_factory=dict)  # (method, seed, dist) -> t<N>
     created: list[str] = field(default_factory=list)
     reused: list[str] = field(default_factory=list)
-    skipped: dict[str, str] = field(default_factory=dict)  # method -> why
 
 
 def scaled(cfg: Any, scale: float, minimum: int) -> Any:
-    """``cfg`` with ``total_steps`` scaled (at least ``minimum``); unchanged at scale 1."""
+    """``cfg`` with its budget scaled (at least ``minimum``); unchanged at scale 1. The budget is
+    ``total_steps`` (env steps), or ``iterations`` for methods that never touch the env."""
     if scale == 1.0:
         return cfg
-    return cfg.model_copy(update={"total_steps": max(minimum, int(round(cfg.total_steps * scale)))})
+    field = "total_steps" if hasattr(cfg, "total_steps") else "iterations"
+    return cfg.model_copy(update={field: max(minimum, int(round(getattr(cfg, field) * scale)))})
 
 
 def _reward_iteration(cfg: Any) -> int:
-    return cfg.ppo.batch_size * getattr(cfg, "inner_updates", 1)
+    """Env steps of one iteration (1 for env-free methods, so the scaled budget stays >= 1)."""
+    return env_steps_per_iteration(cfg) or 1
+
+
+def _reward_run_steps(cfg: Any) -> int:
+    per = env_steps_per_iteration(cfg)
+    return max(1, cfg.total_steps // per) * per if per else 0
 
 
 def reproduce(
@@ -105,9 +111,7 @@ def reproduce(
         raise BcirlError(f"--steps-scale must be positive, got {steps_scale}")
     env = TABLES[table]
     methods = list(dict.fromkeys(methods)) if methods is not None else list(PAPER_ORDER)
-    from bcirl_cli.config import PRESETS
-
-    known = set(PAPER_ORDER) | {m for m in PRESETS.get(env, {}) if m not in ("expert", "transfer")}
+    known = {m for m in PRESETS.get(env, {}) if m in METHODS and METHODS[m].produces == "reward"}
     unknown = [m for m in methods if m not in known]
     if unknown or not methods:
         raise BcirlError(f"--methods: unknown method(s) {', '.join(unknown) or '(none given)'}; "
@@ -116,11 +120,6 @@ def reproduce(
     def emit(ev: ReproduceEvent) -> None:
         if progress is not None:
             progress(ev)
-
-    def warn(msg: str) -> None:
-        if progress is None:
-            log.warning(msg)
-        emit(ReproduceEvent("skip", message=msg))
 
     outcome = ReproduceOutcome(table=None)  # type: ignore[arg-type]
 
@@ -131,16 +130,10 @@ def reproduce(
     transfer_steps = scaled(tcfg, steps_scale, tcfg.ppo.batch_size).total_steps
     transfer_run_steps = max(1, transfer_steps // tcfg.ppo.batch_size) * tcfg.ppo.batch_size
     for method in methods:
-        try:
-            cfg = preset(env, method)
-        except BcirlError:
-            outcome.skipped[method] = "not implemented (no preset)"
-            warn(f"{method}: skipped (not implemented: no preset for {env})")
-            continue
+        cfg = preset(env, method)
         cfg = scaled(cfg, steps_scale, _reward_iteration(cfg))
-        it = _reward_iteration(cfg)
         for seed in range(seeds):
-            plan.append((Run("reward", method, seed, max(1, cfg.total_steps // it) * it), cfg))
+            plan.append((Run("reward", method, seed, _reward_run_steps(cfg)), cfg))
             for dist in ROW_DIST.values():
                 plan.append((Run("transfer", method, seed, transfer_run_steps, dist), None))
     steps_total = sum(r.steps for r, _ in plan)
@@ -157,9 +150,6 @@ def reproduce(
     done = 0
     for index, (run, cfg) in enumerate(plan):
         base = dict(index=index, runs=len(plan), run=run, steps_total=steps_total)
-        if run.method in outcome.skipped:
-            done += run.steps
-            continue
         if run.kind == "reward":
             hits = [m for m in registry.find("reward", env=env, method=run.method, config=cfg, seed=run.seed)
                     if m.demos_sha256 == demo_sha]
@@ -181,15 +171,8 @@ def reproduce(
                 emit(ReproduceEvent("progress", steps_done=start + steps, stats=dict(stats), **base))
 
             if run.kind == "reward":
-                try:
-                    learned = pipeline.learn_reward(env_id=env, method=run.method, registry=registry,
-                                                    demos_path=demos_path, seed=run.seed, cfg=cfg,
-                                                    progress=on_progress)
-                except NotYetImplementedError as e:
-                    outcome.skipped[run.method] = f"not implemented: {e}"
-                    warn(f"{run.method}: skipped (not implemented)")
-                    done += run.steps
-                    continue
+                learned = pipeline.learn_reward(env_id=env, method=run.method, registry=registry,
+                                                demos_path=demos_path, seed=run.seed, cfg=cfg, progress=on_progress)
                 aid = learned.meta.id
             else:
                 aid = transfer(registry=registry, reward_id=outcome.rewards[(run.method, run.seed)],

@@ -89,7 +89,7 @@ def load_policy(registry: Registry, artefact_id: str) -> Agent:
     if POLICY_FILE not in meta.files:
         raise BcirlError(f"artefact {artefact_id} has no policy ({POLICY_FILE}); "
                          f"it was registered without the policy trained with it")
-    ppo_raw = meta.config.get("ppo") if meta.kind == "reward" else meta.info.get("agent_ppo")
+    ppo_raw = meta.config.get("ppo") if meta.kind in ("reward", "policy") else meta.info.get("agent_ppo")
     if ppo_raw is None:
         raise BcirlError(f"artefact {artefact_id}: no PPO config to rebuild its policy from")
     ppo = PPOConfig.model_validate(ppo_raw)
@@ -139,13 +139,17 @@ def prepare_transfer(
         method = gt
     else:
         parent = registry.get(reward_id)  # BcirlError for a malformed or unknown id
-        if parent.kind != "reward":
-            raise BcirlError(f"artefact {reward_id} is a {parent.kind}, not a reward")
+        if parent.kind == "policy":
+            if mode != "policy":
+                raise BcirlError(f"artefact {reward_id} is a {parent.method} policy with no reward: "
+                                 f"only --mode policy (zero-shot) applies, not {mode!r}")
+        elif parent.kind != "reward":
+            raise BcirlError(f"artefact {reward_id} is a {parent.kind}, not a reward or a policy")
         if env is not None and env != parent.env:
             raise BcirlError(f"reward {reward_id} was learned on {parent.env!r}, not --env {env!r}")
         if mode != "reward" and POLICY_FILE not in parent.files:
             raise BcirlError(f"--mode {mode} needs the policy trained during reward learning, "
-                             f"but reward {reward_id} has no {POLICY_FILE}")
+                             f"but {parent.method} reward {reward_id} has no {POLICY_FILE}")
         env_id, method = parent.env, parent.method
 
     config = transfer_config(env_id, mode=mode, dist=dist, reward=gt or "learned", steps=steps, episodes=episodes,
@@ -199,6 +203,10 @@ def transfer(
         reward_fn = lambda o: final_env.task_reward(o, kind)  # noqa: E731 - the metric is env-independent
         agent_ppo = cfg.ppo if cfg is not None else None
         agent = None
+    elif parent is not None and parent.kind == "policy":  # zero-shot only (checked above)
+        reward_fn = None
+        agent = load_policy(registry, reward_id)
+        agent_ppo = PPOConfig.model_validate(parent.config["ppo"])
     else:
         assert parent is not None
         net = registry.load_reward(reward_id).requires_grad_(False)

@@ -107,6 +107,31 @@ def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
     assert 0.0 <= out["metrics"]["train_distance"] < 3.0
 
 
-def test_baseline_methods_say_not_implemented_with_exit_3(tmp_path):
-    res = bcirl("learn-reward", "--env", "pointmass", "--method", "airl", registry=tmp_path / "reg")
-    assert res.returncode == 3 and "not implemented" in res.stderr
+@pytest.mark.parametrize("args, needle", [
+    (["--method", "airl", "--inner-updates", "2"], "--inner-updates"),
+    (["--method", "maxent", "--steps", "1280"], "--steps"),
+    (["--method", "gcl", "--steps", "100"], "--steps"),
+    (["--env", "fetch", "--method", "maxent"], "maxent"),
+])
+def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
+    registry = tmp_path / "reg"
+    env = [] if "--env" in args else ["--env", "pointmass"]
+    res = bcirl("learn-reward", *env, *args, registry=registry)
+    lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
+    assert res.returncode == 2 and len(lines) == 1 and needle in lines[0], res.stderr
+    assert not (registry / "r1").exists()
+
+
+def test_bc_registers_a_policy_that_transfers_zero_shot_only(tmp_path):
+    registry = tmp_path / "reg"
+    res = bcirl("learn-reward", "--env", "pointmass", "--method", "bc", "--json", registry=registry)
+    assert res.returncode == 0, res.stderr
+    out = json.loads(res.stdout)
+    assert out["id"] == "p1" and out["kind"] == "policy"
+    assert out["metrics"]["train_distance"] < 0.2  # cloned from 4 demos that end 0.002 from the goal
+    zero = bcirl("transfer", "--reward", "p1", "--mode", "policy", "--dist", "train", "--json", registry=registry)
+    assert zero.returncode == 0, zero.stderr
+    assert abs(json.loads(zero.stdout)["metrics"]["distance"] - out["metrics"]["train_distance"]) < 0.05
+    bad = bcirl("transfer", "--reward", "p1", "--dist", "train", registry=registry)
+    assert bad.returncode == 2 and "only --mode policy" in bad.stderr
+    assert not (registry / "t2").exists()

@@ -1,13 +1,12 @@
-"""reproduce: runs what a table needs, skips unimplemented methods, and resumes after an interruption
-by reusing the runs already registered with the same config."""
+"""reproduce: runs what a table needs, and resumes after an interruption by reusing the runs
+already registered with the same config."""
 
 from __future__ import annotations
 
-from pathlib import Path
 
 import pytest
 import torch
-from conftest import write_proportional_demos
+from demo_helpers import write_proportional_demos
 from typer.testing import CliRunner
 
 from bcirl_cli.errors import BcirlError
@@ -37,11 +36,11 @@ def interrupted(tmp_path_factory) -> dict:
 
     with Registry(root) as reg:
         with pytest.raises(Interrupt):
-            reproduce(registry=reg, methods=["bcirl", "airl"], seeds=1, steps_scale=SCALE, demos_path=demos,
+            reproduce(registry=reg, methods=["bcirl", "maxent"], seeds=1, steps_scale=SCALE, demos_path=demos,
                       progress=stop_after_first_run)
         after_interrupt = {"rewards": [m.id for m in reg.find("reward")], "transfers": [m.id for m in reg.find("transfer")]}
         second: list[ReproduceEvent] = []
-        outcome = reproduce(registry=reg, methods=["bcirl", "airl"], seeds=1, steps_scale=SCALE, demos_path=demos,
+        outcome = reproduce(registry=reg, methods=["bcirl", "maxent"], seeds=1, steps_scale=SCALE, demos_path=demos,
                             progress=second.append)
         final = {"rewards": [m.id for m in reg.find("reward")], "transfers": [m.id for m in reg.find("transfer")]}
     return {"root": root, "demos": demos, "first": first, "second": second, "after_interrupt": after_interrupt,
@@ -53,41 +52,41 @@ def test_interrupt_leaves_the_finished_run_registered(interrupted):
     assert len(done) == 1 and done[0].artefact_id == "r1" and not done[0].reused
     assert done[0].run.kind == "reward" and done[0].run.method == "bcirl"
     assert interrupted["after_interrupt"] == {"rewards": ["r1"], "transfers": []}
-    skips = [e for e in interrupted["first"] if e.event == "skip"]
-    assert skips and "airl" in skips[0].message and "not implemented" in skips[0].message
 
 
 def test_rerun_reuses_the_first_run_and_does_the_rest(interrupted):
     out = interrupted["outcome"]
     done = [e for e in interrupted["second"] if e.event == "done"]
-    assert [(e.artefact_id, e.reused) for e in done] == [("r1", True), ("t1", False), ("t2", False)]
-    assert interrupted["final"] == {"rewards": ["r1"], "transfers": ["t1", "t2"]}  # no duplicate r2
-    assert out.reused == ["r1"] and out.created == ["t1", "t2"]
-    assert out.rewards == {("bcirl", 0): "r1"}
-    assert out.transfers == {("bcirl", 0, "train"): "t1", ("bcirl", 0, "test"): "t2"}
-    assert "airl" in out.skipped
-    # progress: overall steps rise to the total
+    assert [(e.artefact_id, e.reused) for e in done] == [
+        ("r1", True), ("t1", False), ("t2", False), ("r2", False), ("t3", False), ("t4", False)]
+    assert interrupted["final"] == {"rewards": ["r1", "r2"], "transfers": ["t1", "t2", "t3", "t4"]}  # no duplicate
+    assert out.reused == ["r1"] and out.created == ["t1", "t2", "r2", "t3", "t4"]
+    assert out.rewards == {("bcirl", 0): "r1", ("maxent", 0): "r2"}
+    assert out.transfers == {("bcirl", 0, "train"): "t1", ("bcirl", 0, "test"): "t2",
+                             ("maxent", 0, "train"): "t3", ("maxent", 0, "test"): "t4"}
+    # progress: overall steps rise to the total (MaxEnt's reward learning takes no env steps)
     steps = [e.steps_done for e in interrupted["second"] if e.event in ("progress", "done")]
-    assert steps == sorted(steps) and steps[-1] == done[-1].steps_total == 1280 * 3
+    assert steps == sorted(steps) and steps[-1] == done[-1].steps_total == 1280 * 5
 
 
 def test_the_table_is_built_from_the_runs(interrupted):
     t = interrupted["outcome"].table
-    assert t.methods == ["bcirl", "airl"]
+    assert t.methods == ["bcirl", "maxent"]
     with Registry(interrupted["root"]) as reg:
         r1, t1, t2 = reg.get("r1"), reg.get("t1"), reg.get("t2")
     assert t.cell("Train", "bcirl").values == [r1.metrics["train_distance"]]
     assert t.cell("Eval (Train)", "bcirl").ids == ["t1"] and t1.config["dist"] == "train" and t1.parent == "r1"
     assert t.cell("Eval (Test)", "bcirl").values == [t2.metrics["distance"]] and t2.config["dist"] == "test"
     assert r1.config["total_steps"] == 2500 and t1.config["train"]["total_steps"] == 2500
-    assert all(t.cell(row, "airl").n == 0 for row in t.rows)
+    assert t.cell("Train", "maxent").n == 0  # exact MaxEnt trains no policy: the paper's NA
+    assert t.cell("Eval (Train)", "maxent").ids == ["t3"] and t.cell("Eval (Test)", "maxent").ids == ["t4"]
 
 
 def test_a_third_run_reuses_everything(interrupted):
     with Registry(interrupted["root"]) as reg:
         out = reproduce(registry=reg, methods=["bcirl"], seeds=1, steps_scale=SCALE, demos_path=interrupted["demos"])
         assert out.created == [] and out.reused == ["r1", "t1", "t2"]
-        assert len(reg.find("reward")) == 1 and len(reg.find("transfer")) == 2
+        assert len(reg.find("reward")) == 2 and len(reg.find("transfer")) == 4  # bcirl and maxent
 
 
 def test_a_different_budget_is_a_different_run(interrupted):
@@ -108,11 +107,11 @@ def test_a_different_budget_is_a_different_run(interrupted):
 def test_cli_reproduce_prints_the_table(interrupted):
     from bcirl_cli.cli import app
 
-    res = CliRunner().invoke(app, ["--registry", str(interrupted["root"]), "reproduce", "--methods", "bcirl,airl",
+    res = CliRunner().invoke(app, ["--registry", str(interrupted["root"]), "reproduce", "--methods", "bcirl,maxent",
                                    "--seeds", "1", "--steps-scale", str(SCALE), "--demos", str(interrupted["demos"]),
                                    "--format", "markdown"])
     assert res.exit_code == 0, res.output
-    assert "| Train | " in res.stdout and "no runs (paper 0.08)" in res.stdout
+    assert "| Train | " in res.stdout and "| NA (paper NA)" in res.stdout
     with Registry(interrupted["root"]) as reg:
         train = reg.get("r1").metrics["train_distance"]
     assert f"{train:.3f} (n=1; paper 0.03)" in res.stdout
@@ -123,6 +122,7 @@ def test_cli_reproduce_prints_the_table(interrupted):
     ({"seeds": 0}, "--seeds"),
     ({"steps_scale": 0.0}, "--steps-scale"),
     ({"methods": ["bcril"]}, "unknown method"),
+    ({"methods": ["bc"]}, "unknown method"),  # a policy, no reward: not a column of these tables
 ])
 def test_bad_arguments(tmp_path, kwargs, needle):
     with Registry(tmp_path / "reg") as reg:

@@ -27,6 +27,7 @@ from rich.table import Table
 
 from bcirl_cli.artefacts import ArtefactMeta
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
 
 FORMATS = ("rich", "markdown", "latex", "csv", "json")
@@ -34,7 +35,7 @@ ROWS = ("Train", "Eval (Train)", "Eval (Test)")
 #: transfer distribution of each evaluation row
 ROW_DIST = {"Eval (Train)": "train", "Eval (Test)": "test"}
 PAPER_ORDER = ("bcirl", "airl", "gcl", "maxent", "firl")
-METHOD_LABELS = {"bcirl": "BC-IRL", "airl": "AIRL", "gcl": "GCL", "maxent": "MaxEnt", "firl": "f-IRL"}
+METHOD_LABELS = {name: spec.label for name, spec in METHODS.items()}
 #: table name -> env the table is about
 TABLES = {"pointmass": "pointmass", "pointmass-obstacle": "pointmass-obstacle"}
 
@@ -56,6 +57,9 @@ _PAPER_ROWS = {
 PAPER: dict[str, dict[str, dict[str, float | None]]] = {
     t: {row: dict(zip(PAPER_ORDER, vals)) for row, vals in rows.items()} for t, rows in _PAPER_ROWS.items()
 }
+# appendix, BC-IRL with a gradient-based MPC inner loop on point mass (no Train figure given)
+PAPER["pointmass"]["Eval (Train)"]["bcirl-mpc"] = 0.06
+PAPER["pointmass"]["Eval (Test)"]["bcirl-mpc"] = 0.07
 
 
 @dataclass
@@ -68,6 +72,7 @@ class Cell:
     seeds: list[int | None] = field(default_factory=list)
     ids: list[str] = field(default_factory=list)  # the artefact each value comes from
     paper: float | None = None
+    na: bool = False  # the method has no value for this row by design (exact MaxEnt's Train)
 
     @property
     def n(self) -> int:
@@ -88,7 +93,7 @@ class Cell:
         return math.sqrt(var / self.n)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"row": self.row, "method": self.method, "mean": self.mean, "se": self.se, "n": self.n,
+        return {"row": self.row, "method": self.method, "mean": self.mean, "se": self.se, "n": self.n, "na": self.na,
                 "paper": self.paper, "values": self.values, "seeds": self.seeds, "ids": self.ids}
 
 
@@ -176,7 +181,8 @@ def build_table(
             notes.append(f"{METHOD_LABELS.get(method, method)}: runs with different configs are mixed "
                          f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)")
         for row in ROWS:
-            cell = Cell(row=row, method=method, paper=PAPER.get(table, {}).get(row, {}).get(method))
+            cell = Cell(row=row, method=method, paper=PAPER.get(table, {}).get(row, {}).get(method),
+                        na=row == "Train" and method in METHODS and not METHODS[method].has_train_row)
             for r in kept:
                 if row == "Train":
                     value, source = r.metrics.get("train_distance"), r
@@ -212,7 +218,9 @@ def _paper(x: float | None) -> str:
 
 
 def cell_text(c: Cell, *, pm: str = "±") -> str:
-    """``mean ± se`` (just the mean for one seed), or ``no runs``."""
+    """``mean ± se`` (just the mean for one seed), ``NA`` or ``no runs``."""
+    if c.na:
+        return "NA"
     if c.n == 0:
         return "no runs"
     return _f(c.mean) + ("" if c.se is None else f" {pm} {_f(c.se)}")
@@ -265,7 +273,7 @@ def _latex(t: PaperTable) -> str:
         cells = []
         for m in t.methods:
             c = t.cell(row, m)
-            ours = "no runs" if c.n == 0 else f"${cell_text(c, pm=chr(92) + 'pm')}$"
+            ours = cell_text(c) if c.n == 0 else f"${cell_text(c, pm=chr(92) + 'pm')}$"
             n = f" $n{{=}}{c.n}$" if c.n else ""
             cells.append(f"{ours}{n} ({_paper(c.paper)})")
         lines.append(f"{row} & " + " & ".join(cells) + " \\\\")

@@ -16,16 +16,8 @@ def _double(ro: Rollout) -> Rollout:
     return Rollout(**{k: v.double() for k, v in vars(ro).items()})
 
 
-@pytest.fixture
-def float64():
-    old = torch.get_default_dtype()
-    torch.set_default_dtype(torch.float64)
-    yield
-    torch.set_default_dtype(old)
-
-
 @pytest.mark.parametrize("K", [1, 2])
-def test_reward_gradient_matches_finite_differences(float64, K):
+def test_reward_gradient_matches_finite_differences(float64, K, check_gradient):
     cfg = PPOConfig(num_envs=16, num_steps=5, epochs=2, minibatches=4, hidden=(16, 16), lr=3e-3)
     env = make_env("pointmass", num_envs=16, seed=3)
     agent0 = Agent.create(obs_dim=2, act_dim=2, cfg=cfg, seed=0)
@@ -52,21 +44,4 @@ def test_reward_gradient_matches_finite_differences(float64, K):
     flat_grad = torch.cat([g.reshape(-1) for g in grads])
     assert flat_grad.abs().max() > 1e-8, "the reward must influence the BC loss"
 
-    h = 1e-6
-    gen = torch.Generator().manual_seed(0)
-    for _ in range(3):  # directional derivatives along random directions
-        direction = [torch.randn(p.shape, generator=gen) for p in psi]
-        def shifted(scale: float) -> float:
-            with torch.no_grad():
-                for p, d in zip(psi, direction):
-                    p.add_(scale * h * d)
-            value = float(meta_loss().detach())
-            with torch.no_grad():
-                for p, d in zip(psi, direction):
-                    p.sub_(scale * h * d)
-            return value
-
-        fd = (shifted(1.0) - shifted(-1.0)) / (2 * h)
-        analytic = sum((g * d).sum() for g, d in zip(grads, direction))
-        rel = abs(fd - float(analytic)) / max(abs(fd), 1e-12)
-        assert rel < 1e-4, f"K={K}: finite differences {fd:.6e} vs autograd {float(analytic):.6e}"
+    check_gradient(meta_loss, psi, grads, what=f"K={K}: ")

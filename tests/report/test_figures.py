@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from conftest import write_proportional_demos
+from demo_helpers import write_proportional_demos
 from matplotlib.image import imread
 from typer.testing import CliRunner
 

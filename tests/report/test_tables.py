@@ -130,7 +130,8 @@ def test_every_format_carries_the_same_numbers(root):
 
 
 def test_paper_values_match_the_spec():
-    assert PAPER["pointmass"]["Eval (Test)"] == {"bcirl": 0.04, "airl": 0.53, "gcl": 1.60, "maxent": 0.36, "firl": 1.04}
+    assert PAPER["pointmass"]["Eval (Test)"] == {"bcirl": 0.04, "airl": 0.53, "gcl": 1.60, "maxent": 0.36, "firl": 1.04,
+                                                 "bcirl-mpc": 0.07}  # the appendix's MPC inner loop
     assert PAPER["pointmass-obstacle"]["Train"]["maxent"] is None
     assert PAPER["pointmass-obstacle"]["Eval (Train)"]["firl"] == 0.61
 

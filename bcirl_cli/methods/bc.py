@@ -1,0 +1,64 @@
+"""Behaviour cloning: regress the policy mean onto demo actions; no reward, no env steps.
+
+It minimises the very BC loss BC-IRL uses as its outer objective (``methods.bcirl.bc_loss``), but
+directly on the policy parameters, which makes it the reference for how well a policy of this
+architecture can match the demos at all, and for how little that says about unseen starts.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import torch
+
+from bcirl_cli.config import BCConfig
+from bcirl_cli.envs.base import BatchedEnv
+from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.bcirl import bc_loss
+from bcirl_cli.rl.ppo import Agent, evaluate
+
+
+def learn_bc(
+    *,
+    env: BatchedEnv,
+    eval_env: BatchedEnv,
+    demos: Demos,
+    cfg: BCConfig,
+    seed: int,
+    progress: Progress | None = None,
+    checkpoint: Callable[..., None] | None = None,
+) -> MethodResult:
+    """Adam on the actor's flat parameters; ``env`` only fixes the shapes, ``checkpoint`` is unused.
+
+    Only the mean enters the loss, so the log-std keeps its initial value (Adam leaves a
+    parameter whose gradient is always zero where it is).
+    """
+    demos.check_env(env)
+    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg.ppo, seed=seed)
+    params = agent.actor_params  # a leaf: torch's Adam updates it in place, it stays a leaf
+    opt = torch.optim.Adam([params], lr=cfg.lr)
+    gen = torch.Generator().manual_seed(seed)
+
+    curve: list[dict[str, float]] = []
+    for it in range(cfg.iterations):
+        idx = torch.randperm(len(demos), generator=gen)[: cfg.batch]  # all of them if fewer
+        loss = bc_loss(agent, params, demos.obs[idx], demos.actions[idx], clip_aware=cfg.clip_aware)
+        opt.zero_grad(set_to_none=True)
+        loss.backward()
+        opt.step()
+        stats = {"bc_loss": float(loss.detach())}
+        if (it + 1) % cfg.eval_every == 0 or it + 1 == cfg.iterations:
+            ev = evaluate(eval_env, agent, seed=seed + 10_000)
+            curve.append({"step": it + 1, "distance": ev.mean, "success": ev.success_rate, "bc_loss": stats["bc_loss"]})
+            stats["eval_distance"] = ev.mean
+        if progress is not None:
+            progress(it, cfg.iterations, 0, stats)
+
+    params.grad = None
+    agent.actor_params = params.detach().requires_grad_(True)  # no optimiser state hangs off it
+    final = evaluate(eval_env, agent, seed=seed + 20_000)
+    with torch.no_grad():
+        final_bc = float(bc_loss(agent, agent.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware))
+    metrics: dict[str, float | None] = {"train_distance": final.mean, "train_distance_se": final.stderr,
+                                        "train_success": final.success_rate, "bc_loss": final_bc}
+    return MethodResult(reward=None, agent=agent, curve=curve, metrics=metrics, env_steps=0)

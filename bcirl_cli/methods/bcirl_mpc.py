@@ -1,0 +1,158 @@
+"""BC-IRL with gradient-based MPC as the inner loop (paper appendix; after Das et al. 2020).
+
+The inner "policy" is a planner: from a state it optimises an action sequence a = tanh(u) by
+``plan_steps`` plain gradient-ascent steps on the predicted return sum_t r_psi(s_{t+1}) under the
+env's own (known, differentiable) dynamics, starting from u = 0. Every step is taken with
+``create_graph=True``, so the planned first action is a differentiable function of psi, and the
+outer loop steps psi by the BC loss of planned first actions at demo states against the demo
+actions. No env steps are taken: the dynamics are the model.
+
+The planner steps are plain (unnormalised) gradient steps: they are the simplest to
+differentiate twice, and the outer loop learns the reward's scale, hence the effective step size.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable
+
+import torch
+
+from bcirl_cli.config import BCIRLMPCConfig
+from bcirl_cli.envs.base import BatchedEnv
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.rl.nets import RewardNet, RewardSpec
+
+#: envs whose ``dynamics`` is torch, known to the learner and differentiable in the action.
+#: (The obstacle's rejected steps have zero action gradient, which is why the method fails there.)
+SUPPORTED = ("pointmass", "pointmass-obstacle")
+
+
+def check_env(env: BatchedEnv) -> None:
+    if env.env_id not in SUPPORTED:
+        raise BcirlError(
+            f"bcirl-mpc plans through the env's known differentiable dynamics, which env {env.env_id!r} "
+            f"does not offer; use one of {', '.join(SUPPORTED)}"
+        )
+
+
+def plan(
+    reward: RewardNet,
+    env: BatchedEnv,
+    states: torch.Tensor,
+    cfg: BCIRLMPCConfig,
+    create_graph: bool = False,
+    *,
+    steps_left: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """Planned actions (B, H, act_dim) from ``states`` (B, obs_dim), H = max(steps_left).
+
+    ``steps_left`` (B,) is the episode's remaining horizon at each state (default: the whole
+    horizon): rewards past it are masked out, so a state near the episode's end is planned for
+    what the episode still scores, as the expert acted. tanh keeps every action inside the box
+    without the env's clip (whose gradient is zero past the bound) and makes the planner smooth.
+    ``create_graph`` keeps the graph of every planning step (for the reward gradient).
+    """
+    b = states.shape[0]
+    if steps_left is None:
+        steps_left = torch.full((b,), env.horizon, dtype=torch.long)
+    h = int(steps_left.max())
+    mask = (torch.arange(h)[None, :] < steps_left[:, None]).to(states.dtype)  # (B, H)
+    u = states.new_zeros(b, h, env.act_dim).requires_grad_(True)
+    with torch.enable_grad():
+        for _ in range(cfg.plan_steps):
+            a, s, visited = torch.tanh(u), states, []
+            for t in range(h):
+                s = env.dynamics(s, a[:, t])
+                visited.append(s)
+            # one reward call on all H states: a 5x smaller graph to differentiate twice
+            ret = (mask * reward(torch.stack(visited, 1))).sum()
+            # each sequence's return depends on its own u only, so one grad gives all B gradients
+            (g,) = torch.autograd.grad(ret, u, create_graph=create_graph)
+            u = u + cfg.plan_lr * g
+            if not create_graph:
+                u = u.detach().requires_grad_(True)
+    a = torch.tanh(u)
+    return a if create_graph else a.detach()
+
+
+def action_bc_loss(planned: torch.Tensor, demo: torch.Tensor) -> torch.Tensor:
+    """E ||a_plan - a_demo||^2, clip-aware as ``bcirl.bc_loss``: a demo component at +-1 is met by
+    any action at or past the bound. With tanh actions that only bites in the limit; the loss
+    there is the plain squared error, which tanh(u) ~ +-1 already makes small for |u| > ~2."""
+    err = planned - demo
+    err = torch.where(demo >= 1.0, err.clamp(max=0.0), torch.where(demo <= -1.0, err.clamp(min=0.0), err))
+    return (err**2).sum(-1).mean()
+
+
+def demo_bc_loss(reward: RewardNet, env: BatchedEnv, demos: Demos, idx: torch.Tensor, cfg: BCIRLMPCConfig,
+                 create_graph: bool = True) -> torch.Tensor:
+    """BC loss of the planned first action at demo transitions ``idx``. Demos are whole episodes
+    in order, so transition i is at step i % horizon and has horizon - that steps left."""
+    steps_left = env.horizon - idx % env.horizon
+    first = plan(reward, env, demos.obs[idx], cfg, create_graph, steps_left=steps_left)[:, 0]
+    return action_bc_loss(first, demos.actions[idx])
+
+
+def evaluate_planner(reward: RewardNet, env: BatchedEnv, cfg: BCIRLMPCConfig, *, seed: int) -> dict[str, float]:
+    """Receding-horizon MPC: re-plan from u = 0 at every step for the remaining horizon and execute
+    the first action. That is exactly the situation the BC loss trains (a fresh plan from each demo
+    state), and re-planning gives the finite-step planner plan_steps more steps per state."""
+    obs = env.reset_torch(seed)
+    for t in range(env.horizon):
+        left = torch.full((env.num_envs,), env.horizon - t, dtype=torch.long)
+        step = env.step_torch(plan(reward, env, obs, cfg, steps_left=left)[:, 0])
+        obs = step.obs
+    d = step.info["distance"]
+    se = float(d.std() / math.sqrt(d.numel())) if d.numel() > 1 else 0.0
+    return {"distance": float(d.mean()), "distance_se": se,
+            "success": float((d < env.success_threshold).float().mean())}
+
+
+def learn_bcirl_mpc(
+    *,
+    env: BatchedEnv,
+    eval_env: BatchedEnv,
+    demos: Demos,
+    cfg: BCIRLMPCConfig,
+    seed: int,
+    progress: Progress | None = None,
+    checkpoint: Callable[[int, RewardNet, None], None] | None = None,
+) -> MethodResult:
+    """``checkpoint(iteration, reward, None)`` is called at every evaluation (there is no agent)."""
+    check_env(env)
+    check_env(eval_env)
+    demos.check_env(env)
+    torch.manual_seed(seed + 1)
+    reward = RewardNet(RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden))
+    psi = list(reward.parameters())
+    opt = torch.optim.Adam(psi, lr=cfg.reward_lr)
+    gen = torch.Generator().manual_seed(seed)
+
+    curve: list[dict[str, float]] = []
+    for it in range(cfg.iterations):
+        idx = torch.randperm(len(demos), generator=gen)[: cfg.reward_batch]
+        loss = demo_bc_loss(reward, env, demos, idx, cfg)
+        # the output bias shifts r everywhere, so no plan (and no BC loss) depends on it
+        grads = torch.autograd.grad(loss, psi, allow_unused=True, materialize_grads=True)
+        for p, g in zip(psi, grads):
+            p.grad = g
+        opt.step()
+
+        stats = {"bc_loss": float(loss.detach())}
+        if (it + 1) % cfg.eval_every == 0 or it + 1 == cfg.iterations:
+            ev = evaluate_planner(reward, eval_env, cfg, seed=seed + 10_000)
+            curve.append({"step": it + 1, "distance": ev["distance"], "success": ev["success"],
+                          "bc_loss": stats["bc_loss"]})
+            stats["eval_distance"] = ev["distance"]
+            if checkpoint is not None:
+                checkpoint(it + 1, reward, None)
+        if progress is not None:
+            progress(it, cfg.iterations, 0, stats)
+
+    final = evaluate_planner(reward, eval_env, cfg, seed=seed + 20_000)
+    final_bc = float(demo_bc_loss(reward, env, demos, torch.arange(len(demos)), cfg, create_graph=False))
+    metrics = {"train_distance": final["distance"], "train_distance_se": final["distance_se"],
+               "train_success": final["success"], "bc_loss": final_bc}
+    return MethodResult(reward=reward, agent=None, curve=curve, metrics=metrics, env_steps=0)

@@ -1,0 +1,138 @@
+"""The loop the MaxEnt-family baselines share (AIRL, GAIL, GCL, f-IRL).
+
+Each iteration: roll out the current policy; take the method's reward step(s) on that rollout
+against a demo batch; label the rollout with the method's policy reward under the updated
+reward; run one plain PPO update (the same ``ppo_update`` BC-IRL differentiates through). The
+methods differ only in the two calls into their ``Objective``.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Protocol
+
+import torch
+import torch.nn.functional as F
+
+from bcirl_cli.config import IRLConfig
+from bcirl_cli.envs.base import BatchedEnv
+from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.rl.nets import RewardNet
+from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
+
+
+class Objective(Protocol):
+    """A method's reward learning, seen by the loop."""
+
+    #: the reward registered and transferred (AIRL: g; GAIL: the discriminator's logit)
+    reward: RewardNet
+
+    def update(self, ro: Rollout, agent: Agent, demos: Demos, *, generator: torch.Generator) -> dict[str, float]:
+        """Reward step(s) on this rollout against demos; returns scalars for the log."""
+        ...
+
+    def policy_reward(self, ro: Rollout, agent: Agent) -> torch.Tensor:
+        """(T, N) rewards PPO maximises on ``ro`` (no graph)."""
+        ...
+
+
+class StateRewardObjective:
+    """Base for objectives whose policy maximises the registered reward r(s') itself."""
+
+    reward: RewardNet
+    opt: torch.optim.Optimizer
+
+    def step(self, loss: torch.Tensor) -> float:
+        self.opt.zero_grad()
+        loss.backward()
+        self.opt.step()
+        return float(loss.detach())
+
+    def policy_reward(self, ro: Rollout, agent: Agent) -> torch.Tensor:
+        return self.reward(ro.next_obs)
+
+
+def sample_transitions(ro: Rollout, n: int, generator: torch.Generator) -> dict[str, torch.Tensor]:
+    """``n`` random transitions of a rollout, flattened: obs, actions, next_obs, logprobs."""
+    T, N = ro.obs.shape[:2]
+    idx = torch.randint(T * N, (n,), generator=generator)
+    flat = lambda x: x.reshape(T * N, *x.shape[2:])[idx]  # noqa: E731
+    return {"obs": flat(ro.obs), "actions": flat(ro.actions), "next_obs": flat(ro.next_obs),
+            "logprobs": flat(ro.logprobs)}
+
+
+def sample_demos(demos: Demos, n: int, generator: torch.Generator) -> Demos:
+    idx = torch.randint(len(demos), (n,), generator=generator)
+    return Demos(obs=demos.obs[idx], actions=demos.actions[idx], next_obs=demos.next_obs[idx])
+
+
+def bce_step(opt: torch.optim.Optimizer, expert_logit: torch.Tensor, policy_logit: torch.Tensor) -> dict[str, float]:
+    """One discriminator step, expert = 1 and policy = 0; the loss and the batch's balanced accuracy."""
+    loss = F.softplus(-expert_logit).mean() + F.softplus(policy_logit).mean()
+    opt.zero_grad()
+    loss.backward()
+    opt.step()
+    with torch.no_grad():
+        acc = 0.5 * ((expert_logit > 0).float().mean() + (policy_logit < 0).float().mean())
+    return {"loss": float(loss.detach()), "disc_acc": float(acc)}
+
+
+def irl_learner(make_objective: Callable[[BatchedEnv, Demos, IRLConfig], Objective]) -> Callable[..., MethodResult]:
+    """A method's learn function from its objective's factory (which checks env and demos)."""
+
+    def learn(
+        *, env: BatchedEnv, eval_env: BatchedEnv, demos: Demos, cfg: IRLConfig, seed: int,
+        progress: Progress | None = None, checkpoint: Callable[[int, RewardNet, Agent], None] | None = None,
+    ) -> MethodResult:
+        torch.manual_seed(seed + 1)  # the nets the objective builds
+        objective = make_objective(env, demos, cfg)
+        return learn_with_objective(env=env, eval_env=eval_env, demos=demos, cfg=cfg, objective=objective, seed=seed,
+                                    progress=progress, checkpoint=checkpoint)
+
+    return learn
+
+
+def learn_with_objective(
+    *,
+    env: BatchedEnv,
+    eval_env: BatchedEnv,
+    demos: Demos,
+    cfg: IRLConfig,
+    objective: Objective,
+    seed: int,
+    progress: Progress | None = None,
+    checkpoint: Callable[[int, RewardNet, Agent], None] | None = None,
+) -> MethodResult:
+    demos.check_env(env)
+    ppo = cfg.ppo
+    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seed)
+    gen = torch.Generator().manual_seed(seed)
+    env.reset_torch(seed)
+    iterations = max(1, cfg.total_steps // ppo.batch_size)
+    curve: list[dict[str, float]] = []
+    steps = 0
+    for it in range(iterations):
+        ro = rollout(env, agent, generator=gen)
+        stats: dict[str, float] = {}
+        for _ in range(cfg.reward_updates):
+            stats = objective.update(ro, agent, demos, generator=gen)
+        with torch.no_grad():
+            rewards = objective.policy_reward(ro, agent)
+        batch = Batch.from_rollout(ro, rewards, ppo)
+        lr = learning_rate(ppo.lr, decay=ppo.lr_decay, update=it, total_updates=iterations)
+        stats.update(ppo_update(agent, batch, ppo, lr=lr, generator=gen))
+        steps += ppo.batch_size
+        stats["train_distance"] = float(ro.final_distance.mean())
+        if (it + 1) % cfg.eval_every == 0 or it + 1 == iterations:
+            ev = evaluate(eval_env, agent, seed=seed + 10_000)
+            curve.append({"step": steps, "distance": ev.mean, "success": ev.success_rate,
+                          "loss": stats.get("loss", float("nan"))})
+            stats["eval_distance"] = ev.mean
+        if progress is not None:
+            progress(it, iterations, steps, stats)
+        if checkpoint is not None and (it + 1) % cfg.checkpoint_every == 0:
+            checkpoint(it + 1, objective.reward, agent)
+
+    final = evaluate(eval_env, agent, seed=seed + 20_000)
+    metrics = {"train_distance": final.mean, "train_distance_se": final.stderr, "train_success": final.success_rate,
+               "loss": stats.get("loss")}
+    return MethodResult(reward=objective.reward, agent=agent, curve=curve, metrics=metrics, env_steps=steps)

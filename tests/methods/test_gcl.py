@@ -1,0 +1,89 @@
+"""GCL: the importance-sampled MaxEnt loss learns to rank demo states above the policy's."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import torch
+
+from bcirl_cli.config import GCLConfig, preset
+from bcirl_cli.envs import make_env
+from bcirl_cli.methods.base import Demos
+from bcirl_cli.methods.gcl import GCLObjective, demo_trajectories, executed_logprob, learn_gcl, trajectory_logq
+from bcirl_cli.pipeline import load_demos
+from bcirl_cli.rl.ppo import Agent, Rollout
+
+DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
+
+
+def _cfg(**update: object) -> GCLConfig:
+    cfg = preset("pointmass", "gcl")
+    assert isinstance(cfg, GCLConfig)
+    return cfg.model_copy(update=update)
+
+
+def _fixed_loss(obj: GCLObjective, ro: Rollout, agent: Agent, demos: Demos) -> float:
+    """The loss on the same demo batch every time (same generator seed)."""
+    with torch.no_grad():
+        return float(obj.loss(ro, agent, demos, generator=torch.Generator().manual_seed(0))[0])
+
+
+def test_demos_must_be_whole_episodes(demos):
+    with pytest.raises(ValueError, match="whole episodes"):
+        demo_trajectories(Demos(demos.obs[:7], demos.actions[:7], demos.next_obs[:7]), 5)
+
+
+@pytest.mark.parametrize("mean,std", [(0.0, 1.0), (-3.0, 0.5), (0.7, 0.2)])
+def test_executed_action_likelihood_is_normalised(mean, std):
+    """Density inside (-1, 1) plus the two atoms at the bounds integrate to 1, and an
+    overshooting mean makes the bound it overshoots (near) certain."""
+    m, ls = torch.tensor([[mean]], dtype=torch.float64), torch.tensor([[math.log(std)]], dtype=torch.float64)
+    a = torch.linspace(-1, 1, 20_001, dtype=torch.float64)[1:-1, None]
+    inside = torch.trapezoid(executed_logprob(m, ls, a).exp(), a[:, 0])
+    atoms = sum(float(executed_logprob(m, ls, torch.tensor([[b]], dtype=torch.float64)).exp()) for b in (-1.0, 1.0))
+    assert float(inside) + atoms == pytest.approx(1.0, abs=1e-4)
+    if mean < -1:
+        assert float(executed_logprob(m, ls, torch.tensor([[-1.0]], dtype=torch.float64))) > -0.01
+
+
+def test_updates_close_the_gap_to_the_loss_floor_and_rank_demo_states_first(demos, samples):
+    """With the demos among the importance samples, log Z_hat >= log(M/n) + mean_demo(R - log q)
+    (Jensen), so the loss is bounded below by -mean_demo log q + log(M/n), a floor independent
+    of the reward (with policy samples alone it would fall without bound). Reward steps on fixed
+    samples approach that floor by pushing the policy's trajectories down relative to the demos'."""
+    agent, ro = samples
+    torch.manual_seed(1)
+    obj = GCLObjective(obs_dim=2, horizon=5, cfg=_cfg(reward_lr=1e-2, reward_batch=20))
+    obs, actions, _ = demo_trajectories(demos, 5)
+    M, n = 4, 4 + ro.obs.shape[1]
+    floor = float(-trajectory_logq(agent, obs, actions).max()) + math.log(M / n)  # for any demo batch
+    before = _fixed_loss(obj, ro, agent, demos)
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(150):
+        stats = obj.update(ro, agent, demos, generator=gen)
+    after = _fixed_loss(obj, ro, agent, demos)
+    assert floor - 1e-3 <= after < before
+    assert before - after > 0.8 * (before - floor), (before, after, floor)  # ~14.2 -> ~11.2, floor ~11.0
+    assert stats["demo_return"] > stats["sample_return"] + 5.0, stats
+    with torch.no_grad():
+        demo_r, policy_r = obj.reward(demos.next_obs), obj.reward(ro.next_obs.reshape(-1, 2))
+        goal_r = obj.reward(torch.zeros(1, 2))
+    assert demo_r.mean() > policy_r.mean() + 1.0
+    # the goal, where every demo ends, outranks 95% of the states the random policy visited
+    assert (policy_r < goal_r).float().mean() > 0.95
+
+
+@pytest.mark.slow
+def test_learn_gcl_brings_the_policy_near_the_goal():
+    """~2 min: at 640k steps (of the paper's 5M) the policy trained alongside the reward ends
+    near the goal from every train start (it starts at distance 1)."""
+    _, demos = load_demos(DEMOS, "pointmass")
+    cfg = _cfg(total_steps=640_000, eval_episodes=20, eval_every=50)
+    env = make_env("pointmass", num_envs=cfg.ppo.num_envs, dist="train", seed=0)
+    eval_env = make_env("pointmass", num_envs=cfg.eval_episodes, dist="train", seed=1)
+    res = learn_gcl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    assert res.metrics["train_distance"] < 0.4, res.curve
+    assert min(c["distance"] for c in res.curve) < 0.15, res.curve
+    assert max(c["loss"] for c in res.curve) < 40  # the partition estimate never degenerates
