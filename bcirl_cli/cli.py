@@ -32,7 +32,7 @@ app = typer.Typer(
 out = Console()
 err = Console(stderr=True)
 
-EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle")
+EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger")
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
 JsonOpt = typer.Option(False, "--json", help="print one JSON object on stdout")
 

@@ -131,6 +131,10 @@ def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: An
     from bcirl_cli.methods import method_spec
 
     spec = method_spec(method)
+    if method == "maxent":  # say why it cannot run rather than "no preset"
+        from bcirl_cli.methods.maxent import grid_box
+
+        grid_box(env_id, env_class(env_id).obs_dim)
     cfg = cfg or preset(env_id, method)
     if not isinstance(cfg, spec.config):
         raise BcirlError(f"method {method!r} needs a {spec.config.__name__}, got {type(cfg).__name__}")

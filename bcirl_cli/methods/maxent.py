@@ -33,7 +33,7 @@ GRID_BOXES: dict[str, Box] = {
 _UNREACHABLE: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {"pointmass-obstacle": inside_obstacle}
 
 
-def _box(env_id: str, obs_dim: int | None = None) -> Box:
+def grid_box(env_id: str, obs_dim: int | None = None) -> Box:
     box = GRID_BOXES.get(env_id)
     if box is None or (obs_dim is not None and obs_dim != len(box)):
         dims = f"{obs_dim}-D observations" if obs_dim is not None else "no grid box"
@@ -53,7 +53,7 @@ def grid_states(env_id: str, n: int) -> tuple[torch.Tensor, float]:
     the model put mass where no demo can ever lie, so the likelihood would spend its gradient
     pushing the reward down inside the wall instead of shaping it where the agent moves.
     """
-    box = _box(env_id)
+    box = grid_box(env_id)
     axes = [lo + (torch.arange(n, dtype=torch.float32) + 0.5) * (hi - lo) / n for lo, hi in box]
     pts = torch.cartesian_prod(*axes)
     unreachable = _UNREACHABLE.get(env_id)
@@ -119,7 +119,7 @@ def learn_maxent(
     The reward returned is log p_psi (offset pinned so that log Z = 0 on the grid);
     ``metrics["log_partition"]`` is the log Z the trained network had before that.
     """
-    _box(env.env_id, env.obs_dim)
+    grid_box(env.env_id, env.obs_dim)
     demos.check_env(env)
     grid, area = grid_states(env.env_id, cfg.grid)  # built once: the same tensor every step
     log_area = math.log(area)
