@@ -35,7 +35,12 @@ def bc_loss(
     whose gradient then steers the reward away from the goal.
     """
     mean, _ = agent.actor(params, obs)
-    err = mean - actions
+    return action_loss(mean, actions, clip_aware=clip_aware)
+
+
+def action_loss(predicted: torch.Tensor, actions: torch.Tensor, *, clip_aware: bool = True) -> torch.Tensor:
+    """E ||predicted - a||^2 over executed demo actions; clip-aware as explained in ``bc_loss``."""
+    err = predicted - actions
     if clip_aware:
         at_high, at_low = actions >= 1.0, actions <= -1.0
         err = torch.where(at_high, err.clamp(max=0.0), torch.where(at_low, err.clamp(min=0.0), err))

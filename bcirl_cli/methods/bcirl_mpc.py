@@ -13,7 +13,6 @@ differentiate twice, and the outer loop learns the reward's scale, hence the eff
 
 from __future__ import annotations
 
-import math
 from typing import Callable
 
 import torch
@@ -22,7 +21,9 @@ from bcirl_cli.config import BCIRLMPCConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.bcirl import action_loss
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
+from bcirl_cli.rl.ppo import Evaluation, evaluate_controller
 
 #: envs whose ``dynamics`` is torch, known to the learner and differentiable in the action.
 #: (The obstacle's rejected steps have zero action gradient, which is why the method fails there.)
@@ -77,37 +78,26 @@ def plan(
     return a if create_graph else a.detach()
 
 
-def action_bc_loss(planned: torch.Tensor, demo: torch.Tensor) -> torch.Tensor:
-    """E ||a_plan - a_demo||^2, clip-aware as ``bcirl.bc_loss``: a demo component at +-1 is met by
-    any action at or past the bound. With tanh actions that only bites in the limit; the loss
-    there is the plain squared error, which tanh(u) ~ +-1 already makes small for |u| > ~2."""
-    err = planned - demo
-    err = torch.where(demo >= 1.0, err.clamp(max=0.0), torch.where(demo <= -1.0, err.clamp(min=0.0), err))
-    return (err**2).sum(-1).mean()
-
-
 def demo_bc_loss(reward: RewardNet, env: BatchedEnv, demos: Demos, idx: torch.Tensor, cfg: BCIRLMPCConfig,
                  create_graph: bool = True) -> torch.Tensor:
     """BC loss of the planned first action at demo transitions ``idx``. Demos are whole episodes
     in order, so transition i is at step i % horizon and has horizon - that steps left."""
     steps_left = env.horizon - idx % env.horizon
     first = plan(reward, env, demos.obs[idx], cfg, create_graph, steps_left=steps_left)[:, 0]
-    return action_bc_loss(first, demos.actions[idx])
+    # clip-aware as in bcirl.bc_loss; with tanh actions that only bites in the limit |u| -> inf
+    return action_loss(first, demos.actions[idx])
 
 
-def evaluate_planner(reward: RewardNet, env: BatchedEnv, cfg: BCIRLMPCConfig, *, seed: int) -> dict[str, float]:
+def evaluate_planner(reward: RewardNet, env: BatchedEnv, cfg: BCIRLMPCConfig, *, seed: int) -> Evaluation:
     """Receding-horizon MPC: re-plan from u = 0 at every step for the remaining horizon and execute
     the first action. That is exactly the situation the BC loss trains (a fresh plan from each demo
     state), and re-planning gives the finite-step planner plan_steps more steps per state."""
-    obs = env.reset_torch(seed)
-    for t in range(env.horizon):
-        left = torch.full((env.num_envs,), env.horizon - t, dtype=torch.long)
-        step = env.step_torch(plan(reward, env, obs, cfg, steps_left=left)[:, 0])
-        obs = step.obs
-    d = step.info["distance"]
-    se = float(d.std() / math.sqrt(d.numel())) if d.numel() > 1 else 0.0
-    return {"distance": float(d.mean()), "distance_se": se,
-            "success": float((d < env.success_threshold).float().mean())}
+
+    def act(obs: torch.Tensor) -> torch.Tensor:
+        left = torch.full((env.num_envs,), env.horizon - env.t, dtype=torch.long)
+        return plan(reward, env, obs, cfg, steps_left=left)[:, 0]
+
+    return evaluate_controller(env, act, seed=seed)
 
 
 def learn_bcirl_mpc(
@@ -143,9 +133,9 @@ def learn_bcirl_mpc(
         stats = {"bc_loss": float(loss.detach())}
         if (it + 1) % cfg.eval_every == 0 or it + 1 == cfg.iterations:
             ev = evaluate_planner(reward, eval_env, cfg, seed=seed + 10_000)
-            curve.append({"step": it + 1, "distance": ev["distance"], "success": ev["success"],
+            curve.append({"step": it + 1, "distance": ev.mean, "success": ev.success_rate,
                           "bc_loss": stats["bc_loss"]})
-            stats["eval_distance"] = ev["distance"]
+            stats["eval_distance"] = ev.mean
             if checkpoint is not None:
                 checkpoint(it + 1, reward, None)
         if progress is not None:
@@ -153,6 +143,6 @@ def learn_bcirl_mpc(
 
     final = evaluate_planner(reward, eval_env, cfg, seed=seed + 20_000)
     final_bc = float(demo_bc_loss(reward, env, demos, torch.arange(len(demos)), cfg, create_graph=False))
-    metrics = {"train_distance": final["distance"], "train_distance_se": final["distance_se"],
-               "train_success": final["success"], "bc_loss": final_bc}
+    metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,
+               "train_success": final.success_rate, "bc_loss": final_bc}
     return MethodResult(reward=reward, agent=None, curve=curve, metrics=metrics, env_steps=0)

@@ -271,9 +271,14 @@ class Evaluation:
 
 def evaluate(env: BatchedEnv, agent: Agent, *, seed: int) -> Evaluation:
     """Deterministic episodes (clipped mean action), one per env copy; the task metric per episode."""
+    return evaluate_controller(env, lambda obs: agent.act(obs, deterministic=True), seed=seed)
+
+
+def evaluate_controller(env: BatchedEnv, act: Callable[[torch.Tensor], torch.Tensor], *, seed: int) -> Evaluation:
+    """One episode per env copy of ``act(obs) -> action`` (which may read ``env.t``, e.g. a planner)."""
     obs = env.reset_torch(seed)
     while True:
-        step = env.step_torch(agent.act(obs, deterministic=True))
+        step = env.step_torch(act(obs))
         obs = step.obs
         if step.done:
             break

@@ -59,16 +59,16 @@ def test_learning_from_shipped_demos_lowers_bc_loss_and_generalises(demos):
     torch.manual_seed(1)  # the initial reward learn_bcirl_mpc builds for seed 0
     init = RewardNet(RewardSpec(obs_dim=2, hidden=cfg.reward_hidden))
     bc0 = float(demo_bc_loss(init, env, demos, torch.arange(len(demos)), cfg, create_graph=False))
-    dist0 = evaluate_planner(init, make_env("pointmass", num_envs=40, seed=5), cfg, seed=5)["distance"]
+    dist0 = evaluate_planner(init, make_env("pointmass", num_envs=40, seed=5), cfg, seed=5).mean
 
     res = _learn(demos, cfg)
     assert res.agent is None and res.env_steps == 0 and len(res.curve) == 3
     assert res.metrics["bc_loss"] < 0.1 * bc0, (bc0, res.metrics)
-    train = evaluate_planner(res.reward, make_env("pointmass", num_envs=40, seed=5), cfg, seed=5)["distance"]
+    train = evaluate_planner(res.reward, make_env("pointmass", num_envs=40, seed=5), cfg, seed=5).mean
     assert train < 0.05 and train < 0.1 * dist0, (dist0, train)  # at init it walks away: ~1.1
     # the learned reward, not the demo actions, is what carries to the unseen test starts
     test = evaluate_planner(res.reward, make_env("pointmass", num_envs=40, dist="test", seed=6), cfg, seed=6)
-    assert test["distance"] < 0.15, test  # 0.04-0.07 over seeds 0-2
+    assert test.mean < 0.15, test.mean  # 0.04-0.07 over seeds 0-2
 
 
 def test_deterministic_for_a_seed(demos):
