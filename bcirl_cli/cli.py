@@ -137,20 +137,12 @@ def learn_reward_cmd(
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
     from bcirl_cli import pipeline
-    from bcirl_cli.config import BCIRLConfig, env_steps_per_iteration
-    from bcirl_cli.methods import method_spec
+    from bcirl_cli.config import env_steps_per_iteration
     from bcirl_cli.registry import Registry
 
     pipeline.set_determinism()
-    method_spec(method)  # unknown method: a clear error before anything else
     _check_backend(env, backend)
-    cfg = pipeline.method_config(env, method, steps=steps)
-    if inner_updates is not None:
-        if not isinstance(cfg, BCIRLConfig):
-            raise BcirlError(f"--inner-updates applies to --method bcirl only, not {method!r}")
-        if inner_updates < 1:
-            raise BcirlError(f"--inner-updates must be at least 1, got {inner_updates}")
-        cfg = cfg.model_copy(update={"inner_updates": inner_updates})
+    cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates)
     demos_path = demos or pipeline.default_demos(env)
     pipeline.load_demos(demos_path, env)  # fail on bad demos before opening the registry
     per_iteration = env_steps_per_iteration(cfg)

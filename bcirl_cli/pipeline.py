@@ -125,9 +125,11 @@ class LearnOutcome:
     result: MethodResult  # the in-memory reward / policy that was registered
 
 
-def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: Any = None) -> Any:
-    """The config a run uses: ``cfg`` or the preset, with ``steps`` as its env-step budget (checked)."""
-    from bcirl_cli.config import env_steps_per_iteration
+def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: Any = None,
+                  inner_updates: int | None = None) -> Any:
+    """The config a run uses: ``cfg`` or the preset, with BC-IRL's K (``inner_updates``) and then
+    ``steps`` as its env-step budget, both checked."""
+    from bcirl_cli.config import BCIRLConfig, env_steps_per_iteration
     from bcirl_cli.methods import method_spec
 
     spec = method_spec(method)
@@ -138,6 +140,12 @@ def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: An
     cfg = cfg or preset(env_id, method)
     if not isinstance(cfg, spec.config):
         raise BcirlError(f"method {method!r} needs a {spec.config.__name__}, got {type(cfg).__name__}")
+    if inner_updates is not None:
+        if not isinstance(cfg, BCIRLConfig):
+            raise BcirlError(f"--inner-updates applies to --method bcirl only, not {method!r}")
+        if inner_updates < 1:
+            raise BcirlError(f"--inner-updates must be at least 1, got {inner_updates}")
+        cfg = cfg.model_copy(update={"inner_updates": inner_updates})
     per_iteration = env_steps_per_iteration(cfg)
     if steps is not None:
         if per_iteration == 0:

@@ -112,6 +112,7 @@ def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
     (["--method", "maxent", "--steps", "1280"], "--steps"),
     (["--method", "gcl", "--steps", "100"], "--steps"),
     (["--env", "fetch", "--method", "maxent"], "maxent"),
+    (["--inner-updates", "2", "--steps", "1280"], "--steps"),  # K = 2 makes an iteration 2560 steps
 ])
 def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
     registry = tmp_path / "reg"
