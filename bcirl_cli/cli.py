@@ -320,13 +320,28 @@ def main() -> None:
     except typer.Abort:
         err.print("aborted")
         sys.exit(130)
-    except Exception as e:  # click usage errors come through here in non-standalone mode
-        import click
+    except Exception as e:  # usage errors come through here in non-standalone mode
+        if not isinstance(e, _click_exceptions()):
+            raise
+        # one line, like every other bad input: what is wrong and where to look
+        ctx = getattr(e, "ctx", None)
+        where = f"; see '{ctx.command_path} --help'" if ctx is not None else ""
+        err.print(f"[red]error:[/red] {e.format_message()}{where}", highlight=False, soft_wrap=True)
+        sys.exit(e.exit_code)
 
-        if isinstance(e, click.ClickException):
-            e.show()
-            sys.exit(e.exit_code)
-        raise
+
+def _click_exceptions() -> tuple[type[Exception], ...]:
+    """Click's exception base, both the standalone package's and the copy newer Typer vendors."""
+    import click
+
+    classes: list[type[Exception]] = [click.ClickException]
+    try:
+        from typer._click.exceptions import ClickException as Vendored
+    except ImportError:
+        pass
+    else:
+        classes.append(Vendored)
+    return tuple(classes)
 
 
 if __name__ == "__main__":

@@ -78,6 +78,19 @@ def test_bad_options_are_one_line_errors(tmp_path, args, needle):
     assert needle in res.stderr and "Traceback" not in res.stderr
 
 
+@pytest.mark.parametrize("args, needle", [
+    (["rewards", "list", "--registry", "x"], "--registry"),  # a global option after the subcommand
+    (["learn-reward", "--env", "pointmass", "--steps", "abc"], "--steps"),
+    (["frobnicate"], "frobnicate"),
+    (["transfer"], "--reward"),
+])
+def test_usage_errors_are_one_line_exit_2(tmp_path, args, needle):
+    res = bcirl(*args, registry=tmp_path / "reg")
+    lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
+    assert res.returncode == 2, res.stderr
+    assert len(lines) == 1 and needle in lines[0] and "--help" in lines[0], res.stderr
+
+
 def test_learn_reward_registers_r1_with_lineage(tmp_path):
     registry = tmp_path / "reg"
     res = bcirl("learn-reward", "--env", "pointmass", "--steps", str(1280 * 20), "--seed", "3", "--json",
