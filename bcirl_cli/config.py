@@ -71,8 +71,9 @@ class BCIRLConfig(_Config):
     reward_lr_decay: bool = True
     reward_batch: int = Field(20, ge=1, description="demo transitions per BC loss")
     reward_hidden: tuple[int, ...] = (128,)  # paper: 1 hidden layer of 128 tanh units
-    # Scale applied to the reward's random initial output layer (1 = PyTorch's default init).
+    # Scales of the reward's random initial output and first layers (1 = PyTorch's default init).
     reward_init_gain: float = Field(1.0, gt=0)
+    reward_feature_gain: float = Field(1.0, gt=0)
     # Adam moments of the inner policy optimiser: "carry" keeps them (detached) across reward
     # steps like ordinary PPO; "fresh" restarts them every update as the authors' release does.
     inner_adam: Literal["carry", "fresh"] = "carry"
@@ -193,8 +194,13 @@ def _pm_ppo(**kw: object) -> PPOConfig:
 # steps, 4 minibatches x 4 epochs (the release uses 2 epochs for BC-IRL), entropy 1e-4.
 PRESETS["pointmass"] = {
     # tanh on the policy mean (the release leaves it unsquashed): PPO pushes an unsquashed mean
-    # far past the action clip, where the reward can no longer steer it (see README, BC-IRL notes)
-    "bcirl": BCIRLConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True, squash_mean=True), reward_lr=1e-4, reward_batch=20),
+    # far past the action clip, where the reward can no longer steer it (see README, BC-IRL notes).
+    # The reward starts at ~0 (output layer x 0.01): a full-size random reward is a tilt that PPO
+    # climbs to a wall within the first ~50 updates, before a reward lr of 1e-4 can reshape it, and
+    # a policy pinned at the bound gives BC-IRL no gradient (seeds 1 and 2 never left the wall).
+    # First layer x 4: units that bend within ~0.4 of state, so the reward can peak at the goal.
+    "bcirl": BCIRLConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True, squash_mean=True), reward_lr=1e-4, reward_batch=20,
+                         reward_init_gain=0.01, reward_feature_gain=4.0),
     "expert": TrainConfig(ppo=_pm_ppo(lr=3e-4, lr_decay=True), total_steps=1_000_000),
     "transfer": TrainConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), total_steps=5_000_000, reward="learned"),
 }

@@ -120,7 +120,7 @@ class RewardSpec(BaseModel):
 class RewardNet(nn.Module):
     """State-only reward r_psi(s'), evaluated on the state an action leads to."""
 
-    def __init__(self, spec: RewardSpec, *, out_gain: float = 1.0):
+    def __init__(self, spec: RewardSpec, *, out_gain: float = 1.0, in_gain: float = 1.0):
         super().__init__()
         self.spec = spec
         # PyTorch's default (uniform fan-in) init, not the policy's orthogonal one: on a 2-D input
@@ -133,7 +133,12 @@ class RewardNet(nn.Module):
         for a, b in zip(sizes[:-1], sizes[1:]):
             layers += [nn.Linear(a, b), nn.Tanh()]
         self.net = nn.Sequential(*layers[:-1])
+        # ``in_gain`` scales the first layer: with fan-in init on a 2-D input each unit bends over
+        # ~1.4 / |w| >= 2 units of state, so the reward can only grow a peak as broad as the arena
+        # (and a reward lr of 1e-4 moves w by < 0.5 in a whole run). ``out_gain`` scales the last.
         with torch.no_grad():
+            self.net[0].weight.mul_(in_gain)
+            self.net[0].bias.mul_(in_gain)
             self.net[-1].weight.mul_(out_gain)
             self.net[-1].bias.mul_(out_gain)
 

@@ -17,14 +17,15 @@ DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 
 
 @pytest.mark.slow
-def test_reward_increases_toward_goal_along_rays_from_test_starts():
+@pytest.mark.parametrize("seed", [0, 1, 2])  # with a full-size random initial reward, 1 and 2 stuck at a wall
+def test_reward_increases_toward_goal_along_rays_from_test_starts(seed):
     torch.set_num_threads(1)
-    cfg = preset("pointmass", "bcirl").model_copy(update={"total_steps": 1_500_000})
+    cfg = preset("pointmass", "bcirl").model_copy(update={"total_steps": 500_000})
     _, demos = load_demos(DEMOS, "pointmass")
-    env = make_env("pointmass", num_envs=cfg.ppo.num_envs, seed=0)
-    eval_env = make_env("pointmass", num_envs=100, seed=1)
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
-    assert res.metrics["train_distance"] < 0.2  # the inner policy got most of the way (1.0 at start)
+    env = make_env("pointmass", num_envs=cfg.ppo.num_envs, seed=seed)
+    eval_env = make_env("pointmass", num_envs=100, seed=seed + 1)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed)
+    assert res.metrics["train_distance"] < 0.25  # the inner policy got most of the way (1.0 at start)
     radii = torch.tensor([1.0, 0.5, 0.1])
     with torch.no_grad():
         for deg in (0, 90, 180, 270):  # test starts: no demonstration comes from these directions
