@@ -50,11 +50,13 @@ class TransferOutcome:
 
 def transfer_config(
     env_id: str, *, mode: str, dist: str, reward: str = "learned", steps: int | None = None,
-    episodes: int = 100, backend: str = "torch", eval_backend: str | None = None,
+    episodes: int = 100, backend: str = "torch", eval_backend: str | None = None, ppo: PPOConfig | None = None,
 ) -> dict[str, Any]:
     """The config a transfer run is registered with (its hash identifies equal runs).
 
     ``reward`` is ``"learned"`` or a gt reward name; ``train`` is None in zero-shot ``policy`` mode.
+    ``ppo`` replaces the env's transfer preset's policy settings: a learned reward is transferred
+    with the PPO settings of the method that learned it (see :func:`method_ppo`).
     """
     train: dict[str, Any] | None = None
     if mode != "policy":
@@ -63,9 +65,26 @@ def transfer_config(
         update: dict[str, Any] = {"reward": reward}
         if steps is not None:
             update["total_steps"] = steps
+        if ppo is not None:
+            update["ppo"] = ppo
         train = cfg.model_copy(update=update).model_dump(mode="json")
     return {"mode": mode, "dist": dist, "reward": reward, "train": train, "episodes": episodes,
             "backend": backend, "eval_backend": eval_backend or backend}
+
+
+def method_ppo(method_config: Any) -> PPOConfig | None:
+    """The policy settings a reward is transferred with: those of the method that learned it.
+
+    The paper uses each method's policy hyperparameters "both in the training and reward transfer
+    settings" (appendix tables), and a reward is shaped for the policy it was learned with: the
+    BC-IRL point-mass reward trains a tanh-mean policy to 0.011 from scratch on the train starts
+    and an unsquashed one to 0.13-0.15 (one 5M-step run each). Methods that train no PPO policy
+    (maxent, bcirl-mpc) and the gt rewards use the env's transfer preset (None).
+    """
+    raw = method_config.get("ppo") if isinstance(method_config, dict) else getattr(method_config, "ppo", None)
+    if raw is None:
+        return None
+    return raw if isinstance(raw, PPOConfig) else PPOConfig.model_validate(raw)
 
 
 def _agent_from_state(state: dict[str, dict[str, torch.Tensor]], obs_dim: int, act_dim: int,
@@ -152,8 +171,9 @@ def prepare_transfer(
                              f"but {parent.method} reward {reward_id} has no {POLICY_FILE}")
         env_id, method = parent.env, parent.method
 
+    ppo = method_ppo(parent.config) if parent is not None and parent.kind == "reward" else None
     config = transfer_config(env_id, mode=mode, dist=dist, reward=gt or "learned", steps=steps, episodes=episodes,
-                             backend=backend, eval_backend=eval_backend)
+                             backend=backend, eval_backend=eval_backend, ppo=ppo)
     cfg = TrainConfig.model_validate(config["train"]) if config["train"] is not None else None
     if cfg is not None and cfg.total_steps < cfg.ppo.batch_size:
         raise BcirlError(f"--steps {cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)")

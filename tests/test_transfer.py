@@ -17,7 +17,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Agent, evaluate
-from bcirl_cli.transfer import FINAL_EVAL_SEED, find_transfer, load_policy, transfer, transfer_config
+from bcirl_cli.transfer import FINAL_EVAL_SEED, find_transfer, load_policy, method_ppo, transfer, transfer_config
 
 UPDATE = 1280  # env steps of one point-mass PPO update (256 envs x 5 steps)
 
@@ -78,6 +78,20 @@ def test_reward_mode_trains_a_new_policy_with_the_frozen_reward(trained):
     assert m.curve and m.curve[-1]["step"] == 20 * UPDATE and m.curve[-1]["distance"] < 0.8
     # the reward stayed frozen
     assert all(torch.equal(trained["before"][k], trained["after"][k]) for k in trained["before"])
+
+
+def test_a_learned_reward_is_transferred_with_its_methods_policy_settings(trained):
+    """The paper uses each method's policy hyperparameters in training and in transfer; gt rewards
+    (and methods that train no PPO policy) use the env's transfer preset."""
+    bcirl_ppo = preset("pointmass", "bcirl").ppo
+    env_ppo = preset("pointmass", "transfer").ppo
+    assert bcirl_ppo.squash_mean and not env_ppo.squash_mean  # the two differ, so the check bites
+    learned, gt = trained["learned"].meta, trained["gt"].meta
+    assert learned.config["train"]["ppo"] == bcirl_ppo.model_dump(mode="json")
+    assert learned.info["agent_ppo"]["squash_mean"] is True
+    assert gt.config["train"]["ppo"] == env_ppo.model_dump(mode="json")
+    assert method_ppo(preset("pointmass", "maxent")) is None and method_ppo({"iterations": 3}) is None
+    assert method_ppo(preset("pointmass", "airl").model_dump(mode="json")) == preset("pointmass", "airl").ppo
 
 
 def test_stored_policy_reproduces_the_registered_metric(trained):
