@@ -76,10 +76,10 @@ def method_ppo(method_config: Any) -> PPOConfig | None:
     """The policy settings a reward is transferred with: those of the method that learned it.
 
     The paper uses each method's policy hyperparameters "both in the training and reward transfer
-    settings" (appendix tables), and a reward is shaped for the policy it was learned with: the
-    BC-IRL point-mass reward trains a tanh-mean policy to 0.011 from scratch on the train starts
-    and an unsquashed one to 0.13-0.15 (one 5M-step run each). Methods that train no PPO policy
-    (maxent, bcirl-mpc) and the gt rewards use the env's transfer preset (None).
+    settings" (appendix tables), and a reward is shaped for the policy it was learned with: from
+    scratch on the train starts, the three seeds' BC-IRL point-mass rewards train a tanh-mean
+    policy to 0.006-0.012 and an unsquashed one to 0.13-0.15 (5M steps each). Methods that train
+    no PPO policy (maxent, bcirl-mpc) and the gt rewards use the env's transfer preset (None).
     """
     raw = method_config.get("ppo") if isinstance(method_config, dict) else getattr(method_config, "ppo", None)
     if raw is None:
