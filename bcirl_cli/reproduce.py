@@ -24,7 +24,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.tables import PAPER_ORDER, ROW_DIST, TABLES, PaperTable, build_table
-from bcirl_cli.transfer import find_transfer, method_ppo, transfer, transfer_config
+from bcirl_cli.transfer import find_transfer, prepare_transfer, transfer
 
 
 #: demonstrations per task (SPEC: 4 for point mass, 100 with the obstacle)
@@ -156,8 +156,9 @@ def reproduce(
             existing = hits[-1] if hits else None
         else:
             rid = outcome.rewards[(run.method, run.seed)]
-            tconf = transfer_config(env, mode="reward", dist=run.dist or "", steps=transfer_steps, episodes=episodes,
-                                    ppo=method_ppo(registry.get(rid).config))
+            # the config transfer() would register, so reuse follows transfer's own rules
+            tconf = prepare_transfer(registry=registry, reward_id=rid, dist=run.dist or "", steps=transfer_steps,
+                                     episodes=episodes).config
             existing = find_transfer(registry, reward_id=rid, env_id=env, config=tconf, seed=run.seed)
         if existing is not None:
             done += run.steps

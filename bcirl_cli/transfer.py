@@ -72,7 +72,7 @@ def transfer_config(
             "backend": backend, "eval_backend": eval_backend or backend}
 
 
-def method_ppo(method_config: Any) -> PPOConfig | None:
+def method_ppo(method_config: dict[str, Any]) -> PPOConfig | None:
     """The policy settings a reward is transferred with: those of the method that learned it.
 
     The paper uses each method's policy hyperparameters "both in the training and reward transfer
@@ -81,10 +81,8 @@ def method_ppo(method_config: Any) -> PPOConfig | None:
     policy to 0.006-0.012 and an unsquashed one to 0.13-0.15 (5M steps each). Methods that train
     no PPO policy (maxent, bcirl-mpc) and the gt rewards use the env's transfer preset (None).
     """
-    raw = method_config.get("ppo") if isinstance(method_config, dict) else getattr(method_config, "ppo", None)
-    if raw is None:
-        return None
-    return raw if isinstance(raw, PPOConfig) else PPOConfig.model_validate(raw)
+    raw = method_config.get("ppo")
+    return None if raw is None else PPOConfig.model_validate(raw)
 
 
 def _agent_from_state(state: dict[str, dict[str, torch.Tensor]], obs_dim: int, act_dim: int,

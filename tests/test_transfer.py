@@ -90,7 +90,7 @@ def test_a_learned_reward_is_transferred_with_its_methods_policy_settings(traine
     assert learned.config["train"]["ppo"] == bcirl_ppo.model_dump(mode="json")
     assert learned.info["agent_ppo"]["squash_mean"] is True
     assert gt.config["train"]["ppo"] == env_ppo.model_dump(mode="json")
-    assert method_ppo(preset("pointmass", "maxent")) is None and method_ppo({"iterations": 3}) is None
+    assert method_ppo(preset("pointmass", "maxent").model_dump(mode="json")) is None
     assert method_ppo(preset("pointmass", "airl").model_dump(mode="json")) == preset("pointmass", "airl").ppo
 
 
