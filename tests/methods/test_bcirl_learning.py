@@ -32,3 +32,21 @@ def test_reward_increases_toward_goal_along_rays_from_test_starts(seed):
             u = torch.tensor([math.cos(math.radians(deg)), math.sin(math.radians(deg))])
             r = res.reward(radii[:, None] * u)
             assert r[0] < r[1] < r[2], f"reward along the {deg}-degree ray: {r.tolist()}"
+
+
+OBSTACLE_DEMOS = DEMOS.with_name("pointmass-obstacle.h5")
+STUCK_AT_OBSTACLE = 0.788  # distance of a policy that pushes straight into the obstacle and stays
+
+
+@pytest.mark.slow
+def test_obstacle_policy_goes_around_the_obstacle():
+    """With the full-size reward init the inner policy was pushed into the obstacle by 1.9M steps
+    and stayed there (0.788 at 15M): the preset's init settings are what this checks."""
+    torch.set_num_threads(1)
+    cfg = preset("pointmass-obstacle", "bcirl").model_copy(update={"total_steps": 1_024_000})
+    _, demos = load_demos(OBSTACLE_DEMOS, "pointmass-obstacle")
+    env = make_env("pointmass-obstacle", num_envs=cfg.ppo.num_envs, seed=0)
+    eval_env = make_env("pointmass-obstacle", num_envs=100, seed=1)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    assert res.metrics["train_distance"] < 0.3 < STUCK_AT_OBSTACLE, res.metrics
+    assert res.metrics["bc_loss"] < 1.0, res.metrics  # 13.6 when stuck at the obstacle
