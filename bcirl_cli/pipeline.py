@@ -5,6 +5,7 @@ This layer does the IO (demo files, the registry, expert caches); methods and RL
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
@@ -193,10 +194,13 @@ def learn_reward(
                     "agent": None if agent is None else agent.state_dict(), "config": cfg.model_dump(mode="json")}, tmp)
         tmp.replace(ckpt_dir / "latest.pt")
 
+    start = time.perf_counter()
     result = spec.learn()(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
                           checkpoint=checkpoint)
     files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
-    info: dict[str, Any] = {"env_steps": result.env_steps, "backend": backend, "method_label": spec.label}
+    # wall time is lineage, not config: it depends on the machine and what else was running
+    info: dict[str, Any] = {"env_steps": result.env_steps, "backend": backend, "method_label": spec.label,
+                            "wall_seconds": round(time.perf_counter() - start, 1)}
     if method == "gail":
         info["pseudo_reward"] = True  # the discriminator logit: GAIL is judged by its policy
     common = dict(env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,

@@ -18,6 +18,7 @@ it needs is ``info["agent_ppo"]`` (see :func:`load_policy`).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -244,6 +245,7 @@ def transfer(
 
     curve: list[dict[str, Any]] = []
     env_steps = 0
+    start = time.perf_counter()
     if cfg is not None:
         if mode == "policy+reward":
             assert agent is not None
@@ -266,7 +268,8 @@ def transfer(
     metrics = {"distance": final.mean, "distance_se": final.stderr, "success_rate": final.success_rate,
                "episodes": float(episodes), "env_steps": float(env_steps)}
     info = {"mode": mode, "dist": dist, "reward": reward_id, "agent_ppo": agent_ppo.model_dump(mode="json"),
-            "metric_name": env_class(env_id).metric_name, "env_steps": env_steps}
+            "metric_name": env_class(env_id).metric_name, "env_steps": env_steps,
+            "wall_seconds": round(time.perf_counter() - start, 1)}
     if gt is not None:
         info["gt_reward"] = gt
     files = {POLICY_FILE: agent.to_bytes()} if cfg is not None else {}

@@ -40,6 +40,7 @@ def test_artefact_round_trips_through_the_registry(tmp_path, method):
         assert meta.kind == spec.produces and meta.id == ("r1" if spec.produces == "reward" else "p1")
         assert meta.method == method and meta.config_hash == out.meta.config_hash and meta.demos_sha256
         assert meta.metrics == out.metrics and not reg.verify()
+        assert meta.info["wall_seconds"] >= 0 and meta.info["env_steps"] == out.result.env_steps
         res = out.result
         x = torch.randn(64, 2)
         if spec.produces == "reward":
