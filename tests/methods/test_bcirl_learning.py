@@ -41,12 +41,13 @@ STUCK_AT_OBSTACLE = 0.788  # distance of a policy that pushes straight into the 
 @pytest.mark.slow
 def test_obstacle_policy_goes_around_the_obstacle():
     """With the full-size reward init the inner policy was pushed into the obstacle by 1.9M steps
-    and stayed there (0.788 at 15M): the preset's init settings are what this checks."""
+    and stayed there (0.788 at 15M); with the preset's init settings seed 0 gets past it within 1M.
+    (At the full 15M only one seed of three ends past it: this checks the init, not that.)"""
     torch.set_num_threads(1)
     cfg = preset("pointmass-obstacle", "bcirl").model_copy(update={"total_steps": 1_024_000})
     _, demos = load_demos(OBSTACLE_DEMOS, "pointmass-obstacle")
     env = make_env("pointmass-obstacle", num_envs=cfg.ppo.num_envs, seed=0)
     eval_env = make_env("pointmass-obstacle", num_envs=100, seed=1)
     res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
-    assert res.metrics["train_distance"] < 0.3 < STUCK_AT_OBSTACLE, res.metrics
+    assert res.metrics["train_distance"] < 0.3, (res.metrics, STUCK_AT_OBSTACLE)
     assert res.metrics["bc_loss"] < 1.0, res.metrics  # 13.6 when stuck at the obstacle
