@@ -105,6 +105,10 @@ class AIRLConfig(IRLConfig):
     """AIRL (Fu et al. 2018): discriminator logit f - log pi with f = g(s') + gamma h(s') - h(s)."""
 
     shaping_hidden: tuple[int, ...] = (128,)
+    # log pi in the logit: of the executed (clipped) action, or the raw Gaussian sample's density.
+    # With 'raw', -log pi in the policy's reward grows with the std for free (the env clips), so
+    # PPO drives the std up without bound (methods/airl.py).
+    logprob: Literal["executed", "raw"] = "executed"
 
 
 class GAILConfig(IRLConfig):
@@ -113,7 +117,14 @@ class GAILConfig(IRLConfig):
 
 class GCLConfig(IRLConfig):
     """Guided cost learning (Finn et al. 2016): trajectory MaxEnt with an importance-sampled
-    partition function over the policy's own trajectories."""
+    partition function over the policy's own trajectories and the demos."""
+
+    # 'mixture': every sample is weighted by 1/2 pi(tau) + 1/2 q_demo(tau), q_demo a Gaussian
+    # policy fitted to the demos once (Finn et al.'s mixture proposal). 'policy': by pi alone;
+    # then the demos' weights take over Z_hat once the policy narrows (README, point-mass table).
+    proposal: Literal["mixture", "policy"] = "mixture"
+    demo_density_min_std: float = Field(0.1, gt=0, description="floor on q_demo's action std")
+    demo_density_steps: int = Field(2000, ge=1, description="Adam steps fitting q_demo to the demos")
 
 
 class FIRLConfig(IRLConfig):

@@ -6,6 +6,12 @@ f so that g can stay state-only (the paper transfers g alone). g sees the state 
 leads to, as every reward in this tool does (r_psi(s')); Fu et al. write g(s), which differs
 only by a one-step shift on these fixed-horizon tasks. The policy maximises the logit itself,
 log D - log(1 - D), by PPO.
+
+log pi is the likelihood of the *executed* (clipped) action by default. With the raw Gaussian
+density, the -log pi in the policy's reward pays for a wider std without changing what the env
+executes, so PPO widened it without bound: log-std 3.1 on the point mass and 5.1-5.3 on the
+obstacle task by the end of the paper's budgets (std 22 and 150, every executed action a random
++-1), which left the obstacle policy pushing into the obstacle on all three seeds.
 """
 
 from __future__ import annotations
@@ -17,7 +23,7 @@ from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import bce_step, irl_learner
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent, Rollout, gaussian_logprob
+from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob, gaussian_logprob
 
 
 class AIRLObjective:
@@ -26,6 +32,14 @@ class AIRLObjective:
         self.shaping = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.shaping_hidden))
         self.opt = torch.optim.Adam([*self.reward.parameters(), *self.shaping.parameters()], lr=cfg.reward_lr)
         self.horizon, self.gamma, self.batch = horizon, cfg.ppo.gamma, cfg.reward_batch
+        self.logprob_fn = executed_logprob if cfg.logprob == "executed" else gaussian_logprob
+
+    def log_pi(self, agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """log pi(a|s) under the current actor (no graph), of any leading shape."""
+        lead = obs.shape[:-1]
+        with torch.no_grad():
+            mean, log_std = agent.actor(agent.actor_params, obs.reshape(-1, obs.shape[-1]))
+            return self.logprob_fn(mean, log_std, actions.reshape(-1, actions.shape[-1])).reshape(lead)
 
     def f(self, obs: torch.Tensor, next_obs: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
         """The shaped reward g(s') + gamma h(s') - h(s); no h(s') after the last step."""
@@ -35,20 +49,19 @@ class AIRLObjective:
         T, N = ro.obs.shape[:2]
         i = torch.randint(T * N, (self.batch,), generator=generator)
         flat = lambda x: x.reshape(T * N, *x.shape[2:])[i]  # noqa: E731
-        p_logit = self.f(flat(ro.obs), flat(ro.next_obs), flat(ro.dones)) - flat(ro.logprobs)
+        # the loop calls this before the PPO update: the current actor produced the rollout
+        p_obs, p_act = flat(ro.obs), flat(ro.actions)
+        p_logit = self.f(p_obs, flat(ro.next_obs), flat(ro.dones)) - self.log_pi(agent, p_obs, p_act)
 
         j = torch.randint(len(demos), (self.batch,), generator=generator)
         d_obs, d_act, d_next = demos.obs[j], demos.actions[j], demos.next_obs[j]
         d_done = ((j % self.horizon) == self.horizon - 1).to(d_obs.dtype)  # demos are whole episodes in order
-        with torch.no_grad():
-            mean, log_std = agent.actor(agent.actor_params, d_obs)
-            d_logp = gaussian_logprob(mean, log_std, d_act)
-        e_logit = self.f(d_obs, d_next, d_done) - d_logp
+        e_logit = self.f(d_obs, d_next, d_done) - self.log_pi(agent, d_obs, d_act)
 
         return bce_step(self.opt, e_logit, p_logit)
 
     def policy_reward(self, ro: Rollout, agent: Agent) -> torch.Tensor:
-        return self.f(ro.obs, ro.next_obs, ro.dones) - ro.logprobs
+        return self.f(ro.obs, ro.next_obs, ro.dones) - self.log_pi(agent, ro.obs, ro.actions)
 
 
 def _make(env: BatchedEnv, demos: Demos, cfg: AIRLConfig) -> AIRLObjective:

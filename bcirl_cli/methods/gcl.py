@@ -9,32 +9,16 @@ deterministic, so log q(tau) of a trajectory is the sum of its (executed) action
 from __future__ import annotations
 
 import math
+
 import torch
+from torch import nn
 
 from bcirl_cli.config import GCLConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import StateRewardObjective, irl_learner
-from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent, Rollout
-
-
-def executed_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-    """Log-likelihood of the action the env executes, clip(a, -1, 1), under the Gaussian policy.
-
-    Every command past a bound executes as the bound, so a component at +-1 has probability mass
-    P(a >= 1) (resp. P(a <= -1)); inside the box it is the Gaussian density. This is the density
-    of the trajectory itself (a state sequence), and the one that matters for demos: their actions
-    are executed ones, often at the bound, and a policy whose mean PPO pushed past the bound in
-    the demo's direction reproduces them exactly, while its raw density at +-1 would call them
-    nearly impossible and let them swamp Z_hat.
-    """
-    a = action.clamp(-1.0, 1.0)
-    std = log_std.exp()
-    inside = -0.5 * ((a - mean) / std) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
-    high = torch.special.log_ndtr((mean - 1.0) / std)
-    low = torch.special.log_ndtr((-1.0 - mean) / std)
-    return torch.where(a >= 1.0, high, torch.where(a <= -1.0, low, inside)).sum(-1)
+from bcirl_cli.rl.nets import RewardNet, RewardSpec, mlp
+from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
 
 
 def trajectory_logq(agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
@@ -43,6 +27,44 @@ def trajectory_logq(agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> t
     with torch.no_grad():
         mean, log_std = agent.actor(agent.actor_params, obs.reshape(B * T, -1))
         return executed_logprob(mean, log_std, actions.reshape(B * T, -1)).reshape(B, T).sum(1)
+
+
+class DemoDensity(nn.Module):
+    """q_demo: a Gaussian policy fitted once, by maximum likelihood of the executed demo actions.
+
+    The "rough density estimate trained on the demonstrations" of GCL's mixture proposal. It does
+    not move with the policy, so a demo's weight exp(R - log mu) stays bounded by exp(R - log
+    q_demo / 2) however narrow the policy becomes. The std floor keeps a handful of demos (the
+    point mass has 20 transitions) from fitting a near-delta density.
+    """
+
+    def __init__(self, *, obs_dim: int, act_dim: int, min_std: float, hidden: tuple[int, ...] = (64,)) -> None:
+        super().__init__()
+        self.mean = mlp((obs_dim, *hidden, act_dim), out_gain=0.01)
+        self.log_std = nn.Parameter(torch.zeros(act_dim))
+        self.min_log_std = math.log(min_std)
+
+    def logprob(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        log_std = self.log_std.clamp(min=self.min_log_std).expand(obs.shape[0], -1)
+        return executed_logprob(self.mean(obs), log_std, actions)
+
+    def fit(self, demos: Demos, *, steps: int, lr: float = 1e-3) -> float:
+        """Full-batch Adam on the mean negative log-likelihood; returns the final one."""
+        opt = torch.optim.Adam(self.parameters(), lr=lr)
+        for _ in range(steps):
+            nll = -self.logprob(demos.obs, demos.actions).mean()
+            opt.zero_grad()
+            nll.backward()
+            opt.step()
+        self.requires_grad_(False)
+        with torch.no_grad():
+            return float(-self.logprob(demos.obs, demos.actions).mean())
+
+    def trajectory_logq(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """sum_t log q_demo(executed a_t | s_t) for (B, T, ...) trajectories (no graph)."""
+        B, T = obs.shape[:2]
+        with torch.no_grad():
+            return self.logprob(obs.reshape(B * T, -1), actions.reshape(B * T, -1)).reshape(B, T).sum(1)
 
 
 def demo_trajectories(demos: Demos, horizon: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -63,9 +85,13 @@ class GCLObjective(StateRewardObjective):
     With the M demos among the n samples, Jensen gives log Z_hat >= log(M/n) + mean_demo(R - log q),
     so the loss is bounded below by -mean_demo log q + log(M/n) whatever r is.
 
-    The demos' density is approximated, as in the paper, by the current policy's likelihood of
-    the demo actions, so every sample has the same proposal pi(tau) and the estimate is
-    sum_j exp(R_j - log pi(tau_j)) / n; nothing but the policy is needed. Both sample sets are
+    Every sample j, demo or rollout, is weighted by one proposal mu: with ``proposal="mixture"``
+    (the default) mu = 1/2 pi + 1/2 q_demo, Finn et al.'s mixture with a fixed ``DemoDensity``;
+    with ``"policy"``, mu = pi, the current policy's likelihood alone. The estimate is
+    sum_j exp(R_j - log mu(tau_j)) / n. Why the mixture: with mu = pi, on the point mass the policy
+    got within 0.07-0.10 of the goal by 0.8-1.2M steps, then narrowed; the demos' log pi fell,
+    their weights took over Z_hat (loss 320-390 by 2M steps) and Z_hat's gradient then only moved
+    the reward on demo states, so the policy drifted back out (0.71-0.79 at 2M). Both sample sets are
     measured by the likelihood of their *executed* actions (``executed_logprob``) rather than
     the rollout's raw log-probs: with raw densities, once PPO drove the (unsquashed) mean past
     the action bound, the demo terms took over Z_hat (loss ~150 at 300k steps on the point mass)
@@ -74,19 +100,27 @@ class GCLObjective(StateRewardObjective):
     one that produced the rollout. The arena's wall clip (another many-to-one map) is ignored.
     """
 
-    def __init__(self, *, obs_dim: int, horizon: int, cfg: GCLConfig) -> None:
+    def __init__(self, *, obs_dim: int, horizon: int, cfg: GCLConfig, demo_density: DemoDensity | None = None) -> None:
         self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden))
         self.opt = torch.optim.Adam(self.reward.parameters(), lr=cfg.reward_lr)
         self.horizon = horizon
         self.demo_batch = max(1, cfg.reward_batch // horizon)  # trajectories per reward step
+        self.demo_density = demo_density
+
+    def log_proposal(self, agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+        """log mu(tau) of (B, T, ...) trajectories: the policy's, or its mixture with q_demo."""
+        log_pi = trajectory_logq(agent, obs, actions)
+        if self.demo_density is None:
+            return log_pi
+        return torch.logaddexp(log_pi, self.demo_density.trajectory_logq(obs, actions)) - math.log(2.0)
 
     def loss(self, ro: Rollout, agent: Agent, demos: Demos, *, generator: torch.Generator) -> tuple[torch.Tensor, dict]:
         """The GCL loss on a random demo batch against ``ro`` (differentiable in the reward)."""
         obs, actions, next_obs = demo_trajectories(demos, self.horizon)
         idx = torch.randint(obs.shape[0], (self.demo_batch,), generator=generator)
         obs, actions, next_obs = obs[idx], actions[idx], next_obs[idx]
-        demo_logq = trajectory_logq(agent, obs, actions)  # (B,)
-        policy_logq = trajectory_logq(agent, ro.obs.transpose(0, 1), ro.actions.transpose(0, 1))  # (N,)
+        demo_logq = self.log_proposal(agent, obs, actions)  # (B,)
+        policy_logq = self.log_proposal(agent, ro.obs.transpose(0, 1), ro.actions.transpose(0, 1))  # (N,)
         demo_R = self.reward(next_obs).sum(1)  # (B,)
         policy_R = self.reward(ro.next_obs).sum(0)  # (N,)
         log_w = torch.cat([demo_R - demo_logq, policy_R - policy_logq])
@@ -102,7 +136,11 @@ class GCLObjective(StateRewardObjective):
 
 def _make(env: BatchedEnv, demos: Demos, cfg: GCLConfig) -> GCLObjective:
     demo_trajectories(demos, env.horizon)  # fail before any env step if demos are not whole episodes
-    return GCLObjective(obs_dim=env.obs_dim, horizon=env.horizon, cfg=cfg)
+    density = None
+    if cfg.proposal == "mixture":
+        density = DemoDensity(obs_dim=env.obs_dim, act_dim=env.act_dim, min_std=cfg.demo_density_min_std)
+        density.fit(demos, steps=cfg.demo_density_steps)
+    return GCLObjective(obs_dim=env.obs_dim, horizon=env.horizon, cfg=cfg, demo_density=density)
 
 
 learn_gcl = irl_learner(_make)

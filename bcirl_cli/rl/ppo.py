@@ -80,6 +80,26 @@ def gaussian_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Te
     return (-0.5 * z * z - log_std - _LOG_SQRT_2PI).sum(-1)
 
 
+def executed_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+    """Log-likelihood of the action the env executes, clip(a, -1, 1), under the Gaussian policy.
+
+    Every command past a bound executes as the bound, so a component at +-1 has probability mass
+    P(a >= 1) (resp. P(a <= -1)); inside the box it is the Gaussian density. This is the density
+    of the trajectory itself (a state sequence), and the one that matters for demos: their actions
+    are executed ones, often at the bound, and a policy whose mean PPO pushed past the bound in
+    the demo's direction reproduces them exactly, while its raw density at +-1 would call them
+    nearly impossible (GCL's Z_hat, AIRL's logit). And as an entropy bonus, E[-log p] of it stays
+    bounded as the std grows (the mass piles onto the two bounds), where the raw density's grows
+    like log std.
+    """
+    a = action.clamp(-1.0, 1.0)
+    std = log_std.exp()
+    inside = -0.5 * ((a - mean) / std) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
+    high = torch.special.log_ndtr((mean - 1.0) / std)
+    low = torch.special.log_ndtr((-1.0 - mean) / std)
+    return torch.where(a >= 1.0, high, torch.where(a <= -1.0, low, inside)).sum(-1)
+
+
 @dataclass
 class Rollout:
     """One whole episode of every env: tensors are (T, N, ...)."""

@@ -11,9 +11,9 @@ import torch
 from bcirl_cli.config import GCLConfig, preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.base import Demos
-from bcirl_cli.methods.gcl import GCLObjective, demo_trajectories, executed_logprob, learn_gcl, trajectory_logq
+from bcirl_cli.methods.gcl import DemoDensity, GCLObjective, demo_trajectories, learn_gcl, trajectory_logq
 from bcirl_cli.pipeline import load_demos
-from bcirl_cli.rl.ppo import Agent, Rollout
+from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 
@@ -87,3 +87,44 @@ def test_learn_gcl_brings_the_policy_near_the_goal():
     assert res.metrics["train_distance"] < 0.4, res.curve
     assert min(c["distance"] for c in res.curve) < 0.15, res.curve
     assert max(c["loss"] for c in res.curve) < 40  # the partition estimate never degenerates
+
+
+def test_demo_density_fits_the_demo_actions(demos):
+    """q_demo's mean reproduces the executed demo actions and its std shrinks to the floor."""
+    torch.manual_seed(1)
+    cfg = _cfg()
+    q = DemoDensity(obs_dim=2, act_dim=2, min_std=cfg.demo_density_min_std)
+    with torch.no_grad():
+        before = float(-q.logprob(demos.obs, demos.actions).mean())
+    after = q.fit(demos, steps=cfg.demo_density_steps)
+    assert after < before - 2.0, (before, after)
+    with torch.no_grad():
+        executed = q.mean(demos.obs).clamp(-1, 1)
+    assert (executed - demos.actions).abs().mean() < 0.1
+    assert float(q.log_std.clamp(min=q.min_log_std).exp().max()) < 0.2
+
+
+def test_mixture_keeps_the_demos_from_taking_over_z_hat(demos, samples):
+    """The failure the mixture fixes: once the policy narrows, log pi of the demos falls and, with
+    pi alone as the proposal, their weights exp(R - log pi) hold nearly all of Z_hat. With
+    1/2 pi + 1/2 q_demo the demos' log-proposal cannot fall below log q_demo - log 2."""
+    agent, ro = samples
+    narrow = Agent.create(obs_dim=2, act_dim=2, cfg=_cfg().ppo, seed=0)
+    with torch.no_grad():
+        narrow.actor_params[-2:] = -3.0  # log-std: std 0.05
+    torch.manual_seed(1)
+    q = DemoDensity(obs_dim=2, act_dim=2, min_std=0.1)
+    q.fit(demos, steps=_cfg().demo_density_steps)
+    obs, actions, _ = demo_trajectories(demos, 5)
+    p_obs, p_act = ro.obs.transpose(0, 1), ro.actions.transpose(0, 1)
+    share = {}
+    for name, density in (("policy", None), ("mixture", q)):
+        obj = GCLObjective(obs_dim=2, horizon=5, cfg=_cfg(), demo_density=density)
+        # equal returns for every sample: the weights are the inverse proposal densities alone
+        log_w = torch.cat([-obj.log_proposal(narrow, obs, actions), -obj.log_proposal(narrow, p_obs, p_act)])
+        share[name] = float(torch.softmax(log_w, 0)[: obs.shape[0]].sum())
+        if density is not None:
+            floor = q.trajectory_logq(obs, actions) - math.log(2.0)
+            assert (obj.log_proposal(narrow, obs, actions) >= floor - 1e-5).all()
+    assert share["policy"] > 0.99, share
+    assert share["mixture"] < 0.01, share
