@@ -8,6 +8,7 @@ import torch
 from bcirl_cli.config import preset
 from bcirl_cli.methods.airl import AIRLObjective
 from bcirl_cli.methods.gail import GAILObjective
+from bcirl_cli.rl.ppo import Agent
 
 @pytest.mark.parametrize("name", ["airl", "gail"])
 def test_discriminator_separates_expert_from_random_policy(demos, samples, name):
@@ -38,3 +39,25 @@ def test_airl_shaping_term_vanishes_after_the_last_step(samples):
     with torch.no_grad():
         f_done = obj.f(s, s2, torch.ones(s.shape[0]))
         assert torch.allclose(f_done, obj.reward(s2) - obj.shaping(s))
+
+
+def test_airl_entropy_bonus_does_not_pay_for_a_wider_std(samples):
+    """The policy's reward is f - log pi. With the raw Gaussian density, E[-log pi] grows like the
+    log-std, so PPO is paid for widening a policy the env clips anyway (log-std 3.1-5.3 at the
+    end of the paper's budgets); with the executed action's likelihood it does not grow."""
+    agent, ro = samples
+    obs = ro.obs.reshape(-1, 2)
+    bonus: dict[str, list[float]] = {"executed": [], "raw": []}
+    for log_std in (0.0, 3.0, 6.0):
+        wide = Agent.create(obs_dim=2, act_dim=2, cfg=preset("pointmass", "airl").ppo, seed=0)
+        with torch.no_grad():
+            wide.actor.layout.unflatten(wide.actor_params)["log_std"].fill_(log_std)
+            mean, ls = wide.actor(wide.actor_params, obs)
+            gen = torch.Generator().manual_seed(0)
+            actions = mean + ls.exp() * torch.randn((50, *mean.shape), generator=gen)
+        for kind in bonus:
+            obj = AIRLObjective(obs_dim=2, horizon=5, cfg=preset("pointmass", "airl").model_copy(update={"logprob": kind}))
+            bonus[kind].append(float(-obj.log_pi(wide, obs.expand(50, -1, -1), actions).mean()))
+    raw, executed = bonus["raw"], bonus["executed"]
+    assert raw[2] - raw[0] > 11.0, raw  # 2 dims x 6 nats
+    assert max(executed[1:]) < executed[0], executed  # wider only piles the mass onto the bounds

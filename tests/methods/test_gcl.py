@@ -76,17 +76,18 @@ def test_updates_close_the_gap_to_the_loss_floor_and_rank_demo_states_first(demo
 
 
 @pytest.mark.slow
-def test_learn_gcl_brings_the_policy_near_the_goal():
-    """~2 min: at 640k steps (of the paper's 5M) the policy trained alongside the reward ends
-    near the goal from every train start (it starts at distance 1)."""
+def test_learn_gcl_brings_the_policy_near_the_goal_and_keeps_it_there():
+    """~2 min: at 2M steps (of the paper's 5M) the policy trained alongside the reward ends near
+    the goal from every train start (it starts at distance 1). With pi alone as the proposal it
+    had got there by 0.8-1.2M steps and drifted back out to 0.71-0.79 by 2M (methods/gcl.py)."""
     _, demos = load_demos(DEMOS, "pointmass")
-    cfg = _cfg(total_steps=640_000, eval_episodes=20, eval_every=50)
+    cfg = _cfg(total_steps=2_000_000, eval_episodes=100, eval_every=100)
     env = make_env("pointmass", num_envs=cfg.ppo.num_envs, dist="train", seed=0)
     eval_env = make_env("pointmass", num_envs=cfg.eval_episodes, dist="train", seed=1)
     res = learn_gcl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
-    assert res.metrics["train_distance"] < 0.4, res.curve
-    assert min(c["distance"] for c in res.curve) < 0.15, res.curve
-    assert max(c["loss"] for c in res.curve) < 40  # the partition estimate never degenerates
+    assert res.metrics["train_distance"] < 0.25, res.curve
+    assert max(c["distance"] for c in res.curve[-4:]) < 0.25, res.curve  # settled, not passing through
+    assert max(c["loss"] for c in res.curve) < 20  # the partition estimate never degenerates
 
 
 def test_demo_density_fits_the_demo_actions(demos):
@@ -104,27 +105,27 @@ def test_demo_density_fits_the_demo_actions(demos):
     assert float(q.log_std.clamp(min=q.min_log_std).exp().max()) < 0.2
 
 
-def test_mixture_keeps_the_demos_from_taking_over_z_hat(demos, samples):
-    """The failure the mixture fixes: once the policy narrows, log pi of the demos falls and, with
-    pi alone as the proposal, their weights exp(R - log pi) hold nearly all of Z_hat. With
-    1/2 pi + 1/2 q_demo the demos' log-proposal cannot fall below log q_demo - log 2."""
-    agent, ro = samples
-    narrow = Agent.create(obs_dim=2, act_dim=2, cfg=_cfg().ppo, seed=0)
-    with torch.no_grad():
-        narrow.actor_params[-2:] = -3.0  # log-std: std 0.05
+def test_mixture_keeps_the_demos_from_taking_over_z_hat(demos):
+    """The failure the mixture fixes: as the policy narrows, its likelihood of the demos falls
+    without bound, so with pi alone as the proposal their weights exp(R - log pi) outgrow every
+    policy sample's. With 1/2 pi + 1/2 q_demo, log mu of a demo cannot fall below
+    log q_demo - log 2, however narrow the policy."""
     torch.manual_seed(1)
     q = DemoDensity(obs_dim=2, act_dim=2, min_std=0.1)
     q.fit(demos, steps=_cfg().demo_density_steps)
     obs, actions, _ = demo_trajectories(demos, 5)
-    p_obs, p_act = ro.obs.transpose(0, 1), ro.actions.transpose(0, 1)
-    share = {}
-    for name, density in (("policy", None), ("mixture", q)):
-        obj = GCLObjective(obs_dim=2, horizon=5, cfg=_cfg(), demo_density=density)
-        # equal returns for every sample: the weights are the inverse proposal densities alone
-        log_w = torch.cat([-obj.log_proposal(narrow, obs, actions), -obj.log_proposal(narrow, p_obs, p_act)])
-        share[name] = float(torch.softmax(log_w, 0)[: obs.shape[0]].sum())
-        if density is not None:
-            floor = q.trajectory_logq(obs, actions) - math.log(2.0)
-            assert (obj.log_proposal(narrow, obs, actions) >= floor - 1e-5).all()
-    assert share["policy"] > 0.99, share
-    assert share["mixture"] < 0.01, share
+    floor = q.trajectory_logq(obs, actions) - math.log(2.0)
+    demo_logq: dict[str, list[float]] = {"policy": [], "mixture": []}
+    for log_std in (0.0, -2.0, -4.0):
+        narrow = Agent.create(obs_dim=2, act_dim=2, cfg=_cfg().ppo, seed=0)
+        with torch.no_grad():
+            narrow.actor.layout.unflatten(narrow.actor_params)["log_std"].fill_(log_std)
+        for name, density in (("policy", None), ("mixture", q)):
+            obj = GCLObjective(obs_dim=2, horizon=5, cfg=_cfg(), demo_density=density)
+            logq = obj.log_proposal(narrow, obs, actions)
+            demo_logq[name].append(float(logq.mean()))
+            if density is not None:
+                assert (logq >= floor - 1e-5).all()
+    policy, mixture = demo_logq["policy"], demo_logq["mixture"]
+    assert policy[0] > policy[1] > policy[2] and policy[0] - policy[2] > 100, policy
+    assert min(mixture) > float(floor.mean()) - 1e-5 and max(mixture) - min(mixture) < 1.0, mixture
