@@ -222,8 +222,8 @@ _pmo = dict(num_envs=128, num_steps=50, lr=3e-4, lr_decay=True)
 # unsquashed mean its policy was pushed into the obstacle by 1.9M steps and stayed there (0.788,
 # BC loss 13.6 at 15M, seed 0). Reward lr 3e-4 (the paper gives none for this task): with the
 # point-mass 1e-4, 15M steps got past the obstacle on one seed of three (seed 0's tanh mean
-# saturated pointing at the obstacle, README, obstacle table); with 3e-4, seeds 0 and 1 ended at
-# 0.114 and 0.361 instead of 0.788 and 0.778.
+# saturated pointing at the obstacle, README, obstacle table); with 3e-4 all three got past and
+# ended at 0.114 / 0.361 / 0.239 (seeds 0-2; with 1e-4 0.788 / 0.778 / 0.042).
 PRESETS["pointmass-obstacle"] = {
     "bcirl": BCIRLConfig(ppo=_pm_ppo(**_pmo, squash_mean=True), total_steps=15_000_000, reward_lr=3e-4,
                          reward_batch=256, reward_init_gain=0.01, reward_feature_gain=4.0),
