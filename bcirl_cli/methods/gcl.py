@@ -2,7 +2,8 @@
 
 The model is p(tau) = exp R(tau) / Z with R(tau) = sum_t r(s'_t). Z is estimated by importance
 sampling from the trajectories the current policy just produced (the "guiding" distribution the
-loop keeps improving with PPO on r), so the loss is -mean_demo R + log Z_hat. The dynamics are
+loop keeps improving with PPO on r) and the demo batch, under a mixture of the policy and a fixed
+density fitted to the demos, so the loss is -mean_demo R + log Z_hat. The dynamics are
 deterministic, so log q(tau) of a trajectory is the sum of its (executed) action log-probabilities.
 """
 
@@ -33,8 +34,8 @@ class DemoDensity(nn.Module):
     """q_demo: a Gaussian policy fitted once, by maximum likelihood of the executed demo actions.
 
     The "rough density estimate trained on the demonstrations" of GCL's mixture proposal. It does
-    not move with the policy, so a demo's weight exp(R - log mu) stays bounded by exp(R - log
-    q_demo / 2) however narrow the policy becomes. The std floor keeps a handful of demos (the
+    not move with the policy, so a demo's weight exp(R - log mu) stays below 2 exp(R) / q_demo
+    however narrow the policy becomes. The std floor keeps a handful of demos (the
     point mass has 20 transitions) from fitting a near-delta density.
     """
 
