@@ -32,14 +32,19 @@ class AIRLObjective:
         self.shaping = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.shaping_hidden))
         self.opt = torch.optim.Adam([*self.reward.parameters(), *self.shaping.parameters()], lr=cfg.reward_lr)
         self.horizon, self.gamma, self.batch = horizon, cfg.ppo.gamma, cfg.reward_batch
-        self.logprob_fn = executed_logprob if cfg.logprob == "executed" else gaussian_logprob
+        self.raw = cfg.logprob == "raw"
 
-    def log_pi(self, agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-        """log pi(a|s) under the current actor (no graph), of any leading shape."""
+    def log_pi(self, agent: Agent, obs: torch.Tensor, actions: torch.Tensor,
+               stored: torch.Tensor | None = None) -> torch.Tensor:
+        """log pi(a|s) under the current actor (no graph), of any leading shape. ``stored``: the
+        rollout's own log-probs of these actions, which are the raw density, used as they are."""
+        if self.raw and stored is not None:
+            return stored
+        logprob = gaussian_logprob if self.raw else executed_logprob
         lead = obs.shape[:-1]
         with torch.no_grad():
             mean, log_std = agent.actor(agent.actor_params, obs.reshape(-1, obs.shape[-1]))
-            return self.logprob_fn(mean, log_std, actions.reshape(-1, actions.shape[-1])).reshape(lead)
+            return logprob(mean, log_std, actions.reshape(-1, actions.shape[-1])).reshape(lead)
 
     def f(self, obs: torch.Tensor, next_obs: torch.Tensor, done: torch.Tensor) -> torch.Tensor:
         """The shaped reward g(s') + gamma h(s') - h(s); no h(s') after the last step."""
@@ -51,7 +56,8 @@ class AIRLObjective:
         flat = lambda x: x.reshape(T * N, *x.shape[2:])[i]  # noqa: E731
         # the loop calls this before the PPO update: the current actor produced the rollout
         p_obs, p_act = flat(ro.obs), flat(ro.actions)
-        p_logit = self.f(p_obs, flat(ro.next_obs), flat(ro.dones)) - self.log_pi(agent, p_obs, p_act)
+        p_logp = self.log_pi(agent, p_obs, p_act, stored=flat(ro.logprobs))
+        p_logit = self.f(p_obs, flat(ro.next_obs), flat(ro.dones)) - p_logp
 
         j = torch.randint(len(demos), (self.batch,), generator=generator)
         d_obs, d_act, d_next = demos.obs[j], demos.actions[j], demos.next_obs[j]
@@ -61,7 +67,7 @@ class AIRLObjective:
         return bce_step(self.opt, e_logit, p_logit)
 
     def policy_reward(self, ro: Rollout, agent: Agent) -> torch.Tensor:
-        return self.f(ro.obs, ro.next_obs, ro.dones) - self.log_pi(agent, ro.obs, ro.actions)
+        return self.f(ro.obs, ro.next_obs, ro.dones) - self.log_pi(agent, ro.obs, ro.actions, stored=ro.logprobs)
 
 
 def _make(env: BatchedEnv, demos: Demos, cfg: AIRLConfig) -> AIRLObjective:

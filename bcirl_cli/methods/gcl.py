@@ -10,6 +10,7 @@ deterministic, so log q(tau) of a trajectory is the sum of its (executed) action
 from __future__ import annotations
 
 import math
+from typing import Callable
 
 import torch
 from torch import nn
@@ -22,12 +23,17 @@ from bcirl_cli.rl.nets import RewardNet, RewardSpec, mlp
 from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
 
 
-def trajectory_logq(agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
-    """sum_t log pi(executed a_t | s_t) for (B, T, ...) trajectories (no graph)."""
+def _per_trajectory(logprob: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
+                    obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """sum_t logprob(s_t, a_t) for (B, T, ...) trajectories, in one batched call (no graph)."""
     B, T = obs.shape[:2]
     with torch.no_grad():
-        mean, log_std = agent.actor(agent.actor_params, obs.reshape(B * T, -1))
-        return executed_logprob(mean, log_std, actions.reshape(B * T, -1)).reshape(B, T).sum(1)
+        return logprob(obs.reshape(B * T, -1), actions.reshape(B * T, -1)).reshape(B, T).sum(1)
+
+
+def trajectory_logq(agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+    """sum_t log pi(executed a_t | s_t) for (B, T, ...) trajectories (no graph)."""
+    return _per_trajectory(lambda o, a: executed_logprob(*agent.actor(agent.actor_params, o), a), obs, actions)
 
 
 class DemoDensity(nn.Module):
@@ -63,9 +69,7 @@ class DemoDensity(nn.Module):
 
     def trajectory_logq(self, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
         """sum_t log q_demo(executed a_t | s_t) for (B, T, ...) trajectories (no graph)."""
-        B, T = obs.shape[:2]
-        with torch.no_grad():
-            return self.logprob(obs.reshape(B * T, -1), actions.reshape(B * T, -1)).reshape(B, T).sum(1)
+        return _per_trajectory(self.logprob, obs, actions)
 
 
 def demo_trajectories(demos: Demos, horizon: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
