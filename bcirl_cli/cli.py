@@ -133,6 +133,8 @@ def learn_reward_cmd(
     seed: int = SeedOpt,
     inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="bcirl: K differentiable PPO updates per reward step"),
     backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
+    overrides: Optional[list[str]] = typer.Option(
+        None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
@@ -142,7 +144,7 @@ def learn_reward_cmd(
 
     pipeline.set_determinism()
     _check_backend(env, backend)
-    cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates)
+    cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates, overrides=overrides or ())
     demos_path = demos or pipeline.default_demos(env)
     pipeline.load_demos(demos_path, env)  # fail on bad demos before opening the registry
     per_iteration = env_steps_per_iteration(cfg)

@@ -5,9 +5,10 @@ Where the paper and the authors' release disagree we follow the paper and say so
 
 from __future__ import annotations
 
-from typing import Literal
+import json
+from typing import Any, Literal, Sequence
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from bcirl_cli.errors import BcirlError
 
@@ -240,6 +241,53 @@ def preset(env: str, method: str) -> _Config:
         have = ", ".join(sorted(PRESETS.get(env, {}))) or "none"
         raise BcirlError(f"no preset for --env {env!r} with method {method!r} (have: {have})") from None
 
+
+
+def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set") -> _Config:
+    """``cfg`` with KEY=VALUE overrides, validated by its model, so a typo or a bad value fails in
+    one line before anything runs. Dotted keys reach nested settings (``ppo.lr=3e-4``); a value is
+    read as JSON when it parses (numbers, true/false, lists) and as a plain string otherwise."""
+    data = cfg.model_dump(mode="json")
+    for item in items:
+        key, sep, raw = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(parts):
+            raise BcirlError(f"{option} {item!r}: expected KEY=VALUE, e.g. ppo.lr=3e-4")
+        node, model = data, type(cfg)
+        for depth, part in enumerate(parts):
+            fields = model.model_fields
+            if part not in fields:
+                raise BcirlError(f"{option} {item!r}: {model.__name__} has no setting {part!r} "
+                                 f"(it has: {', '.join(fields)})")
+            if depth < len(parts) - 1:
+                sub = fields[part].annotation
+                if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
+                    raise BcirlError(f"{option} {item!r}: {'.'.join(parts[:depth + 1])} is a value, not a group")
+                node, model = node[part], sub
+        try:
+            node[parts[-1]] = json.loads(raw)
+        except json.JSONDecodeError:
+            node[parts[-1]] = raw
+    try:
+        return type(cfg).model_validate(data)
+    except ValidationError as e:
+        err = e.errors()[0]
+        where = ".".join(str(x) for x in err["loc"]) or type(cfg).__name__
+        got = "" if isinstance(err.get("input"), dict) else f" (got {err.get('input')!r})"
+        raise BcirlError(f"{option}: {where}: {err['msg']}{got}") from None
+
+
+def config_changes(base: dict[str, Any], other: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """The dotted settings where the JSON config ``other`` differs from ``base``, with other's
+    values (a setting ``other`` lacks, e.g. from an older version, shows as None)."""
+    out: dict[str, Any] = {}
+    for key in sorted(set(base) | set(other)):
+        a, b = base.get(key), other.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out.update(config_changes(a, b, f"{prefix}{key}."))
+        elif a != b:
+            out[f"{prefix}{key}"] = b
+    return out
 
 # ---- Fetch and TriFinger reach presets (paper appendix tables; envs/fetch.py, envs/trifinger.py) ----
 # Both use 1 hidden layer of 128 tanh units for policy and reward (paper appendix).

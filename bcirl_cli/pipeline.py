@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Sequence
 
 import torch
 
@@ -127,10 +127,10 @@ class LearnOutcome:
 
 
 def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: Any = None,
-                  inner_updates: int | None = None) -> Any:
-    """The config a run uses: ``cfg`` or the preset, with BC-IRL's K (``inner_updates``) and then
-    ``steps`` as its env-step budget, both checked."""
-    from bcirl_cli.config import BCIRLConfig, env_steps_per_iteration
+                  inner_updates: int | None = None, overrides: Sequence[str] = ()) -> Any:
+    """The config a run uses: ``cfg`` or the preset, with the KEY=VALUE ``overrides`` (``--set``),
+    then BC-IRL's K (``inner_updates``) and ``steps`` as its env-step budget, all checked."""
+    from bcirl_cli.config import BCIRLConfig, env_steps_per_iteration, with_overrides
     from bcirl_cli.methods import method_spec
 
     spec = method_spec(method)
@@ -141,6 +141,7 @@ def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: An
     cfg = cfg or preset(env_id, method)
     if not isinstance(cfg, spec.config):
         raise BcirlError(f"method {method!r} needs a {spec.config.__name__}, got {type(cfg).__name__}")
+    cfg = with_overrides(cfg, overrides)
     if inner_updates is not None:
         if not isinstance(cfg, BCIRLConfig):
             raise BcirlError(f"--inner-updates applies to --method bcirl only, not {method!r}")

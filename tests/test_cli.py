@@ -126,6 +126,8 @@ def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
     (["--method", "gcl", "--steps", "100"], "--steps"),
     (["--env", "fetch", "--method", "maxent"], "maxent"),
     (["--inner-updates", "2", "--steps", "1280"], "--steps"),  # K = 2 makes an iteration 2560 steps
+    (["--method", "airl", "--set", "logprob=raww"], "--set"),
+    (["--method", "airl", "--set", "ppo.lrr=1e-3"], "lrr"),
 ])
 def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
     registry = tmp_path / "reg"
@@ -134,6 +136,19 @@ def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
     assert res.returncode == 2 and len(lines) == 1 and needle in lines[0], res.stderr
     assert not (registry / "r1").exists()
+
+
+def test_set_changes_the_recorded_config_and_the_report_says_so(tmp_path):
+    registry = tmp_path / "reg"
+    res = bcirl("learn-reward", "--env", "pointmass", "--method", "airl", "--steps", "1280", "--json",
+                "--set", "logprob=raw", "--set", "ppo.lr=3e-4", registry=registry)
+    assert res.returncode == 0, res.stderr
+    meta = json.loads(bcirl("rewards", "show", "r1", "--json", registry=registry).stdout)["artefact"]
+    assert meta["config"]["logprob"] == "raw" and meta["config"]["ppo"]["lr"] == 3e-4
+    assert meta["config"]["reward_lr"] == 1e-3  # the rest is the preset
+    report = bcirl("report", "--table", "pointmass", "--format", "markdown", registry=registry)
+    assert report.returncode == 0, report.stderr
+    assert "AIRL: not the preset config (logprob=\"raw\", ppo.lr=0.0003, total_steps=1280)" in report.stdout
 
 
 def test_bc_registers_a_policy_that_transfers_zero_shot_only(tmp_path):

@@ -26,6 +26,7 @@ from rich.console import Console
 from rich.table import Table
 
 from bcirl_cli.artefacts import ArtefactMeta
+from bcirl_cli.config import config_changes, preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
@@ -128,6 +129,21 @@ def _latest_per_seed(metas: Iterable[ArtefactMeta]) -> tuple[list[ArtefactMeta],
     return kept, count - len(kept)
 
 
+def _preset_changes(env: str, method: str, runs: list[ArtefactMeta], limit: int = 6) -> list[str]:
+    """Settings in which the counted runs differ from the current preset (``--set``, or a preset
+    changed since they ran), so a column is never silently a variant."""
+    try:
+        base = preset(env, method).model_dump(mode="json")
+    except BcirlError:
+        return []
+    changed: dict[str, set[str]] = {}
+    for r in runs:
+        for key, value in config_changes(base, r.config).items():
+            changed.setdefault(key, set()).add(json.dumps(value))
+    shown = [f"{k}={' | '.join(sorted(v))}" for k, v in sorted(changed.items())[:limit]]
+    return shown + ([f"and {len(changed) - limit} more"] if len(changed) > limit else [])
+
+
 def _num(id_: str) -> int:
     return int("".join(c for c in id_ if c.isdigit()) or 0)
 
@@ -180,6 +196,10 @@ def build_table(
         if len({r.config_hash for r in kept}) > 1:
             notes.append(f"{METHOD_LABELS.get(method, method)}: runs with different configs are mixed "
                          f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)")
+        changed = _preset_changes(env, method, kept)
+        if changed:
+            notes.append(f"{METHOD_LABELS.get(method, method)}: not the preset config "
+                         f"({', '.join(changed)})")
         for row in ROWS:
             cell = Cell(row=row, method=method, paper=PAPER.get(table, {}).get(row, {}).get(method),
                         na=row == "Train" and method in METHODS and not METHODS[method].has_train_row)

@@ -163,3 +163,17 @@ def test_cli_report_errors(root, args, needle):
 
     res = CliRunner().invoke(app, ["--registry", str(root), "report", *args])
     assert isinstance(res.exception, BcirlError) and needle in str(res.exception)
+
+
+def test_a_column_not_run_with_its_preset_is_named_in_the_notes(root, tmp_path):
+    with Registry(root) as reg:
+        t = build_table(reg, "pointmass")
+    assert not any(n.startswith("BC-IRL: not the preset") for n in t.notes)  # registered with its preset
+    airl = [n for n in t.notes if n.startswith("AIRL: not the preset config")]  # registered with BC-IRL's
+    assert len(airl) == 1 and 'logprob=null' in airl[0] and "more)" in airl[0]
+    with Registry(tmp_path / "reg") as reg:
+        cfg = preset("pointmass", "bcirl").model_copy(update={"reward_lr": 3e-4})
+        reg.register("reward", env="pointmass", method="bcirl", config=cfg, seed=0,
+                     reward=RewardNet(RewardSpec(obs_dim=2)), metrics={"train_distance": 0.1})
+        t = build_table(reg, "pointmass")
+    assert "BC-IRL: not the preset config (reward_lr=0.0003)" in t.notes
