@@ -242,7 +242,6 @@ def preset(env: str, method: str) -> _Config:
         raise BcirlError(f"no preset for --env {env!r} with method {method!r} (have: {have})") from None
 
 
-
 def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set") -> _Config:
     """``cfg`` with KEY=VALUE overrides, validated by its model, so a typo or a bad value fails in
     one line before anything runs. Dotted keys reach nested settings (``ppo.lr=3e-4``); a value is
@@ -288,6 +287,7 @@ def config_changes(base: dict[str, Any], other: dict[str, Any], prefix: str = ""
         elif a != b:
             out[f"{prefix}{key}"] = b
     return out
+
 
 # ---- Fetch and TriFinger reach presets (paper appendix tables; envs/fetch.py, envs/trifinger.py) ----
 # Both use 1 hidden layer of 128 tanh units for policy and reward (paper appendix).
