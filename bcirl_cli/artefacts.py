@@ -7,6 +7,7 @@ A registry is a directory::
     <root>/<id>/...             the files listed in ``meta.files`` (name -> sha256)
     <root>/.tmp-<uuid>/         a registration in progress (or interrupted: harmless, never indexed)
     <root>/.trash-<id>-<uuid>/  an artefact being deleted after its row left the index
+    <root>/.removing-<id>       marks a removal in progress (its folder must not be re-adopted)
 
 Ids are a kind prefix and a per-kind counter that never goes back: ``r1, r2, ...`` for rewards,
 ``t1, ...`` for transfer runs (a policy trained from scratch on a reward), ``p1, ...`` for policies.
@@ -42,7 +43,7 @@ FORMAT_VERSION = 1
 Kind = Literal["reward", "transfer", "policy"]
 PREFIX: dict[str, str] = {"reward": "r", "transfer": "t", "policy": "p"}
 KIND_OF_PREFIX: dict[str, str] = {v: k for k, v in PREFIX.items()}
-ID_RE = re.compile(r"^([rtp])([1-9][0-9]*)$")
+ID_RE = re.compile(r"([rtp])([1-9][0-9]*)")
 
 META_FILE = "meta.json"
 REWARD_WEIGHTS = "reward.safetensors"
@@ -55,7 +56,7 @@ _SHA_RE = re.compile(r"^[0-9a-f]{64}$")
 
 def parse_id(artefact_id: str) -> tuple[str, int] | None:
     """``"r12" -> ("reward", 12)``; None when the string is not an artefact id."""
-    m = ID_RE.match(artefact_id)
+    m = ID_RE.fullmatch(artefact_id) if isinstance(artefact_id, str) else None  # "r1\n" is not r1
     return (KIND_OF_PREFIX[m.group(1)], int(m.group(2))) if m else None
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import sqlite3
 import sys
 import time
 from contextlib import contextmanager
@@ -108,6 +109,7 @@ def collect_demos_cmd(
     from bcirl_cli import pipeline
     from bcirl_cli.config import TrainConfig, preset
 
+    pipeline.check_seed(seed)
     pipeline.set_determinism()
     _check_backend(env, backend)
     cfg = preset(env, "expert")
@@ -135,6 +137,7 @@ def learn_reward_cmd(
     backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     overrides: Optional[list[str]] = typer.Option(
         None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"),
+    resume: bool = typer.Option(False, "--resume", help="continue the last checkpoint a killed run of this same run left"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
@@ -142,6 +145,7 @@ def learn_reward_cmd(
     from bcirl_cli.config import env_steps_per_iteration
     from bcirl_cli.registry import Registry
 
+    pipeline.check_seed(seed)
     pipeline.set_determinism()
     _check_backend(env, backend)
     cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates, overrides=overrides or ())
@@ -151,12 +155,22 @@ def learn_reward_cmd(
     iterations = max(1, cfg.total_steps // per_iteration) if per_iteration else cfg.iterations
     shown = {"bc_loss": "bc", "loss": "loss", "train_distance": "dist"}
     with Registry(_registry_root(ctx)) as registry:
+        registry.preflight()  # a damaged or read-only index fails here, not after the training
+        if not resume:
+            left = pipeline.pending_checkpoint(registry, env_id=env, method=method, seed=seed, cfg=cfg,
+                                               backend=backend, demos_path=demos_path)
+            if left is not None:
+                err.print(f"note: a killed run of this same run left a checkpoint at iteration {left}; "
+                          "add --resume to continue it", highlight=False, soft_wrap=True)
         with _progress(f"{method} on {env}", iterations, quiet=as_json) as bar:
             outcome = pipeline.learn_reward(
                 env_id=env, method=method, registry=registry, demos_path=demos_path, seed=seed, cfg=cfg,
-                backend=backend,
+                backend=backend, resume=resume,
                 progress=lambda it, n, s, st: bar(it + 1, {v: st[k] for k, v in shown.items() if k in st}, s),
             )
+    if resume:
+        err.print("resumed from iteration {}".format(outcome.resumed_from) if outcome.resumed_from is not None
+                  else "no checkpoint to resume: ran from the start", highlight=False)
     payload = {"id": outcome.meta.id, "kind": outcome.meta.kind, "env": env, "method": method, "seed": seed,
                "metrics": outcome.metrics}
     _emit(as_json, payload, _metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))
@@ -181,12 +195,14 @@ def transfer_cmd(
     from bcirl_cli.registry import Registry
     from bcirl_cli.transfer import prepare_transfer, transfer
 
+    pipeline.check_seed(seed)
     pipeline.set_determinism()
     gt = reward in ("gt-dense", "gt-sparse")
     with Registry(_registry_root(ctx), create=gt) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
                                 episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
         total = plan.total_updates  # bad input fails above, before the progress bar
+        registry.preflight()
         with _progress(f"transfer {reward} -> {dist} ({mode})", total, quiet=as_json) as bar:
             outcome = transfer(
                 registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps, seed=seed, episodes=episodes,
@@ -285,6 +301,7 @@ def reproduce_cmd(
 
     try:
         with Registry(_registry_root(ctx)) as registry, progress:
+            registry.preflight()
             outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds, steps_scale=steps_scale,
                                 demos_path=demos, episodes=episodes, progress=on_event)
     except KeyboardInterrupt:
@@ -319,6 +336,9 @@ def main() -> None:
         sys.exit(e.exit_code)
     except typer.Exit as e:
         sys.exit(e.exit_code)
+    except sqlite3.Error as e:  # a registry method that missed its wrapper: still one line
+        err.print(f"[red]error:[/red] registry index: {e}; run `bcirl rewards verify`", highlight=False, soft_wrap=True)
+        sys.exit(2)
     except typer.Abort:
         err.print("aborted")
         sys.exit(130)

@@ -137,10 +137,32 @@ def rm_cmd(
                   markup=False)
 
 
+@rewards_app.command("reindex")
+def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
+    """Rebuild the index from the artefact folders' own meta.json files (hashes checked first).
+
+    For a missing, empty or damaged registry.db. Exits 1 when a folder could not be indexed."""
+    from bcirl_cli.reindex import reindex
+
+    root = ctx.obj.get("registry") if isinstance(ctx.obj, dict) else None
+    result = reindex(Path(root) if root is not None else default_root())
+    if as_json:
+        _emit({"indexed": result.indexed, "previous_index": None if result.previous is None else str(result.previous),
+               "problems": [p.model_dump() for p in result.problems]})
+    else:
+        for p in result.problems:
+            err.print(str(p), markup=False)
+        kept = f"; the previous index is kept as {result.previous}" if result.previous is not None else ""
+        err.print(f"indexed {len(result.indexed)} artefacts{kept}", markup=False)
+    if any(p.severity == "error" for p in result.problems):
+        raise typer.Exit(1)
+
+
 @rewards_app.command("verify")
 def verify_cmd(
     ctx: typer.Context,
-    clean: bool = typer.Option(False, "--clean", help="delete abandoned temporary folders"),
+    clean: bool = typer.Option(False, "--clean", help="adopt complete artefacts without an index row; delete "
+                               "abandoned temporary folders and incomplete ones"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Re-hash every file of every artefact and check the index against the folders.

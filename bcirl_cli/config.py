@@ -6,6 +6,7 @@ Where the paper and the authors' release disagree we follow the paper and say so
 from __future__ import annotations
 
 import json
+import math
 from typing import Any, Literal, Sequence
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
@@ -267,6 +268,9 @@ def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set")
             node[parts[-1]] = json.loads(raw)
         except json.JSONDecodeError:
             node[parts[-1]] = raw
+        value = node[parts[-1]]
+        if isinstance(value, float) and not math.isfinite(value):
+            raise BcirlError(f"{option} {item!r}: {key.strip()} must be a finite number")
     try:
         return type(cfg).model_validate(data)
     except ValidationError as e:

@@ -124,6 +124,7 @@ class LearnOutcome:
     meta: ArtefactMeta
     metrics: dict[str, float | None]
     result: MethodResult  # the in-memory reward / policy that was registered
+    resumed_from: int | None = None  # the iteration a killed run's checkpoint continued from
 
 
 def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: Any = None,
@@ -170,34 +171,44 @@ def learn_reward(
     cfg: Any = None,
     backend: str = "torch",
     progress: Progress | None = None,
+    resume: bool = False,
+    checkpoint_every: int | None = None,
 ) -> LearnOutcome:
     """Learn with ``method`` and register what it produces: a reward ``r<N>`` (with the policy
-    trained alongside it as ``policy.pt``, if any) or, for pure imitation, a policy ``p<N>``."""
+    trained alongside it as ``policy.pt``, if any) or, for pure imitation, a policy ``p<N>``.
+
+    Snapshots go to a folder of this run alone every ``checkpoint_every`` iterations (default: the
+    config's ``checkpoint_every``, else its ``eval_every``); with ``resume`` the run continues from
+    the last snapshot a killed run with the same key left, and ends with the same bytes."""
     from bcirl_cli.artefacts import config_hash
+    from bcirl_cli.checkpoints import RunCheckpoints, run_key
     from bcirl_cli.methods import method_spec
 
     spec = method_spec(method)
     env_class(env_id)
+    check_seed(seed)
     demos_path = demos_path or default_demos(env_id)
     demo_set, demos = load_demos(demos_path, env_id)
     cfg = method_config(env_id, method, steps=steps, cfg=cfg)
+    ckpt_base = registry.root / "checkpoints"
+    registry.preflight(also_writable=[ckpt_base])  # before any training: a bad index costs nothing
     ppo = getattr(cfg, "ppo", None)
     env = make_env(env_id, num_envs=ppo.num_envs if ppo is not None else 1, dist="train", seed=seed, backend=backend)
     eval_env = make_env(env_id, num_envs=getattr(cfg, "eval_episodes", 100), dist="train", seed=seed + 1,
                         backend=backend)
-    ckpt_dir = registry.root / "checkpoints" / f"{env_id}-{backend}-{method}-s{seed}-{config_hash(cfg)[:12]}"
-
-    def checkpoint(iteration: int, reward: Any, agent: Agent | None) -> None:
-        """Latest reward and policy, so a crashed run's work is not all lost (not an artefact)."""
-        ckpt_dir.mkdir(parents=True, exist_ok=True)
-        tmp = ckpt_dir / "latest.pt.tmp"
-        torch.save({"iteration": iteration, "reward": None if reward is None else reward.state_dict(),
-                    "agent": None if agent is None else agent.state_dict(), "config": cfg.model_dump(mode="json")}, tmp)
-        tmp.replace(ckpt_dir / "latest.pt")
+    key = run_key(env=env_id, backend=backend, method=method, seed=seed, config_hash=config_hash(cfg),
+                  demos_sha256=demo_set.sha256)
+    store, state = RunCheckpoints.open(ckpt_base, key, resume=resume)
+    every = checkpoint_every or getattr(cfg, "checkpoint_every", None) or cfg.eval_every
+    checkpoint = store.checkpoint(every, state)
 
     start = time.perf_counter()
-    result = spec.learn()(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
-                          checkpoint=checkpoint)
+    try:
+        result = spec.learn()(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
+                              checkpoint=checkpoint)
+    except BaseException:
+        store.release()  # the snapshots stay for --resume
+        raise
     files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
     # wall time is lineage, not config: it depends on the machine and what else was running
     info: dict[str, Any] = {"env_steps": result.env_steps, "backend": backend, "method_label": spec.label,
@@ -212,4 +223,28 @@ def learn_reward(
     else:
         assert result.reward is not None
         meta = registry.register("reward", reward=result.reward, **common)
-    return LearnOutcome(meta=meta, metrics=result.metrics, result=result)
+    store.finish()
+    return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
+
+
+def pending_checkpoint(registry: Registry, *, env_id: str, method: str, seed: int, cfg: Any, backend: str,
+                       demos_path: Path) -> int | None:
+    """The iteration a killed run of exactly this run left a checkpoint at (for a --resume hint)."""
+    from bcirl_cli.artefacts import config_hash
+    from bcirl_cli.checkpoints import RunCheckpoints, run_key
+
+    from bcirl_cli.demos import sha256_file
+
+    key = run_key(env=env_id, backend=backend, method=method, seed=seed, config_hash=config_hash(cfg),
+                  demos_sha256=sha256_file(demos_path))
+    return RunCheckpoints.pending(registry.root / "checkpoints", key)
+
+
+#: seeds are stored as SQLite INTEGERs and seed torch generators: 0 <= seed < 2^63
+SEED_LIMIT = 2**63
+
+
+def check_seed(seed: int, what: str = "--seed") -> int:
+    if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
+        raise BcirlError(f"{what} must be an integer with 0 <= seed < 2^63, got {seed!r}")
+    return seed

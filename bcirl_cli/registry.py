@@ -7,11 +7,20 @@ The on-disk format is described in ``bcirl_cli.artefacts``. Guarantees:
   allocated, ``meta.json`` written, the folder renamed to ``<root>/<id>/`` and the row inserted;
 * concurrent registrations (several processes) serialise on that transaction, so ids are distinct;
 * every read of a file an artefact lists checks its sha256 first; any problem is a one-line
-  ``BcirlError`` naming the id and the file.
+  ``BcirlError`` naming the id and the file;
+* a kill at any step leaves the artefact registered or invisible: a ``.tmp-*`` folder (its owner
+  holds a flock on it while alive; ``verify`` reports abandoned ones, ``--clean`` deletes them), or
+  a complete ``<id>/`` folder without a row, which the next registration (or ``verify --clean``)
+  adopts after checking its hashes;
+* the index can always be rebuilt from the folders (``reindex``, in ``bcirl_cli.reindex``); a
+  missing or empty index beside artefact folders is refused, never silently started afresh;
+* every SQLite error is a one-line ``BcirlError`` naming the registry and what to do.
 """
 
 from __future__ import annotations
 
+import fcntl
+import functools
 import json
 import logging
 import os
@@ -33,6 +42,7 @@ from bcirl_cli.artefacts import (
     git_revision, json_data, package_version, parse_id, sha256_file, utc_now, write_file, write_reward,
 )
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.faults import fault_point
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 
 log = logging.getLogger("bcirl.registry")
@@ -46,12 +56,103 @@ def default_root() -> Path:
     return Path(os.environ.get("BCIRL_HOME") or "rewards")
 
 
+def sqlite_advice(root: Path, e: BaseException) -> str:
+    """One line: which registry's index failed, how, and what to do about it."""
+    text = str(e)
+    low = text.lower()
+    if "malformed" in low or "not a database" in low or "corrupt" in low:
+        todo = f"rebuild it from the artefacts with `bcirl --registry {root} rewards reindex`"
+    elif "readonly" in low or "read-only" in low or "permission" in low:
+        todo = f"make {root} and its {DB_FILE} writable (nothing was registered)"
+    elif "locked" in low or "busy" in low:
+        todo = "another bcirl process holds it; retry when that one finishes"
+    else:
+        todo = f"check the disk, then `bcirl --registry {root} rewards verify`"
+    return f"registry {root}: index {root / DB_FILE} failed ({text}); {todo}"
+
+
+def _sqlite_errors(fn: Any) -> Any:
+    """Turn any SQLite error inside a registry method into a one-line BcirlError."""
+
+    @functools.wraps(fn)
+    def wrapper(self: "Registry", *args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(self, *args, **kwargs)
+        except sqlite3.Error as e:
+            raise BcirlError(sqlite_advice(self.root, e)) from None
+
+    return wrapper
+
+
+def artefact_folders(root: Path) -> list[Path]:
+    """Folders under ``root`` named like an artefact id, in (kind, number) order."""
+    if not root.is_dir():
+        return []
+    found = [(parse_id(p.name), p) for p in root.iterdir() if p.is_dir()]
+    return [p for key, p in sorted((k, p) for k, p in found if k is not None)]
+
+
+def check_folder(root: Path, aid: str) -> tuple[ArtefactMeta | None, str]:
+    """(meta, "") for a complete artefact folder whose files all match meta.json, else (None, why)."""
+    folder = root / aid
+    try:
+        meta = ArtefactMeta.model_validate_json((folder / META_FILE).read_bytes())
+    except FileNotFoundError:
+        return None, f"it has no {META_FILE}"
+    except (OSError, ValidationError, ValueError) as e:
+        why = first_error(e) if isinstance(e, ValidationError) else str(e)
+        return None, f"its {META_FILE} is invalid ({why})"
+    if meta.id != aid:
+        return None, f"its {META_FILE} describes {meta.id}"
+    for name, sha in meta.files.items():
+        p = folder / name
+        if not p.is_file():
+            return None, f"file {name} is missing"
+        if sha256_file(p) != sha:
+            return None, f"file {name} is damaged (sha256 mismatch)"
+    return meta, ""
+
+
+def index_row(meta: ArtefactMeta, meta_sha: str) -> dict[str, Any]:
+    return {
+        "id": meta.id, "kind": meta.kind, "num": parse_id(meta.id)[1], "env": meta.env, "method": meta.method,
+        "seed": meta.seed, "created_at": meta.created_at, "parent": meta.parent,
+        "config_hash": meta.config_hash, "metrics": json.dumps(meta.metrics), "path": meta.id,
+        "meta_sha256": meta_sha,
+    }
+
+
+def create_tables(db: sqlite_utils.Database) -> None:
+    db["artefacts"].create(INDEX_COLUMNS, pk="id", if_not_exists=True)
+    db["counters"].create({"kind": str, "last": int}, pk="kind", if_not_exists=True)
+    db["artefacts"].create_index(["parent"], if_not_exists=True)
+    db["artefacts"].create_index(["kind", "env", "method"], if_not_exists=True)
+
+
+def _owner_alive(folder: Path) -> bool:
+    """Whether a live process holds the flock a registration takes on its temporary folder."""
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return False
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        return False
+    except BlockingIOError:
+        return True
+    finally:
+        os.close(fd)
+
+
 class Registry:
     """Artefacts (rewards, transfer runs, policies) under ``root``; see the module docstring."""
 
     def __init__(self, root: str | Path | None = None, *, create: bool = True) -> None:
         self.root = Path(root) if root is not None else default_root()
         db_path = self.root / DB_FILE
+        has_index = db_path.is_file() and db_path.stat().st_size > 0
+        if not has_index and artefact_folders(self.root):
+            self._refuse_missing_index("missing" if not db_path.exists() else "empty")
         if not create and not db_path.is_file():
             raise BcirlError(f"no registry at {self.root} (nothing registered yet? use --registry DIR or BCIRL_HOME)")
         try:
@@ -59,15 +160,42 @@ class Registry:
             conn = sqlite3.connect(db_path, timeout=60.0, isolation_level=None)
             self.db = sqlite_utils.Database(conn, execute_plugins=False)
             if not {"artefacts", "counters"} <= set(self.db.table_names()):
+                if artefact_folders(self.root):
+                    self.db.close()
+                    self._refuse_missing_index("empty")
                 with self._transaction():
-                    self.db["artefacts"].create(INDEX_COLUMNS, pk="id", if_not_exists=True)
-                    self.db["counters"].create({"kind": str, "last": int}, pk="kind", if_not_exists=True)
-                    self.db["artefacts"].create_index(["parent"], if_not_exists=True)
-                    self.db["artefacts"].create_index(["kind", "env", "method"], if_not_exists=True)
-        except sqlite3.DatabaseError as e:
-            raise BcirlError(f"registry index {db_path} cannot be opened: {e}") from None
+                    create_tables(self.db)
+        except sqlite3.Error as e:
+            raise BcirlError(sqlite_advice(self.root, e)) from None
         except OSError as e:
             raise BcirlError(f"registry {self.root} cannot be created: {e}") from None
+
+    def _refuse_missing_index(self, state: str) -> None:
+        n = len(artefact_folders(self.root))
+        raise BcirlError(
+            f"registry {self.root}: its index {DB_FILE} is {state} but {n} artefact folder(s) are beside it; "
+            f"nothing was changed: run `bcirl --registry {self.root} rewards reindex` to rebuild the index from them")
+
+    @_sqlite_errors
+    def preflight(self, *, also_writable: Sequence[Path] = ()) -> None:
+        """Before a long run: the index passes ``PRAGMA quick_check`` and takes a write (rolled
+        back), and the registry folder (and ``also_writable``) accept a new file."""
+        check = self.db.execute("PRAGMA quick_check").fetchone()[0]
+        if check != "ok":
+            raise BcirlError(sqlite_advice(self.root, sqlite3.DatabaseError(f"database disk image is malformed: {check}")))
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            self.db.execute("INSERT OR REPLACE INTO counters (kind, last) VALUES ('.preflight', 0)")
+        finally:
+            self.db.execute("ROLLBACK")
+        for folder in (self.root, *also_writable):
+            try:
+                folder.mkdir(parents=True, exist_ok=True)
+                probe = folder / f".probe-{uuid.uuid4().hex}"
+                probe.write_bytes(b"")
+                probe.unlink()
+            except OSError as e:
+                raise BcirlError(f"registry {self.root}: folder {folder} is not writable ({e}); nothing was run") from None
 
     def close(self) -> None:
         self.db.close()
@@ -97,6 +225,43 @@ class Registry:
         rows = list(self.db["artefacts"].rows_where("id = ?", [artefact_id]))
         return rows[0] if rows else None
 
+    def _adopt_orphans(self) -> tuple[list[str], list[Problem]]:
+        """Inside a write transaction: index every complete, verified artefact folder without a row
+        (a registration killed between its rename and its COMMIT), finish interrupted removals, and
+        return the adopted ids and a problem for each id folder that is not a complete artefact."""
+        adopted, problems = [], []
+        for folder in artefact_folders(self.root):
+            aid = folder.name
+            if self._row(aid) is not None:
+                (self.root / f".removing-{aid}").unlink(missing_ok=True)  # a removal that rolled back
+                continue
+            if (self.root / f".removing-{aid}").exists():  # its row was deleted: finish the removal
+                self._trash(aid, folder)
+                continue
+            meta, why = check_folder(self.root, aid)
+            if meta is None:
+                problems.append(Problem(severity="error", id=aid, message=(
+                    f"folder {folder} has no index row and is not a complete artefact: {why}")))
+                continue
+            num = parse_id(aid)[1]
+            self.db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
+            last = list(self.db["counters"].rows_where("kind = ?", [meta.kind]))
+            self.db["counters"].upsert({"kind": meta.kind, "last": max(num, last[0]["last"] if last else 0)}, pk="kind")
+            adopted.append(aid)
+            log.warning("adopted %s: a complete artefact whose registration was interrupted", aid)
+        return adopted, problems
+
+    def _trash(self, aid: str, folder: Path) -> None:
+        trash = self.root / f".trash-{aid}-{uuid.uuid4().hex}"
+        try:
+            os.rename(folder, trash)
+        except OSError as e:  # the index no longer lists it; verify reports the leftover folder
+            log.warning("removed %s from the index but could not move %s away: %s", aid, folder, e)
+            return
+        fault_point("remove-trashed")
+        (self.root / f".removing-{aid}").unlink(missing_ok=True)
+        shutil.rmtree(trash, ignore_errors=True)
+
     def _next_num(self, kind: str) -> int:
         counter = list(self.db["counters"].rows_where("kind = ?", [kind]))
         top = self.db.execute("SELECT max(num) FROM artefacts WHERE kind = ?", [kind]).fetchone()[0]
@@ -106,6 +271,7 @@ class Registry:
         return n
 
     # -- writing ----------------------------------------------------------------------------
+    @_sqlite_errors
     def register(
         self,
         kind: Kind,
@@ -156,6 +322,8 @@ class Registry:
 
         tmp = self.root / f".tmp-{uuid.uuid4().hex}"
         tmp.mkdir()
+        owner = os.open(tmp, os.O_RDONLY)  # held while this process lives: verify leaves it alone
+        fcntl.flock(owner, fcntl.LOCK_EX)
         try:
             try:
                 if reward is not None:
@@ -169,9 +337,11 @@ class Registry:
                         hashes[p.relative_to(tmp).as_posix()] = sha256_file(p)
             except OSError as e:
                 raise BcirlError(f"cannot write the files of a new {kind} in {tmp}: {e}") from None
+            fault_point("register-files-written")
             final: Path | None = None
             try:
                 with self._transaction():
+                    self._adopt_orphans()  # a killed registration's complete folder keeps its id
                     if parent is not None and self._row(parent) is None:
                         raise BcirlError(f"parent {parent} is not in the registry")
                     num = self._next_num(kind)
@@ -179,45 +349,44 @@ class Registry:
                     (tmp / META_FILE).write_text(meta.model_dump_json(indent=2) + "\n")
                     fsync(tmp / META_FILE)
                     meta_sha = sha256_file(tmp / META_FILE)
+                    fault_point("register-meta-written")
                     os.rename(tmp, self.root / meta.id)
                     final = self.root / meta.id
-                    self.db["artefacts"].insert(self._index_row(meta, num, meta_sha))
-                    self.db["counters"].upsert({"kind": kind, "last": num}, pk="kind")
                     fsync(self.root)
+                    fault_point("register-renamed")
+                    self.db["artefacts"].insert(index_row(meta, meta_sha))
+                    self.db["counters"].upsert({"kind": kind, "last": num}, pk="kind")
+                    fault_point("register-inserted")
+                fault_point("register-committed")
             except BaseException:
-                if final is not None:  # the row was rolled back: take the folder out of sight again
-                    os.rename(final, tmp)
+                if final is not None and final.exists() and self._row(meta.id) is None:
+                    os.rename(final, tmp)  # the row was rolled back: take the folder out of sight again
                 raise
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
+            os.close(owner)
         return meta
 
-    @staticmethod
-    def _index_row(meta: ArtefactMeta, num: int, meta_sha: str) -> dict[str, Any]:
-        return {
-            "id": meta.id, "kind": meta.kind, "num": num, "env": meta.env, "method": meta.method,
-            "seed": meta.seed, "created_at": meta.created_at, "parent": meta.parent,
-            "config_hash": meta.config_hash, "metrics": json.dumps(meta.metrics), "path": meta.id,
-            "meta_sha256": meta_sha,
-        }
-
+    @_sqlite_errors
     def remove(self, artefact_id: str, *, force: bool = False) -> list[str]:
-        """Delete an artefact; refuses one that has children unless ``force``. Returns the children."""
+        """Delete an artefact; refuses one that has children unless ``force``. Returns the children.
+
+        A marker ``.removing-<id>`` is written before the row goes, so a kill after the COMMIT
+        leaves a folder that is finished off (not re-adopted) by the next write."""
+        marker = self.root / f".removing-{artefact_id}"
         with self._transaction():
             row = self._require_row(artefact_id)
             kids = self.children(artefact_id)
             if kids and not force:
                 raise BcirlError(f"{artefact_id} has children {', '.join(kids)}; remove them first or use --force")
+            marker.write_bytes(b"")
+            fault_point("remove-marked")
             self.db["artefacts"].delete(artefact_id)
+        fault_point("remove-committed")
         folder = self.root / row["path"]  # the row is gone: the folder is now just garbage
         if folder.exists():
-            trash = self.root / f".trash-{artefact_id}-{uuid.uuid4().hex}"
-            try:
-                os.rename(folder, trash)
-            except OSError as e:  # the index no longer lists it; verify reports the leftover folder
-                log.warning("removed %s from the index but could not move %s away: %s", artefact_id, folder, e)
-            else:
-                shutil.rmtree(trash, ignore_errors=True)
+            self._trash(artefact_id, folder)
+        marker.unlink(missing_ok=True)
         return kids
 
     # -- reading ----------------------------------------------------------------------------
@@ -229,6 +398,7 @@ class Registry:
             raise BcirlError(f"no artefact {artefact_id} in registry {self.root}")
         return row
 
+    @_sqlite_errors
     def get(self, artefact_id: str) -> ArtefactMeta:
         """The metadata of an artefact, checked against the index (BcirlError when damaged)."""
         row = self._require_row(artefact_id)
@@ -261,6 +431,7 @@ class Registry:
             raise BcirlError(f"artefact {artefact_id}: file {name} is damaged (sha256 mismatch)")
         return p
 
+    @_sqlite_errors
     def scan(
         self, kind: str | None = None, env: str | None = None, method: str | None = None, *,
         config_hash: str | None = None, seed: int | None = None,
@@ -298,10 +469,12 @@ class Registry:
             config_hash = _config_hash(config if isinstance(config, BaseModel) else dict(config))
         return self.scan(kind, env, method, config_hash=config_hash, seed=seed)[0]
 
+    @_sqlite_errors
     def children(self, artefact_id: str) -> list[str]:
         rows = self.db["artefacts"].rows_where("parent = ?", [artefact_id], order_by="kind, num", select="id")
         return [r["id"] for r in rows]
 
+    @_sqlite_errors
     def lineage(self, artefact_id: str) -> list[str]:
         """``[id, parent, grandparent, ...]``; stops at a parent that is no longer registered."""
         chain, cur = [artefact_id], self._require_row(artefact_id)
@@ -358,6 +531,8 @@ class Registry:
                     (tmp / name).parent.mkdir(parents=True, exist_ok=True)
                     shutil.copyfile(src, tmp / name)
             os.rename(tmp, target)
+        except OSError as e:
+            raise BcirlError(f"export: cannot write {target}: {e.strerror or e}") from None
         finally:
             if tmp.is_dir():
                 shutil.rmtree(tmp, ignore_errors=True)
@@ -366,10 +541,21 @@ class Registry:
         return target
 
     # -- checking ---------------------------------------------------------------------------
+    @_sqlite_errors
     def verify(self, *, clean: bool = False, stale_after: float = STALE_AFTER) -> list[Problem]:
         """Re-hash every file of every artefact; report damaged or missing files, rows without
-        folders, folders without rows and abandoned temporary folders (deleted when ``clean``)."""
+        folders, folders without rows and abandoned temporary folders. With ``clean``: adopt the
+        complete folders without rows, delete incomplete ones and the abandoned temporary folders."""
         problems: list[Problem] = []
+        if clean:
+            with self._transaction():
+                adopted, broken = self._adopt_orphans()
+                for p in broken:
+                    self._trash(p.id or "", self.root / (p.id or ""))
+            problems += [Problem(severity="warning", id=a, message="complete artefact without an index row: adopted")
+                         for a in adopted]
+            problems += [Problem(severity="warning", id=p.id, message=p.message.split(": ", 1)[-1] + "; deleted")
+                         for p in broken]
         rows = {r["id"]: r for r in self.db["artefacts"].rows_where(order_by="kind, num")}
         for aid in rows:
             try:
@@ -390,22 +576,23 @@ class Registry:
                     problems.append(Problem(severity="warning", id=aid, file=name, message="file is not listed in meta.json"))
             if meta.parent and meta.parent not in rows:
                 problems.append(Problem(severity="warning", id=aid, message=f"parent {meta.parent} is no longer registered"))
-        now = time.time()
         for entry in sorted(self.root.iterdir()):
-            if parse_id(entry.name) and entry.name not in rows:
-                problems.append(Problem(severity="error", id=entry.name, message=(
-                    f"folder {entry} has no index row (an interrupted registration or removal); delete it by hand")))
-            elif entry.name.startswith((".tmp-", ".trash-")):
-                try:
-                    age = now - entry.stat().st_mtime
-                except FileNotFoundError:
-                    continue
-                if entry.name.startswith(".tmp-") and age < stale_after:
-                    continue  # probably a registration in progress
+            if parse_id(entry.name) and entry.is_dir() and entry.name not in rows:
+                meta, why = check_folder(self.root, entry.name)
+                problems.append(Problem(severity="warning", id=entry.name, message=(
+                    "complete artefact without an index row (an interrupted registration); "
+                    "`rewards verify --clean` adopts it" if meta is not None else
+                    f"folder without an index row that is not a complete artefact ({why}); "
+                    "`rewards verify --clean` deletes it")))
+            elif entry.name.startswith((".tmp-", ".trash-")) and entry.is_dir():
+                if entry.name.startswith(".tmp-") and _owner_alive(entry):
+                    continue  # a registration in progress
+                size = sum(p.stat().st_size for p in entry.rglob("*") if p.is_file())
                 if clean:
                     shutil.rmtree(entry, ignore_errors=True)
                 problems.append(Problem(severity="warning", file=entry.name, message=(
-                    "abandoned temporary folder " + ("deleted" if clean else "(harmless; --clean deletes it)"))))
+                    f"abandoned temporary folder ({size} bytes, from an interrupted run) "
+                    + ("deleted" if clean else "(harmless; `rewards verify --clean` deletes it)"))))
         return problems
 
 

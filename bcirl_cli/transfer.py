@@ -145,6 +145,8 @@ def prepare_transfer(
         raise BcirlError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(MODES)}")
     if episodes < 1:
         raise BcirlError(f"--episodes must be at least 1, got {episodes}")
+    if steps is not None and steps < 1:
+        raise BcirlError(f"--steps must be a positive number of env steps, got {steps}")
     gt = reward_id if reward_id in GT_REWARDS else None
     parent: ArtefactMeta | None = None
     if gt is not None:

@@ -7,8 +7,6 @@ architecture can match the demos at all, and for how little that says about unse
 
 from __future__ import annotations
 
-from typing import Callable
-
 import torch
 
 from bcirl_cli.config import BCConfig
@@ -16,6 +14,7 @@ from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos, MethodResult, Progress
 from bcirl_cli.methods.bcirl import bc_loss
 from bcirl_cli.rl.ppo import Agent, evaluate
+from bcirl_cli.rl.resume import Checkpoint, resume, save
 
 
 def learn_bc(
@@ -26,9 +25,9 @@ def learn_bc(
     cfg: BCConfig,
     seed: int,
     progress: Progress | None = None,
-    checkpoint: Callable[..., None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
-    """Adam on the actor's flat parameters; ``env`` only fixes the shapes, ``checkpoint`` is unused.
+    """Adam on the actor's flat parameters; ``env`` only fixes the shapes (see ``rl.resume`` for ``checkpoint``).
 
     Only the mean enters the loss, so the log-std keeps its initial value (Adam leaves a
     parameter whose gradient is always zero where it is).
@@ -40,7 +39,9 @@ def learn_bc(
     gen = torch.Generator().manual_seed(seed)
 
     curve: list[dict[str, float]] = []
-    for it in range(cfg.iterations):
+    parts = dict(agent=agent, opt=opt, generator=gen, eval_env=eval_env, curve=curve)
+    start, _ = resume(checkpoint, parts, steps=0)
+    for it in range(start, cfg.iterations):
         idx = torch.randperm(len(demos), generator=gen)[: cfg.batch]  # all of them if fewer
         loss = bc_loss(agent, params, demos.obs[idx], demos.actions[idx], clip_aware=cfg.clip_aware)
         opt.zero_grad(set_to_none=True)
@@ -53,6 +54,7 @@ def learn_bc(
             stats["eval_distance"] = ev.mean
         if progress is not None:
             progress(it, cfg.iterations, 0, stats)
+        save(checkpoint, parts, it + 1, cfg.iterations, steps=0)
 
     params.grad = None
     agent.actor_params = params.detach().requires_grad_(True)  # no optimiser state hangs off it

@@ -9,8 +9,6 @@ iterations: the graph is cut, the parameters are kept.
 
 from __future__ import annotations
 
-from typing import Callable
-
 import torch
 
 from bcirl_cli.config import BCIRLConfig, PPOConfig
@@ -19,6 +17,7 @@ from bcirl_cli.methods.base import Demos, MethodResult, Progress
 from bcirl_cli.rl.nets import Params, RewardNet, RewardSpec
 from bcirl_cli.rl.optim import AdamState
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
+from bcirl_cli.rl.resume import Checkpoint, resume, save
 
 
 def bc_loss(
@@ -72,9 +71,9 @@ def learn_bcirl(
     cfg: BCIRLConfig,
     seed: int,
     progress: Progress | None = None,
-    checkpoint: Callable[[int, RewardNet, Agent], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
-    """``checkpoint(iteration, reward, agent)`` is called every ``cfg.checkpoint_every`` iterations."""
+    """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from."""
     demos.check_env(env)
     ppo = cfg.ppo
     agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seed)
@@ -90,8 +89,9 @@ def learn_bcirl(
     iterations = max(1, cfg.total_steps // steps_per_iter)
     total_updates = iterations * cfg.inner_updates
     curve: list[dict[str, float]] = []
-    steps = 0
-    for it in range(iterations):
+    parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env, curve=curve)
+    start, steps = resume(checkpoint, parts, steps=0)
+    for it in range(start, iterations):
         if cfg.inner_adam == "fresh":
             agent.actor_opt = AdamState.zeros_like(agent.actor_params)
         train_distance = 0.0
@@ -120,8 +120,7 @@ def learn_bcirl(
             stats["eval_distance"] = ev.mean
         if progress is not None:
             progress(it, iterations, steps, stats)
-        if checkpoint is not None and (it + 1) % cfg.checkpoint_every == 0:
-            checkpoint(it + 1, reward, agent)
+        save(checkpoint, parts, it + 1, iterations, steps=steps)
 
     final = evaluate(eval_env, agent, seed=seed + 20_000)
     with torch.no_grad():

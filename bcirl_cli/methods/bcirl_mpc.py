@@ -13,8 +13,6 @@ differentiate twice, and the outer loop learns the reward's scale, hence the eff
 
 from __future__ import annotations
 
-from typing import Callable
-
 import torch
 
 from bcirl_cli.config import BCIRLMPCConfig
@@ -24,6 +22,7 @@ from bcirl_cli.methods.base import Demos, MethodResult, Progress
 from bcirl_cli.methods.bcirl import action_loss
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Evaluation, evaluate_controller
+from bcirl_cli.rl.resume import Checkpoint, resume, save
 
 #: envs whose ``dynamics`` is torch, known to the learner and differentiable in the action.
 #: (The obstacle's rejected steps have zero action gradient, which is why the method fails there.)
@@ -108,9 +107,9 @@ def learn_bcirl_mpc(
     cfg: BCIRLMPCConfig,
     seed: int,
     progress: Progress | None = None,
-    checkpoint: Callable[[int, RewardNet, None], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
-    """``checkpoint(iteration, reward, None)`` is called at every evaluation (there is no agent)."""
+    """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from."""
     check_env(env)
     check_env(eval_env)
     demos.check_env(env)
@@ -121,7 +120,9 @@ def learn_bcirl_mpc(
     gen = torch.Generator().manual_seed(seed)
 
     curve: list[dict[str, float]] = []
-    for it in range(cfg.iterations):
+    parts = dict(reward=reward, opt=opt, generator=gen, eval_env=eval_env, curve=curve)
+    start, _ = resume(checkpoint, parts, steps=0)
+    for it in range(start, cfg.iterations):
         idx = torch.randperm(len(demos), generator=gen)[: cfg.reward_batch]
         loss = demo_bc_loss(reward, env, demos, idx, cfg)
         # the output bias shifts r everywhere, so no plan (and no BC loss) depends on it
@@ -136,10 +137,9 @@ def learn_bcirl_mpc(
             curve.append({"step": it + 1, "distance": ev.mean, "success": ev.success_rate,
                           "bc_loss": stats["bc_loss"]})
             stats["eval_distance"] = ev.mean
-            if checkpoint is not None:
-                checkpoint(it + 1, reward, None)
         if progress is not None:
             progress(it, cfg.iterations, 0, stats)
+        save(checkpoint, parts, it + 1, cfg.iterations, steps=0)
 
     final = evaluate_planner(reward, eval_env, cfg, seed=seed + 20_000)
     final_bc = float(demo_bc_loss(reward, env, demos, torch.arange(len(demos)), cfg, create_graph=False))

@@ -18,6 +18,7 @@ from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos, MethodResult, Progress
 from bcirl_cli.rl.nets import RewardNet
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
+from bcirl_cli.rl.resume import Checkpoint, resume, save
 
 
 class Objective(Protocol):
@@ -81,7 +82,7 @@ def irl_learner(make_objective: Callable[[BatchedEnv, Demos, IRLConfig], Objecti
 
     def learn(
         *, env: BatchedEnv, eval_env: BatchedEnv, demos: Demos, cfg: IRLConfig, seed: int,
-        progress: Progress | None = None, checkpoint: Callable[[int, RewardNet, Agent], None] | None = None,
+        progress: Progress | None = None, checkpoint: Checkpoint | None = None,
     ) -> MethodResult:
         torch.manual_seed(seed + 1)  # the nets the objective builds
         objective = make_objective(env, demos, cfg)
@@ -100,7 +101,7 @@ def learn_with_objective(
     objective: Objective,
     seed: int,
     progress: Progress | None = None,
-    checkpoint: Callable[[int, RewardNet, Agent], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
     demos.check_env(env)
     ppo = cfg.ppo
@@ -109,8 +110,9 @@ def learn_with_objective(
     env.reset_torch(seed)
     iterations = max(1, cfg.total_steps // ppo.batch_size)
     curve: list[dict[str, float]] = []
-    steps = 0
-    for it in range(iterations):
+    parts = dict(agent=agent, objective=objective, generator=gen, env=env, eval_env=eval_env, curve=curve)
+    start, steps = resume(checkpoint, parts, steps=0)
+    for it in range(start, iterations):
         ro = rollout(env, agent, generator=gen)
         stats: dict[str, float] = {}
         for _ in range(cfg.reward_updates):
@@ -129,8 +131,7 @@ def learn_with_objective(
             stats["eval_distance"] = ev.mean
         if progress is not None:
             progress(it, iterations, steps, stats)
-        if checkpoint is not None and (it + 1) % cfg.checkpoint_every == 0:
-            checkpoint(it + 1, objective.reward, agent)
+        save(checkpoint, parts, it + 1, iterations, steps=steps)
 
     final = evaluate(eval_env, agent, seed=seed + 20_000)
     metrics = {"train_distance": final.mean, "train_distance_se": final.stderr, "train_success": final.success_rate,

@@ -19,6 +19,7 @@ from bcirl_cli.envs.pointmass import ARENA, inside_obstacle
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos, MethodResult, Progress
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
+from bcirl_cli.rl.resume import Checkpoint, resume, save
 
 Box = tuple[tuple[float, float], ...]  # (low, high) per state dimension
 
@@ -112,9 +113,9 @@ def learn_maxent(
     cfg: MaxEntConfig,
     seed: int,
     progress: Progress | None = None,
-    checkpoint: Callable[..., None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
-    """Adam on the exact negative log-likelihood; ``eval_env`` and ``checkpoint`` are unused (no policy).
+    """Adam on the exact negative log-likelihood; ``eval_env`` is unused (no policy).
 
     The reward returned is log p_psi (offset pinned so that log Z = 0 on the grid);
     ``metrics["log_partition"]`` is the log Z the trained network had before that.
@@ -130,7 +131,9 @@ def learn_maxent(
     states = demos.next_obs
 
     curve: list[dict[str, float]] = []
-    for it in range(cfg.iterations):
+    parts = dict(reward=reward, opt=opt, generator=gen, curve=curve)
+    start, _ = resume(checkpoint, parts, steps=0)
+    for it in range(start, cfg.iterations):
         idx = torch.randperm(len(demos), generator=gen)[: cfg.reward_batch]
         loss, log_z = _step(reward, opt, states[idx], grid, log_area)
         stats = {"loss": loss, "log_partition": log_z}
@@ -138,6 +141,7 @@ def learn_maxent(
             curve.append({"step": it + 1, **stats})
         if progress is not None:
             progress(it, cfg.iterations, 0, stats)
+        save(checkpoint, parts, it + 1, cfg.iterations, steps=0)
 
     with torch.no_grad():
         # The loss cannot see a constant offset of r, and Adam's normalised steps on its ~0

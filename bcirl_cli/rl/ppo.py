@@ -22,6 +22,7 @@ from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.nets import Actor, Critic, Functional, Params
 from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
+from bcirl_cli.rl.resume import Checkpoint, resume, save
 
 RewardFn = Callable[[torch.Tensor], torch.Tensor]  # next_obs (..., obs_dim) -> reward (...)
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
@@ -327,11 +328,13 @@ def train_ppo(
     eval_every: int = 100,
     agent: Agent | None = None,
     on_update: Callable[[int, int, dict[str, float]], None] | None = None,
+    checkpoint: Checkpoint | None = None,
 ) -> TrainResult:
     """Plain PPO on a fixed reward (``None`` = the env's hand-engineered dense reward).
 
     ``agent`` warm-starts from an existing policy (fine-tuning); otherwise a fresh one is built.
-    ``on_update(update, steps, stats)`` is called after every update (progress bars, checkpoints).
+    ``on_update(update, steps, stats)`` is called after every update (progress bars);
+    ``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from.
     """
     if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
         raise ValueError(f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
@@ -342,8 +345,9 @@ def train_ppo(
         agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg, seed=seed)
     total_updates = max(1, total_steps // cfg.batch_size)
     curve: list[dict[str, float]] = []
-    steps = 0
-    for update in range(total_updates):
+    parts = dict(agent=agent, generator=gen, env=env, eval_env=eval_env, curve=curve)
+    start, steps = resume(checkpoint, parts, steps=0)
+    for update in range(start, total_updates):
         ro = rollout(env, agent, generator=gen)
         with torch.no_grad():
             rewards = ro.task_rewards if reward_fn is None else reward_fn(ro.next_obs)
@@ -358,5 +362,6 @@ def train_ppo(
             stats["eval_distance"] = ev.mean
         if on_update is not None:
             on_update(update, steps, stats)
+        save(checkpoint, parts, update + 1, total_updates, steps=steps)
     final = evaluate(eval_env, agent, seed=seed + 20_000)
     return TrainResult(agent=agent, curve=curve, final=final, steps=steps)

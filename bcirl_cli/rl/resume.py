@@ -1,0 +1,122 @@
+"""Checkpoint and resume of a training loop, at outer-iteration boundaries, without any IO.
+
+Every loop (the methods' and ``train_ppo``) does the same two things::
+
+    parts = dict(agent=agent, reward=reward, reward_opt=opt, generator=gen, env=env, curve=curve)
+    start, steps = resume(checkpoint, parts, steps=0)        # before the first iteration
+    for it in range(start, iterations):
+        ...
+        save(checkpoint, parts, it + 1, iterations, steps=steps)  # after each iteration
+
+``checkpoint`` is a :class:`Checkpoint` built by the pipeline (None: no checkpoints). A snapshot
+holds the full training state: every part's tensors (parameters, optimiser moments, generator
+states, the env's start-state generator), the global torch RNG, the curve and the counters, so a
+resumed run computes exactly what the uninterrupted run would have (same bytes on CPU). The
+pipeline persists snapshots (``Checkpoint.sink``) and hands the last one back (``Checkpoint.state``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable
+
+import torch
+
+from bcirl_cli.envs.base import BatchedEnv
+from bcirl_cli.rl.optim import AdamState
+
+FORMAT = 1
+
+Snapshot = dict[str, Any]  # plain tensors, numbers, lists and dicts: torch.load(weights_only=True) reads it
+
+
+@dataclass
+class Checkpoint:
+    """Where a loop's snapshots go and which one it starts from.
+
+    ``every``: iterations between snapshots (none is taken after the last iteration: the result is
+    registered then); ``sink(snapshot)`` persists one; ``state``: a snapshot to resume from."""
+
+    every: int
+    sink: Callable[[Snapshot], None] | None = None
+    state: Snapshot | None = None
+    resumed_from: int | None = None  # set by ``resume``: the iteration the loop continued from
+
+
+def _adam(s: AdamState) -> dict[str, Any]:
+    return {"step": s.step, "m": s.m.detach().clone(), "v": s.v.detach().clone()}
+
+
+def _capture(obj: Any) -> Any:
+    """The state of one part, as plain tensors and containers."""
+    from bcirl_cli.rl.ppo import Agent  # ppo's train_ppo uses this module
+
+    if isinstance(obj, Agent):
+        return {"actor_params": obj.actor_params.detach().clone(), "critic_params": obj.critic_params.detach().clone(),
+                "actor_opt": _adam(obj.actor_opt), "critic_opt": _adam(obj.critic_opt)}
+    if isinstance(obj, torch.nn.Module):
+        return {k: v.detach().clone() for k, v in obj.state_dict().items()}
+    if isinstance(obj, torch.optim.Optimizer):
+        return obj.state_dict()
+    if isinstance(obj, torch.Generator):
+        return obj.get_state()
+    if isinstance(obj, BatchedEnv):
+        return {"generator": obj.generator.get_state(), "t": obj.t, "needs_reset": obj._needs_reset,
+                "state": None if obj.state is None else obj.state.detach().clone()}
+    if isinstance(obj, list):
+        return [dict(x) if isinstance(x, dict) else x for x in obj]
+    # an objective (irl_loop): its networks, optimisers and generators, by attribute
+    return {k: _capture(v) for k, v in sorted(vars(obj).items())
+            if isinstance(v, (torch.nn.Module, torch.optim.Optimizer, torch.Generator))}
+
+
+def _restore(obj: Any, state: Any) -> None:
+    """Load ``state`` into ``obj`` in place (tensors keep their identity: optimisers hold them)."""
+    from bcirl_cli.rl.ppo import Agent
+
+    if isinstance(obj, Agent):
+        with torch.no_grad():
+            obj.actor_params.copy_(state["actor_params"])
+            obj.critic_params.copy_(state["critic_params"])
+        obj.actor_opt = AdamState(int(state["actor_opt"]["step"]), state["actor_opt"]["m"], state["actor_opt"]["v"])
+        obj.critic_opt = AdamState(int(state["critic_opt"]["step"]), state["critic_opt"]["m"], state["critic_opt"]["v"])
+    elif isinstance(obj, torch.nn.Module):
+        obj.load_state_dict(state, strict=True)
+    elif isinstance(obj, torch.optim.Optimizer):
+        obj.load_state_dict(state)
+    elif isinstance(obj, torch.Generator):
+        obj.set_state(state)
+    elif isinstance(obj, BatchedEnv):
+        obj.generator.set_state(state["generator"])
+        obj.t, obj._needs_reset, obj.state = int(state["t"]), bool(state["needs_reset"]), state["state"]
+    elif isinstance(obj, list):
+        obj[:] = state
+    else:
+        for k, v in state.items():
+            _restore(getattr(obj, k), v)
+
+
+def snapshot(parts: dict[str, Any], iteration: int, counters: dict[str, Any]) -> Snapshot:
+    return {"format": FORMAT, "iteration": iteration, "counters": dict(counters), "torch_rng": torch.get_rng_state(),
+            "parts": {name: _capture(obj) for name, obj in parts.items()}}
+
+
+def resume(checkpoint: Checkpoint | None, parts: dict[str, Any], **counters: Any) -> tuple[Any, ...]:
+    """Load the checkpoint's snapshot (if any) into ``parts``; returns (first iteration, *counters)."""
+    state = None if checkpoint is None else checkpoint.state
+    if state is None:
+        return (0, *counters.values())
+    if state.get("format") != FORMAT or set(state["parts"]) != set(parts) or set(state["counters"]) != set(counters):
+        raise ValueError("the checkpoint does not hold this loop's state (another method or version)")
+    for name, obj in parts.items():
+        _restore(obj, state["parts"][name])
+    torch.set_rng_state(state["torch_rng"])
+    checkpoint.resumed_from = int(state["iteration"])
+    return (checkpoint.resumed_from, *(state["counters"][k] for k in counters))
+
+
+def save(checkpoint: Checkpoint | None, parts: dict[str, Any], iteration: int, total: int, **counters: Any) -> None:
+    """Hand a snapshot to the sink every ``checkpoint.every`` iterations (never after the last)."""
+    if checkpoint is None or checkpoint.sink is None or iteration % checkpoint.every or iteration >= total:
+        return
+    checkpoint.sink(snapshot(parts, iteration, counters))
