@@ -39,6 +39,10 @@ FORMAT = "bcirl-demos"
 FORMAT_VERSION = 1
 ACTION_HANDLING = "clipped-to-action-space"
 ACTION_LOW, ACTION_HIGH = -1.0, 1.0
+#: bounds checked before any dataset is read, so a file's size claims cannot exhaust memory
+MAX_EPISODES = 100_000
+#: no state, reward or action of these tasks comes near this; larger values are damage
+MAX_ABS_VALUE = 1e6
 
 #: per-episode datasets: name -> (kind, trailing shape key); kind "float" is stored as float32
 EPISODE_DATASETS: dict[str, tuple[str, str | None]] = {
@@ -287,7 +291,7 @@ def _read_attrs(f: Any, where: str) -> DemoAttrs:
     if fmt != FORMAT:
         raise BcirlError(f"{where} is not a bcirl demos file: format is {fmt!r}, expected {FORMAT!r}")
     version = raw.get("format_version")
-    if version != FORMAT_VERSION:
+    if type(version) is not int or version != FORMAT_VERSION:  # 1.0 or True is not version 1
         raise BcirlError(
             f"{where}: unsupported format_version {version!r} (this bcirl reads version {FORMAT_VERSION})"
         )
@@ -308,7 +312,9 @@ def _read_attrs(f: Any, where: str) -> DemoAttrs:
         raise BcirlError(f"{where} is malformed: attribute {loc}: {err['msg']}") from None
 
 
-def _read_episodes(f: Any, where: str) -> tuple[Episode, ...]:
+def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: int | None) -> tuple[Episode, ...]:
+    """Every episode, after checking each dataset's shape and type against the layout (and the env's
+    horizon) from its header alone: nothing is read that the layout does not allow."""
     import h5py
 
     group = f.get("episodes")
@@ -316,6 +322,8 @@ def _read_episodes(f: Any, where: str) -> tuple[Episode, ...]:
         raise BcirlError(f"{where} is malformed: it has no 'episodes' group")
     if not isinstance(group, h5py.Group):
         raise BcirlError(f"{where} is malformed: 'episodes' is not a group")
+    if len(group) > MAX_EPISODES:
+        raise BcirlError(f"{where} is malformed: {len(group)} episodes, more than the {MAX_EPISODES} allowed")
     names = sorted(group.keys())
     expected = [_episode_name(i) for i in range(len(names))]
     if names != expected:
@@ -333,6 +341,23 @@ def _read_episodes(f: Any, where: str) -> tuple[Episode, ...]:
             ds = g.get(ds_name)
             if ds is None or not isinstance(ds, h5py.Dataset):
                 raise BcirlError(f"{where} is malformed: episode {name} has no dataset {ds_name!r}")
+            dim = EPISODE_DATASETS[ds_name][1]
+            length = ds.shape[0] if len(ds.shape) >= 1 else None
+            if horizon is not None and length != horizon:
+                got = "a scalar" if length is None else f"{length} steps"
+                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has {got}, expected {horizon} "
+                                 "(inconsistent lengths: every episode lasts exactly the env's horizon)")
+            want = (length,) if dim is None else (length, obs_dim if dim == "obs_dim" else act_dim)
+            if len(ds.shape) == 2 and dim is not None and ds.shape[0] == length and ds.shape != want:
+                noun = "observation" if dim == "obs_dim" else "action"
+                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} have {noun} size {ds.shape[1]}, "
+                                 f"expected {want[1]}")
+            if ds.shape != want or length is None or not 1 <= length <= 1_000_000:
+                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has shape {ds.shape}, "
+                                 f"expected {want}")
+            if kind == "float" and (ds.dtype.kind != "f" or ds.dtype.itemsize > 8):
+                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has type {ds.dtype}, "
+                                 "expected float32 (the layout's float type)")
             data = np.asarray(ds[()])
             if kind == "bool":
                 if data.dtype.kind not in "biu" or (data.dtype.kind != "b" and not np.isin(data, (0, 1)).all()):
@@ -343,6 +368,11 @@ def _read_episodes(f: Any, where: str) -> tuple[Episode, ...]:
                     raise BcirlError(
                         f"{where} is malformed: episode {name} {ds_name} has non-numeric type {data.dtype}"
                     )
+                with np.errstate(all="ignore"):
+                    big = np.isfinite(data) & (np.abs(data) > MAX_ABS_VALUE)
+                if big.any():
+                    raise BcirlError(f"{where} is malformed: episode {name} {ds_name} holds {data[big].flat[0]:.3g}; "
+                                     f"values beyond +-{MAX_ABS_VALUE:g} are not plausible for any task here")
                 data = data.astype(np.float32)
             arrays[ds_name] = data
         episodes.append(Episode(**arrays))
@@ -362,11 +392,9 @@ def read_demos(path: Path, *, env: str | None = None) -> DemoSet:
         raise BcirlError(f"{where} does not exist")
     if not path.is_file():
         raise BcirlError(f"{where} is not a file")
-    expected = None
-    if env is not None:
-        from bcirl_cli.envs import env_class
+    from bcirl_cli.envs import ENVS, env_class
 
-        expected = env_class(env)
+    expected = env_class(env) if env is not None else None
     try:
         is_hdf5 = h5py.is_hdf5(path)
     except OSError:
@@ -378,7 +406,14 @@ def read_demos(path: Path, *, env: str | None = None) -> DemoSet:
             attrs = _read_attrs(f, where)
             if expected is not None and attrs.env_id != expected.env_id:
                 raise BcirlError(f"{where} holds demos for env {attrs.env_id!r}, not {expected.env_id!r}")
-            episodes = _read_episodes(f, where)
+            cls = expected or ENVS.get(attrs.env_id)  # the layout's bounds come from the env
+            if cls is not None:
+                for what, have, want in (("observations", attrs.obs_dim, cls.obs_dim), ("actions", attrs.act_dim, cls.act_dim)):
+                    if have != want:
+                        raise BcirlError(f"{where}: {what} have size {have}, expected {want} for env {cls.env_id!r}")
+            episodes = _read_episodes(f, where, obs_dim=cls.obs_dim if cls else attrs.obs_dim,
+                                      act_dim=cls.act_dim if cls else attrs.act_dim,
+                                      horizon=cls.horizon if cls else None)
     except BcirlError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as exc:

@@ -269,7 +269,7 @@ def test_empty_episode(tmp_path: Path) -> None:
             dtype = g[name].dtype
             del g[name]
             g.create_dataset(name, shape=shape, dtype=dtype)
-    assert_rejected(path, "T >= 1")
+    assert_rejected(path, "0 steps", "expected 5")
 
 
 def test_badly_named_episode_group(demo_file: Path) -> None:
@@ -333,8 +333,8 @@ def _resize_last_dim(path: Path, names: tuple[str, ...], size: int, attr: str) -
 def test_observation_size_not_matching_env(demo_file: Path) -> None:
     _resize_last_dim(demo_file, ("observations", "next_observations"), 3, "obs_dim")
     assert_rejected(demo_file, "observations have size 3", "expected 2", env="pointmass")
-    # the file is self-consistent, so without an env it reads
-    assert read_demos(demo_file).attrs.obs_dim == 3
+    # self-consistent, but the file says it is pointmass: the env's layout bounds it without env= too
+    assert_rejected(demo_file, "observations have size 3", "expected 2")
 
 
 def test_action_size_not_matching_env(demo_file: Path) -> None:
@@ -345,7 +345,7 @@ def test_action_size_not_matching_env(demo_file: Path) -> None:
 def test_datasets_not_matching_file_attributes(demo_file: Path) -> None:
     with h5py.File(demo_file, "r+") as f:
         f.attrs["obs_dim"] = 3
-    assert_rejected(demo_file, "observation size 2", "expected 3")
+    assert_rejected(demo_file, "observations have size 3", "expected 2")
 
 
 def test_env_id_not_the_requested_env(demo_file: Path) -> None:

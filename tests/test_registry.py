@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import json
 import multiprocessing as mp
 import os
@@ -155,9 +156,9 @@ def test_crash_mid_write_leaves_nothing_visible(tmp_path: Path) -> None:
     leftovers = [p.name for p in root.iterdir() if p.name != "registry.db"]
     assert len(leftovers) == 1 and leftovers[0].startswith(".tmp-")
     with Registry(root) as reg:
-        assert reg.list() == [] and reg.verify() == []  # a young .tmp may be a registration in progress
-        assert [p.severity for p in reg.verify(stale_after=0)] == ["warning"]
-        reg.verify(clean=True, stale_after=0)
+        # its owner is dead (the flock it held is gone): reported at once, however young
+        assert reg.list() == [] and [p.severity for p in reg.verify()] == ["warning"]
+        reg.verify(clean=True)
         assert visible(reg) == []
         assert reg.register("policy", env="pointmass", method="bc", config={}).id == "p1"
         assert reg.verify() == []
@@ -208,19 +209,21 @@ def test_missing_folder_and_unknown_ids(reg: Registry) -> None:
 
 
 def test_folder_without_row_and_stale_tmp(reg: Registry) -> None:
-    (reg.root / "r1").mkdir()  # e.g. a crash between the rename and the commit
+    (reg.root / "r1").mkdir()  # not an artefact: no meta.json
     (reg.root / "r1" / "x").write_text("junk")
-    stale = reg.root / ".tmp-deadbeef"
+    stale = reg.root / ".tmp-deadbeef"  # no live owner holds its flock
     stale.mkdir()
-    old = time.time() - 7200
-    os.utime(stale, (old, old))
     fresh = reg.root / ".tmp-inprogress"
     fresh.mkdir()
+    owner = os.open(fresh, os.O_RDONLY)  # as a registration in progress does
+    fcntl.flock(owner, fcntl.LOCK_EX)
     problems = reg.verify()
-    assert {(p.severity, p.id, p.file) for p in problems} == {("error", "r1", None), ("warning", None, ".tmp-deadbeef")}
+    assert {(p.severity, p.id, p.file) for p in problems} == {("warning", "r1", None), ("warning", None, ".tmp-deadbeef")}
+    assert "not a complete artefact" in next(p.message for p in problems if p.id == "r1")
     assert add_reward(reg).id == "r2"  # the orphan's id is never reused
     reg.verify(clean=True)
-    assert not stale.exists() and fresh.exists() and (reg.root / "r1" / "x").exists()
+    assert not stale.exists() and fresh.exists() and not (reg.root / "r1").exists()
+    os.close(owner)
 
 
 def test_remove_refuses_parents_and_is_clean(reg: Registry) -> None:
@@ -271,7 +274,7 @@ def test_bad_input_never_damages(reg: Registry, monkeypatch: pytest.MonkeyPatch)
         reg.register("model", env="pointmass", method="bc", config={})  # type: ignore[arg-type]
 
     # a failure after the folder was renamed into place (before the commit) is rolled back too
-    monkeypatch.setattr(Registry, "_index_row", staticmethod(lambda *a: (_ for _ in ()).throw(RuntimeError("crash"))))
+    monkeypatch.setattr("bcirl_cli.registry.index_row", lambda *a: (_ for _ in ()).throw(RuntimeError("crash")))
     with pytest.raises(RuntimeError, match="crash"):
         add_transfer(reg, "r1")
     monkeypatch.undo()
@@ -299,7 +302,7 @@ def test_find_export_and_bad_index(reg: Registry, tmp_path: Path) -> None:
 
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "registry.db").write_bytes(b"this is not sqlite" * 100)
-    with pytest.raises(BcirlError, match="cannot be opened"):
+    with pytest.raises(BcirlError, match="file is not a database.*rewards reindex"):
         Registry(tmp_path / "broken")
     with pytest.raises(BcirlError, match="no registry at"):
         Registry(tmp_path / "nowhere", create=False)
