@@ -24,7 +24,7 @@ rewards_app = typer.Typer(
 
 JsonOpt = typer.Option(False, "--json", help="Print one JSON object on stdout.")
 out = Console(highlight=False)
-err = Console(stderr=True, highlight=False)
+err = Console(stderr=True, highlight=False, soft_wrap=True)  # a message stays one line
 
 
 def _registry(ctx: typer.Context) -> Registry:

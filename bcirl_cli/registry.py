@@ -249,6 +249,9 @@ class Registry:
             self.db["counters"].upsert({"kind": meta.kind, "last": max(num, last[0]["last"] if last else 0)}, pk="kind")
             adopted.append(aid)
             log.warning("adopted %s: a complete artefact whose registration was interrupted", aid)
+        for marker in self.root.glob(".removing-*"):  # a removal killed after its folder went
+            if not (self.root / marker.name.removeprefix(".removing-")).exists():
+                marker.unlink(missing_ok=True)
         return adopted, problems
 
     def _trash(self, aid: str, folder: Path) -> None:
@@ -578,6 +581,10 @@ class Registry:
                 problems.append(Problem(severity="warning", id=aid, message=f"parent {meta.parent} is no longer registered"))
         for entry in sorted(self.root.iterdir()):
             if parse_id(entry.name) and entry.is_dir() and entry.name not in rows:
+                if (self.root / f".removing-{entry.name}").exists():
+                    problems.append(Problem(severity="warning", id=entry.name, message=(
+                        "left by an interrupted removal; `rewards verify --clean` finishes it")))
+                    continue
                 meta, why = check_folder(self.root, entry.name)
                 problems.append(Problem(severity="warning", id=entry.name, message=(
                     "complete artefact without an index row (an interrupted registration); "

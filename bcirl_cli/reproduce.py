@@ -5,7 +5,8 @@ For each method and seed the point-mass tables need three runs: learn the reward
 train a new policy with it on the train and on the test distribution
 (:func:`bcirl_cli.transfer.transfer`, mode ``reward``). A run whose artefact is already in the
 registry with the same config hash, seed and demos (and, for a transfer, the same parent reward)
-is reused, so an interrupted reproduction resumes where it stopped. Only methods that learn a
+is reused, so an interrupted reproduction resumes where it stopped; a reward-learning run killed
+mid-way continues from its last checkpoint (same bytes as an uninterrupted run). Only methods that learn a
 reward and have a preset for the table's env fit these tables (not ``bc``).
 
 ``steps_scale`` multiplies every run's env-step budget (at least one update each): 1.0 is the
@@ -174,7 +175,8 @@ def reproduce(
 
             if run.kind == "reward":
                 learned = pipeline.learn_reward(env_id=env, method=run.method, registry=registry,
-                                                demos_path=demos_path, seed=run.seed, cfg=cfg, progress=on_progress)
+                                                demos_path=demos_path, seed=run.seed, cfg=cfg, progress=on_progress,
+                                                resume=True)  # a killed run continues from its checkpoint
                 aid = learned.meta.id
             else:
                 aid = transfer(registry=registry, reward_id=outcome.rewards[(run.method, run.seed)],
