@@ -181,7 +181,7 @@ def reproduce(
             else:
                 aid = transfer(registry=registry, reward_id=outcome.rewards[(run.method, run.seed)],
                                dist=run.dist or "", mode="reward", steps=transfer_steps, seed=run.seed,
-                               episodes=episodes, progress=on_progress).meta.id
+                               episodes=episodes, progress=on_progress, resume=True).meta.id
             done = start + run.steps
             outcome.created.append(aid)
             reused = False

@@ -204,15 +204,24 @@ def transfer(
     eval_backend: str | None = None,
     env: str | None = None,
     progress: TransferProgress | None = None,
+    resume: bool = False,
+    checkpoint_every: int | None = None,
 ) -> TransferOutcome:
     """Run one transfer (see the module docstring), evaluate it and register it as ``t<N>``.
 
     ``env`` is needed (and only used) with a gt reward; for a learned reward it may be given to
     check the reward was learned on that env. ``steps`` overrides the preset's ``total_steps``.
+    PPO is checkpointed every ``checkpoint_every`` updates (default: at every curve point) into a
+    folder of this run (``checkpoints.py``); with ``resume`` a killed run of the same transfer
+    continues from its last checkpoint (the same bytes as an uninterrupted run).
     """
+    from bcirl_cli.artefacts import config_hash
+    from bcirl_cli.checkpoints import RunCheckpoints, run_key
+
     plan = prepare_transfer(registry=registry, reward_id=reward_id, dist=dist, mode=mode, steps=steps,
                             episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
     env_id, method, parent, gt, config, cfg = plan.env_id, plan.method, plan.parent, plan.gt, plan.config, plan.cfg
+    registry.preflight(also_writable=[registry.root / "checkpoints"])
     ev_backend = config["eval_backend"]
     final_env = make_env(env_id, num_envs=episodes, dist=dist, seed=seed + 2, backend=ev_backend)
     if cfg is not None:
@@ -257,9 +266,16 @@ def transfer(
         on_update = None
         if progress is not None:
             on_update = lambda u, s, st: progress(u, total_updates, s, st)  # noqa: E731
-        result = train_ppo(env=train_env, eval_env=curve_env, reward_fn=reward_fn, cfg=cfg.ppo,
-                           total_steps=cfg.total_steps, seed=seed, eval_every=cfg.eval_every, agent=agent,
-                           on_update=on_update)
+        key = run_key(env=env_id, backend=backend, method=f"transfer-{method}", seed=seed,
+                      config_hash=config_hash(config), demos_sha256=reward_id)
+        store, state = RunCheckpoints.open(registry.root / "checkpoints", key, resume=resume)
+        try:
+            result = train_ppo(env=train_env, eval_env=curve_env, reward_fn=reward_fn, cfg=cfg.ppo,
+                               total_steps=cfg.total_steps, seed=seed, eval_every=cfg.eval_every, agent=agent,
+                               on_update=on_update, checkpoint=store.checkpoint(checkpoint_every or cfg.eval_every, state))
+        except BaseException:
+            store.release()  # the snapshots stay for a resume
+            raise
         agent, env_steps = result.agent, result.steps
         curve += result.curve
     elif progress is not None:
@@ -277,6 +293,8 @@ def transfer(
     files = {POLICY_FILE: agent.to_bytes()} if cfg is not None else {}
     meta = registry.register("transfer", env=env_id, method=method, config=config, seed=seed, metrics=metrics,
                              curve=curve, parent=None if parent is None else parent.id, info=info, files=files)
+    if cfg is not None:
+        store.finish()
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
 
 

@@ -108,3 +108,33 @@ def test_concurrent_runs_never_share_a_checkpoint(tmp_path: Path) -> None:
     live.finish()
     third.finish()
     assert not (tmp_path / "key").exists()
+
+
+@pytest.mark.parametrize("mode", ["reward", "policy+reward"])
+def test_killed_transfer_resumes_to_the_same_bytes(mode: str, tmp_path: Path, monkeypatch) -> None:
+    from bcirl_cli.transfer import transfer
+
+    def run(reg: Registry, reward_id: str, **kw):
+        return transfer(registry=reg, reward_id=reward_id, dist="test", mode=mode, steps=3 * 1280, seed=2,
+                        episodes=4, checkpoint_every=1, **kw)
+
+    original = RunCheckpoints.write
+
+    def write_then_die(self, snap):
+        original(self, snap)
+        raise Killed
+
+    policies = []
+    for name, kill in (("a", False), ("b", True)):
+        with Registry(tmp_path / name) as reg:
+            rid = _learn(reg, "airl").meta.id  # a reward with its policy
+            if kill:
+                monkeypatch.setattr(RunCheckpoints, "write", write_then_die)
+                with pytest.raises(Killed):
+                    run(reg, rid)
+                monkeypatch.undo()
+            out = run(reg, rid, resume=kill)
+            policies.append(reg.path(out.meta.id, "policy.pt"))
+            assert out.meta.curve == reg.get(out.meta.id).curve
+    a, b = (torch.load(p, weights_only=True) for p in policies)
+    assert all(torch.equal(a[k][n], b[k][n]) for k in a for n in a[k])
