@@ -124,6 +124,19 @@ def fsync(path: Path) -> None:
         os.close(fd)
 
 
+def check_writable(folder: Path, what: str) -> None:
+    """``folder`` exists (or can be made) and takes a new file: checked before a long run, not after."""
+    import uuid
+
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".probe-{uuid.uuid4().hex}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise BcirlError(f"{what}: folder {folder} is not writable ({e.strerror or e}); nothing was run") from None
+
+
 def json_data(value: Any, what: str) -> Any:
     try:
         return json.loads(canonical_json(value))

@@ -96,6 +96,11 @@ def collect_demos(
     if num < 1:
         raise BcirlError(f"--num must be at least 1, got {num}")
     env_class(env_id)  # unknown env -> clear error before any training
+    from bcirl_cli.artefacts import check_writable
+
+    check_seed(seed)
+    for folder, what in ((Path(out).parent, "--out"), *(((cache_dir, "expert cache"),) if cache_dir else ())):
+        check_writable(folder, what)
     agent, expert_info = train_expert(env_id, seed=seed, cache_dir=cache_dir, on_update=on_update, backend=backend)
     episodes, final = record_episodes(env_id, agent, num=num, seed=seed + 7, backend=backend)
     cls = env_class(env_id)

@@ -38,7 +38,7 @@ from pydantic import BaseModel, ValidationError
 
 from bcirl_cli.artefacts import (
     INDEX_COLUMNS, META_FILE, PREFIX, REWARD_FILES, REWARD_PT2, REWARD_SPEC, REWARD_WEIGHTS,
-    ArtefactMeta, FileSource, Kind, Problem, check_name, clean_metrics, config_hash, first_error, fsync,
+    ArtefactMeta, FileSource, Kind, Problem, check_name, check_writable, clean_metrics, config_hash, first_error, fsync,
     git_revision, json_data, package_version, parse_id, sha256_file, utc_now, write_file, write_reward,
 )
 from bcirl_cli.errors import BcirlError
@@ -189,13 +189,7 @@ class Registry:
         finally:
             self.db.execute("ROLLBACK")
         for folder in (self.root, *also_writable):
-            try:
-                folder.mkdir(parents=True, exist_ok=True)
-                probe = folder / f".probe-{uuid.uuid4().hex}"
-                probe.write_bytes(b"")
-                probe.unlink()
-            except OSError as e:
-                raise BcirlError(f"registry {self.root}: folder {folder} is not writable ({e}); nothing was run") from None
+            check_writable(folder, f"registry {self.root}")
 
     def close(self) -> None:
         self.db.close()
