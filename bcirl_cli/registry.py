@@ -21,12 +21,10 @@ from __future__ import annotations
 
 import fcntl
 import functools
-import json
 import logging
 import os
 import shutil
 import sqlite3
-import time
 import uuid
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
@@ -37,38 +35,24 @@ import sqlite_utils
 from pydantic import BaseModel, ValidationError
 
 from bcirl_cli.artefacts import (
-    INDEX_COLUMNS, META_FILE, PREFIX, REWARD_FILES, REWARD_PT2, REWARD_SPEC, REWARD_WEIGHTS,
+    META_FILE, PREFIX, REWARD_FILES, REWARD_PT2, REWARD_SPEC, REWARD_WEIGHTS,
     ArtefactMeta, FileSource, Kind, Problem, check_name, check_writable, clean_metrics, config_hash, first_error, fsync,
     git_revision, json_data, package_version, parse_id, sha256_file, utc_now, write_file, write_reward,
 )
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.faults import fault_point
+from bcirl_cli.index import (  # noqa: F401 - DB_FILE is part of this module's interface
+    DB_FILE, artefact_folders, check_folder, create_tables, index_row, owner_alive, sqlite_advice,
+)
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 
 log = logging.getLogger("bcirl.registry")
 
-DB_FILE = "registry.db"
-STALE_AFTER = 3600.0  # seconds after which an unfinished .tmp folder counts as abandoned
 
 
 def default_root() -> Path:
     """``$BCIRL_HOME`` if set, else ``./rewards``."""
     return Path(os.environ.get("BCIRL_HOME") or "rewards")
-
-
-def sqlite_advice(root: Path, e: BaseException) -> str:
-    """One line: which registry's index failed, how, and what to do about it."""
-    text = str(e)
-    low = text.lower()
-    if "malformed" in low or "not a database" in low or "corrupt" in low:
-        todo = f"rebuild it from the artefacts with `bcirl --registry {root} rewards reindex`"
-    elif "readonly" in low or "read-only" in low or "permission" in low:
-        todo = f"make {root} and its {DB_FILE} writable (nothing was registered)"
-    elif "locked" in low or "busy" in low:
-        todo = "another bcirl process holds it; retry when that one finishes"
-    else:
-        todo = f"check the disk, then `bcirl --registry {root} rewards verify`"
-    return f"registry {root}: index {root / DB_FILE} failed ({text}); {todo}"
 
 
 def _sqlite_errors(fn: Any) -> Any:
@@ -82,66 +66,6 @@ def _sqlite_errors(fn: Any) -> Any:
             raise BcirlError(sqlite_advice(self.root, e)) from None
 
     return wrapper
-
-
-def artefact_folders(root: Path) -> list[Path]:
-    """Folders under ``root`` named like an artefact id, in (kind, number) order."""
-    if not root.is_dir():
-        return []
-    found = [(parse_id(p.name), p) for p in root.iterdir() if p.is_dir()]
-    return [p for key, p in sorted((k, p) for k, p in found if k is not None)]
-
-
-def check_folder(root: Path, aid: str) -> tuple[ArtefactMeta | None, str]:
-    """(meta, "") for a complete artefact folder whose files all match meta.json, else (None, why)."""
-    folder = root / aid
-    try:
-        meta = ArtefactMeta.model_validate_json((folder / META_FILE).read_bytes())
-    except FileNotFoundError:
-        return None, f"it has no {META_FILE}"
-    except (OSError, ValidationError, ValueError) as e:
-        why = first_error(e) if isinstance(e, ValidationError) else str(e)
-        return None, f"its {META_FILE} is invalid ({why})"
-    if meta.id != aid:
-        return None, f"its {META_FILE} describes {meta.id}"
-    for name, sha in meta.files.items():
-        p = folder / name
-        if not p.is_file():
-            return None, f"file {name} is missing"
-        if sha256_file(p) != sha:
-            return None, f"file {name} is damaged (sha256 mismatch)"
-    return meta, ""
-
-
-def index_row(meta: ArtefactMeta, meta_sha: str) -> dict[str, Any]:
-    return {
-        "id": meta.id, "kind": meta.kind, "num": parse_id(meta.id)[1], "env": meta.env, "method": meta.method,
-        "seed": meta.seed, "created_at": meta.created_at, "parent": meta.parent,
-        "config_hash": meta.config_hash, "metrics": json.dumps(meta.metrics), "path": meta.id,
-        "meta_sha256": meta_sha,
-    }
-
-
-def create_tables(db: sqlite_utils.Database) -> None:
-    db["artefacts"].create(INDEX_COLUMNS, pk="id", if_not_exists=True)
-    db["counters"].create({"kind": str, "last": int}, pk="kind", if_not_exists=True)
-    db["artefacts"].create_index(["parent"], if_not_exists=True)
-    db["artefacts"].create_index(["kind", "env", "method"], if_not_exists=True)
-
-
-def _owner_alive(folder: Path) -> bool:
-    """Whether a live process holds the flock a registration takes on its temporary folder."""
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:
-        return False
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return False
-    except BlockingIOError:
-        return True
-    finally:
-        os.close(fd)
 
 
 class Registry:
@@ -539,7 +463,7 @@ class Registry:
 
     # -- checking ---------------------------------------------------------------------------
     @_sqlite_errors
-    def verify(self, *, clean: bool = False, stale_after: float = STALE_AFTER) -> list[Problem]:
+    def verify(self, *, clean: bool = False) -> list[Problem]:
         """Re-hash every file of every artefact; report damaged or missing files, rows without
         folders, folders without rows and abandoned temporary folders. With ``clean``: adopt the
         complete folders without rows, delete incomplete ones and the abandoned temporary folders."""
@@ -586,7 +510,7 @@ class Registry:
                     f"folder without an index row that is not a complete artefact ({why}); "
                     "`rewards verify --clean` deletes it")))
             elif entry.name.startswith((".tmp-", ".trash-")) and entry.is_dir():
-                if entry.name.startswith(".tmp-") and _owner_alive(entry):
+                if entry.name.startswith(".tmp-") and owner_alive(entry):
                     continue  # a registration in progress
                 size = sum(p.stat().st_size for p in entry.rglob("*") if p.is_file())
                 if clean:

@@ -21,7 +21,7 @@ import sqlite_utils
 
 from bcirl_cli.artefacts import META_FILE, Problem, parse_id, sha256_file
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry import DB_FILE, artefact_folders, check_folder, create_tables, index_row
+from bcirl_cli.index import DB_FILE, artefact_folders, check_folder, create_tables, index_row
 
 
 @dataclass
