@@ -58,8 +58,12 @@ def list_cmd(
     """List artefacts, oldest first within each kind."""
     with _registry(ctx) as reg:
         metas, problems = reg.scan(kind, env, method)
+        unindexed = reg.unindexed()
     for p in problems:
         err.print(f"warning: {p.message}", markup=False)
+    if unindexed:
+        err.print(f"warning: folder(s) {', '.join(unindexed)} have no index row (an interrupted run?); "
+                  "`bcirl rewards verify` says what they are and `verify --clean` adopts the complete ones", markup=False)
     if as_json:
         _emit({"registry": str(reg.root), "artefacts": [_summary(m) for m in metas],
                "problems": [p.model_dump() for p in problems]})

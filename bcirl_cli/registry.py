@@ -391,6 +391,11 @@ class Registry:
         return self.scan(kind, env, method, config_hash=config_hash, seed=seed)[0]
 
     @_sqlite_errors
+    def unindexed(self) -> list[str]:
+        """Ids of artefact folders the index has no row for (``verify`` says what each one is)."""
+        return [p.name for p in artefact_folders(self.root) if self._row(p.name) is None]
+
+    @_sqlite_errors
     def children(self, artefact_id: str) -> list[str]:
         rows = self.db["artefacts"].rows_where("parent = ?", [artefact_id], order_by="kind, num", select="id")
         return [r["id"] for r in rows]

@@ -231,3 +231,9 @@ def test_verify_never_says_to_delete_a_valid_artefact(filled: Path, capsys) -> N
     code, _, err = cli(capsys, "--registry", str(filled), "rewards", "verify", "--clean")
     with Registry(filled) as reg:
         assert [m.id for m in reg.list()] == ["r1", "t1", "t2"] and reg.verify() == []
+
+
+def test_list_points_at_an_unindexed_artefact(filled: Path, capsys) -> None:
+    kill_at("register-renamed", REGISTER, filled)
+    code, out, err = cli(capsys, "--registry", str(filled), "rewards", "list", "--json")
+    assert code == 0 and "t3" not in out and "t3 have no index row" in one_line(err)
