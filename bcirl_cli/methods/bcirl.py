@@ -89,7 +89,8 @@ def learn_bcirl(
     iterations = max(1, cfg.total_steps // steps_per_iter)
     total_updates = iterations * cfg.inner_updates
     curve: list[dict[str, float]] = []
-    parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env, curve=curve)
+    parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env,
+                 curve=curve)
     start, steps = resume(checkpoint, parts, steps=0)
     for it in range(start, iterations):
         if cfg.inner_adam == "fresh":
