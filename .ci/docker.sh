@@ -67,8 +67,11 @@ apt_updated=0
 need_pkg() {  # need_pkg COMMAND PACKAGE: install PACKAGE from Debian if COMMAND is missing
     command -v "$1" >/dev/null && return 0
     if [ "$apt_updated" = 0 ]; then apt-get update -qq; apt_updated=1; fi
+    echo "docker: apt-get install $2"
     DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "$2" >/dev/null
 }
+# docker.io: the engine (dockerd, containerd, runc) and a client; not needed where an engine runs.
+docker info >/dev/null 2>&1 || need_pkg dockerd docker.io
 need_pkg docker docker.io
 need_pkg debootstrap debootstrap
 phase_done
@@ -77,7 +80,6 @@ phase engine
 if docker info >/dev/null 2>&1; then
     echo "docker: using the running engine"
 else
-    command -v dockerd >/dev/null || need_pkg dockerd docker.io
     mkdir -p "$CACHE/docker"
     # --data-root in the cache: images and build layers survive between runs on this machine.
     # --exec-root, --pidfile, -H: private paths, so that nothing clashes with a system engine.
@@ -179,8 +181,10 @@ if [ -f "$WHEELS/complete" ]; then
 else
     rm -rf "$WHEELS.part"
     # torch first and pinned, so that no other requirement can pull a CUDA build.
-    python3 -m pip wheel -q --wheel-dir "$WHEELS.part/app" torch==2.13.0 -r "$RUN_DIR/requirements.txt"
-    python3 -m pip wheel -q --wheel-dir "$WHEELS.part/test" -r "$RUN_DIR/requirements-test.txt"
+    python3 -m pip wheel --wheel-dir "$WHEELS.part/app" torch==2.13.0 -r "$RUN_DIR/requirements.txt" \
+        >"$RUN_DIR/pip.log" 2>&1 || { tail -20 "$RUN_DIR/pip.log" >&2; die "pip wheel failed"; }
+    python3 -m pip wheel --wheel-dir "$WHEELS.part/test" -r "$RUN_DIR/requirements-test.txt" \
+        >>"$RUN_DIR/pip.log" 2>&1 || { tail -20 "$RUN_DIR/pip.log" >&2; die "pip wheel failed"; }
     touch "$WHEELS.part/complete"
     rm -rf "$WHEELS" && mv "$WHEELS.part" "$WHEELS"
 fi
@@ -192,9 +196,13 @@ phase build
 # The wheels enter the build context as a folder of it (hard links where the file system allows).
 rm -rf "$REPO/.ci-wheelhouse"
 cp -al "$WHEELS/app" "$REPO/.ci-wheelhouse" 2>/dev/null || cp -a "$WHEELS/app" "$REPO/.ci-wheelhouse"
-# --network none: the build reaches no network at all, as on a closed one.
-docker build --network none --build-arg BASE_IMAGE="$BASE_IMAGE" --build-arg WHEELS=.ci-wheelhouse \
-    -t "$IMAGE" . >"$RUN_DIR/build.log" 2>&1 || { tail -40 "$RUN_DIR/build.log" >&2; die "docker build failed"; }
+# --network none: the build reaches no network at all, as on a closed one. The deps stage is
+# tagged too, so that pruning old images below keeps it as the next run's build cache.
+for target in deps ""; do
+    docker build --network none --build-arg BASE_IMAGE="$BASE_IMAGE" --build-arg WHEELS=.ci-wheelhouse \
+        ${target:+--target "$target"} -t "$IMAGE${target:+-$target}" . >>"$RUN_DIR/build.log" 2>&1 \
+        || { tail -40 "$RUN_DIR/build.log" >&2; die "docker build failed"; }
+done
 rm -rf "$REPO/.ci-wheelhouse"
 # The test image: the image above, plus pytest, the tests and what they read from the repository.
 ctx=$RUN_DIR/test-context
@@ -203,7 +211,7 @@ cp -a tests pyproject.toml Dockerfile .ci/test.Dockerfile "$ctx/"
 cp -al "$WHEELS/test" "$ctx/wheels" 2>/dev/null || cp -a "$WHEELS/test" "$ctx/wheels"
 docker build --network none --build-arg IMAGE="$IMAGE" -f "$ctx/test.Dockerfile" -t "$TEST_IMAGE" "$ctx" \
     >"$RUN_DIR/build-test.log" 2>&1 || { tail -40 "$RUN_DIR/build-test.log" >&2; die "docker build of the test image failed"; }
-docker image ls "${IMAGE%%:*}" --format 'docker: built {{.Repository}}:{{.Tag}} ({{.Size}})'
+docker image ls "$IMAGE" --format 'docker: built {{.Repository}}:{{.Tag}} ({{.Size}})'
 phase_done
 
 phase run
@@ -240,6 +248,7 @@ docker run --rm --network none "$TEST_IMAGE" || status=$?
 phase_done
 
 if [ -n "$DAEMON_PID" ]; then
-    # Only the images of this run stay in the cache: older builds' layers are dropped.
+    # Only the images of this run (and the base) stay in the cache: older builds' layers are dropped.
     docker image prune -f >/dev/null
+    echo "docker: the engine's cache holds $(du -sh "$CACHE/docker" 2>/dev/null | cut -f1)"
 fi
