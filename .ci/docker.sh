@@ -207,9 +207,11 @@ rm -rf "$REPO/.ci-wheelhouse"
 # The test image: the image above, plus pytest, the tests and what they read from the repository.
 ctx=$RUN_DIR/test-context
 mkdir -p "$ctx"
-cp -a tests pyproject.toml Dockerfile .ci/test.Dockerfile "$ctx/"
+mkdir -p "$ctx/.ci"
+cp -a tests pyproject.toml Dockerfile "$ctx/"
+cp -a .ci/test.Dockerfile "$ctx/.ci/"
 cp -al "$WHEELS/test" "$ctx/wheels" 2>/dev/null || cp -a "$WHEELS/test" "$ctx/wheels"
-docker build --network none --build-arg IMAGE="$IMAGE" -f "$ctx/test.Dockerfile" -t "$TEST_IMAGE" "$ctx" \
+docker build --network none --build-arg IMAGE="$IMAGE" -f "$ctx/.ci/test.Dockerfile" -t "$TEST_IMAGE" "$ctx" \
     >"$RUN_DIR/build-test.log" 2>&1 || { tail -40 "$RUN_DIR/build-test.log" >&2; die "docker build of the test image failed"; }
 docker image ls "$IMAGE" --format 'docker: built {{.Repository}}:{{.Tag}} ({{.Size}})'
 phase_done
