@@ -3,7 +3,8 @@
 #   docker run --rm --user "$(id -u):$(id -g)" -v "$PWD/rewards:/work/rewards" bcirl learn-reward --env pointmass
 # On a network that reaches no image registry or PyTorch index, supply both (README, "Docker"):
 #   docker build --build-arg BASE_IMAGE=my/debian-python:bookworm --build-arg WHEELS=wheels -t bcirl .
-# BASE_IMAGE: any Debian-like image with python3 (3.10 or newer) and its venv module.
+# BASE_IMAGE: any Debian-like image with python3 (3.11 or newer: tomllib reads pyproject.toml) and
+# its venv module.
 ARG BASE_IMAGE=python:3.11-slim
 
 # Stage 1: the dependencies in a venv, so that the wheels copied in never reach the final image.

@@ -20,7 +20,7 @@ IMAGE=${BCIRL_CI_IMAGE:-bcirl:ci}
 TEST_IMAGE=${IMAGE%%:*}-test:ci
 # The main job at a small budget: the point-mass preset's reward learning, cut to this many env steps.
 SMOKE_STEPS=${BCIRL_CI_SMOKE_STEPS:-2000}
-# Docker's own client (from docker.io) matches the engine it installs; a newer one on PATH is fine too.
+# Any docker client on PATH will do (a newer one negotiates the engine's API version down).
 # The legacy builder: it needs no buildx plugin and no frontend image from a registry.
 export DOCKER_BUILDKIT=0
 
@@ -37,11 +37,20 @@ cleanup() {
             echo "docker: the engine did not stop in 30 s; killing it" >&2
             kill -KILL "$DAEMON_PID" 2>/dev/null || true
         fi
+        # dockerd stops the containerd it started; should it have died first, stop that one too.
+        local containerd_pid
+        containerd_pid=$(cat "$RUN_DIR/exec/containerd/containerd.pid" 2>/dev/null || true)
+        if [ -n "$containerd_pid" ] && kill -0 "$containerd_pid" 2>/dev/null; then
+            kill -TERM "$containerd_pid" 2>/dev/null || true
+        fi
     fi
     rm -rf "$RUN_DIR"
     exit "$status"
 }
 trap cleanup EXIT
+# A signal ends the script through the EXIT trap above, so the engine is stopped then too.
+trap 'exit 130' INT
+trap 'exit 143' TERM
 
 phase_start=0
 phase() { phase_name=$1; phase_start=$(date +%s%N); echo "docker: == $phase_name"; }
