@@ -75,6 +75,9 @@ class BCIRLConfig(_Config):
     # Scales of the reward's random initial output and first layers (1 = PyTorch's default init).
     reward_init_gain: float = Field(1.0, gt=0)
     reward_feature_gain: float = Field(1.0, gt=0)
+    # Fixed normalisation of the reward's input, (s' - center) / scale (rl/nets.RewardSpec).
+    reward_input_center: tuple[float, ...] | None = None
+    reward_input_scale: float | None = Field(None, gt=0)
     # Adam moments of the inner policy optimiser: "carry" keeps them (detached) across reward
     # steps like ordinary PPO; "fresh" restarts them every update as the authors' release does.
     inner_adam: Literal["carry", "fresh"] = "carry"
@@ -97,6 +100,9 @@ class IRLConfig(_Config):
     reward_batch: int = Field(20, ge=1, description="demo transitions (and as many policy ones) per reward step")
     reward_updates: int = Field(1, ge=1, description="reward steps per PPO update")
     reward_hidden: tuple[int, ...] = (128,)
+    # Fixed normalisation of the reward nets' input, (s - center) / scale (rl/nets.RewardSpec).
+    reward_input_center: tuple[float, ...] | None = None
+    reward_input_scale: float | None = Field(None, gt=0)
     eval_every: int = Field(100, ge=1, description="iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1)

@@ -12,7 +12,7 @@ import math
 import torch
 from dataclasses import dataclass
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, model_serializer, model_validator
 import torch.nn.functional as F
 from torch import nn
 from torch.func import functional_call
@@ -115,6 +115,29 @@ class RewardSpec(BaseModel):
     obs_dim: int
     hidden: tuple[int, ...] = (128,)
     clamp: float | None = None  # f-IRL clamps its reward to [-clamp, clamp]
+    # Fixed input normalisation (s' - center) / scale before the first layer, so that the tanh
+    # units bend at the task's own scale (TriFinger: a few tenths of a radian around the start).
+    input_center: tuple[float, ...] | None = None
+    input_scale: float | None = None
+
+    @model_validator(mode="after")
+    def _normalisation(self) -> "RewardSpec":
+        if (self.input_center is None) != (self.input_scale is None):
+            raise ValueError("input_center and input_scale go together (both set or neither)")
+        if self.input_center is not None and len(self.input_center) != self.obs_dim:
+            raise ValueError(f"input_center has {len(self.input_center)} values, obs_dim is {self.obs_dim}")
+        if self.input_scale is not None and not self.input_scale > 0:
+            raise ValueError(f"input_scale must be > 0, got {self.input_scale}")
+        return self
+
+    @model_serializer(mode="wrap")
+    def _omit_unset_normalisation(self, handler):
+        # a spec without the normalisation serialises as before it existed (same spec.json bytes)
+        data = handler(self)
+        for key in ("input_center", "input_scale"):
+            if data.get(key) is None:
+                data.pop(key, None)
+        return data
 
 
 class RewardNet(nn.Module):
@@ -141,8 +164,16 @@ class RewardNet(nn.Module):
             self.net[0].bias.mul_(in_gain)
             self.net[-1].weight.mul_(out_gain)
             self.net[-1].bias.mul_(out_gain)
+        self.normalise = spec.input_center is not None
+        if self.normalise:  # not persistent: rebuilt from the spec, so the weights file is unchanged
+            self.register_buffer("input_center", torch.tensor(spec.input_center), persistent=False)
+            self.register_buffer("input_scale", torch.tensor(float(spec.input_scale)), persistent=False)
 
     def forward(self, next_obs: torch.Tensor) -> torch.Tensor:
+        if next_obs.shape[-1] != self.spec.obs_dim:
+            raise ValueError(f"reward input has {next_obs.shape[-1]} features, the reward wants {self.spec.obs_dim}")
+        if self.normalise:
+            next_obs = (next_obs - self.input_center) / self.input_scale
         r = self.net(next_obs).squeeze(-1)
         if self.spec.clamp is not None:
             r = r.clamp(-self.spec.clamp, self.spec.clamp)

@@ -14,6 +14,7 @@ import io
 import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Callable
 
 import torch
@@ -229,9 +230,11 @@ def ppo_update(
     B = batch.obs.shape[0]
     mb_size = B // cfg.minibatches
     # all permutations first, in the order the epochs use them: the critic's steps (independent
-    # of the actor's within an update) then run on the second core while the actor's run here
+    # of the actor's within an update) then run on the second core while the actor's run here;
+    # below _CRITIC_THREAD_MIN_BATCH the hand-off and GIL contention cost more than they save
     perms = [torch.randperm(B, generator=generator) for _ in range(cfg.epochs)]
-    critic_job = _CRITIC_POOL.submit(_critic_steps, agent, batch, cfg, perms, mb_size, lr) if update_critic else None
+    run_critic = partial(_critic_steps, agent, batch, cfg, perms, mb_size, lr, torch.get_num_threads())
+    critic_job = _CRITIC_POOL.submit(run_critic) if update_critic and B >= _CRITIC_THREAD_MIN_BATCH else None
     stats: dict[str, torch.Tensor] = {}
     for perm in perms:
         # one gather per field per epoch; minibatches are then views (returns are the critic's)
@@ -249,19 +252,28 @@ def ppo_update(
                 eps=cfg.adam_eps,
                 differentiable=differentiable,
             )
-    if critic_job is not None:
-        stats["value_loss"] = critic_job.result()
+    if update_critic:
+        stats["value_loss"] = critic_job.result() if critic_job is not None else run_critic()
     out = {k: float(v) for k, v in stats.items()}
     out["policy_loss"] = float(loss.detach())
     return out
 
 
 _CRITIC_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ppo-critic")
+# Smallest batch whose critic steps go to the pool thread (TriFinger's 40 runs inline: 1.5x faster
+# on a loaded 2-core machine, docs/benchmarks.md); point mass (1280) and Fetch (4100) use the thread.
+_CRITIC_THREAD_MIN_BATCH = 1024
 
 
 def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.Tensor], mb_size: int,
-                  lr: float) -> torch.Tensor:
-    """The critic's minibatch steps of one update (plain Adam; its targets carry no graph)."""
+                  lr: float, threads: int) -> torch.Tensor:
+    """The critic's minibatch steps of one update (plain Adam; its targets carry no graph).
+
+    ``threads``: the caller's intra-op thread count. A pool thread otherwise keeps OpenMP's
+    default (every core), and on tiny matrices those threads spin against the caller's: 4x
+    slower TriFinger updates without OMP_NUM_THREADS=1.
+    """
+    torch.set_num_threads(threads)
     vloss = torch.zeros(())
     for perm in perms:
         obs, ret = batch.obs[perm], batch.returns[perm]
