@@ -326,10 +326,25 @@ _trifinger_ppo = PPOConfig(
 # 500k steps and end at 0.005 m (seed 0) with a noisy curve; lr 3e-4 + decay stalls at 0.011 m
 # on seed 1. These settings end at 0.0009-0.0012 m (mean fingertip distance) on seeds 0-2.
 _trifinger_expert_ppo = _trifinger_ppo.model_copy(update={"lr": 1e-3, "lr_decay": True, "init_log_std": -1.0})
+# The reward nets see the joint angles as (q - S0_DEMO) / 0.1 rad: with PyTorch's fan-in init
+# on raw angles (~1-2 rad, the task within ~0.4 rad of S0_DEMO) every tanh unit is nearly linear
+# over the reachable set, the reward starts as a tilted plane and PPO follows it to the joint
+# limits (BC-IRL seed 0 at 100k steps: 0.164 m without it, 0.064 m with it; docs/trifinger.md).
+TRIFINGER_REWARD_INPUT = {"reward_input_center": (0.0, 0.9, -1.7) * 3, "reward_input_scale": 0.1}
+# BC-IRL: the inner policy takes the expert's settings (lr 1e-3 decaying to 0, initial log-std
+# -1; the paper: lr 1e-4, no decay given): with 1e-4 PPO is at 0.051 m after 50k steps even on
+# the true reward, and BC-IRL seed 0 at 40k steps is at 0.091 m with 3e-4, 0.018 m with 1e-3.
+# tanh mean and a reward that starts near zero (output layer x 0.01), as on point mass: the
+# policy then does not run to the joint limits before the reward has a shape (docs/trifinger.md).
+_trifinger_bcirl_ppo = _trifinger_expert_ppo.model_copy(update={"squash_mean": True})
+# Transfer (test-time policies, 100k steps): the expert's settings. The policy's own (lr 1e-4,
+# std 1) are at 0.051 m after 50k steps on the true reward; these end at 0.0029 / 0.0023 m
+# (seeds 0 / 1, true reward, 100k steps).
 PRESETS["trifinger"] = {
-    "bcirl": BCIRLConfig(ppo=_trifinger_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6),
+    "bcirl": BCIRLConfig(ppo=_trifinger_bcirl_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
+                         reward_init_gain=0.01, **TRIFINGER_REWARD_INPUT),
     "expert": TrainConfig(ppo=_trifinger_expert_ppo, total_steps=200_000),
-    "transfer": TrainConfig(ppo=_trifinger_ppo, total_steps=100_000, reward="learned"),
+    "transfer": TrainConfig(ppo=_trifinger_expert_ppo, total_steps=100_000, reward="learned"),
 }
 # ---- end of Fetch and TriFinger reach presets ----
 

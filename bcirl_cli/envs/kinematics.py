@@ -139,6 +139,9 @@ class Chain:
 
     def frames(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Joint origins (N, dof, 3), world joint axes (N, dof, 3), tip position (N, 3), tip rotation (N, 3, 3)."""
+        return self._frames(q, tip_only=False)  # type: ignore[return-value]
+
+    def _frames(self, q: torch.Tensor, *, tip_only: bool):
         if q.ndim != 2 or q.shape[1] != self.dof:
             raise ValueError(f"q must have shape (N, {self.dof}), got {tuple(q.shape)}")
         if not q.is_floating_point():
@@ -154,11 +157,14 @@ class Chain:
         for i in range(self.dof):
             prod = rhs[0][:, :, None].expand(3, 11, n) if i == 0 else rhs_t[i] @ rot  # (3, 11, N)
             pos = pos + prod[:, 9]
-            origins.append(pos)
-            world_axes.append(prod[:, 10])
+            if not tip_only:
+                origins.append(pos)
+                world_axes.append(prod[:, 10])
             rot = prod[:, 0:3] + s[i] * prod[:, 3:6] + c1[i] * prod[:, 6:9]  # (3, 3, N)
         end = tip_t @ rot  # (3, 4, N)
         tip = (pos + end[:, 3]).T
+        if tip_only:
+            return tip
         return (
             torch.stack(origins).permute(2, 0, 1),
             torch.stack(world_axes).permute(2, 0, 1),
@@ -168,7 +174,7 @@ class Chain:
 
     def forward(self, q: torch.Tensor) -> torch.Tensor:
         """Tip positions (N, 3) in the base frame for joint angles q (N, dof)."""
-        return self.frames(q)[2]
+        return self._frames(q, tip_only=True)
 
     def jacobian(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """(tip (N, 3), positional Jacobian d tip / d q (N, 3, dof))."""
