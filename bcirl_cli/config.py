@@ -383,10 +383,13 @@ PRESETS["fetch"].update({
     "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
     "bc": BCConfig(ppo=_fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
 })
-# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps.
+# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps. Its reward and
+# shaping nets see the normalised joint angles (TRIFINGER_REWARD_INPUT), and its policy takes
+# the expert's decay and initial log-std -1: with std 1 and no decay, seed 0 hovers at
+# 0.05-0.07 m from 40k to 150k steps (docs/trifinger.md).
 PRESETS["trifinger"].update({
-    "airl": AIRLConfig(ppo=_trifinger_ppo.model_copy(update={"lr": 1e-3}), total_steps=500_000, reward_lr=1e-3,
-                       reward_batch=6),
+    "airl": AIRLConfig(ppo=_trifinger_expert_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
+                       **TRIFINGER_REWARD_INPUT),
     "bc": BCConfig(ppo=_trifinger_ppo, lr=1e-3, batch=5),
 })
 # ---- end of baselines ----
