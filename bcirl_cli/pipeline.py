@@ -142,6 +142,7 @@ def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: An
     if not isinstance(cfg, spec.config):
         raise BcirlError(f"method {method!r} needs a {spec.config.__name__}, got {type(cfg).__name__}")
     cfg = with_overrides(cfg, overrides)
+    _check_reward_input(cfg, env_id)
     if inner_updates is not None:
         if not isinstance(cfg, BCIRLConfig):
             raise BcirlError(f"--inner-updates applies to --method bcirl only, not {method!r}")
@@ -157,6 +158,16 @@ def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: An
             raise BcirlError(f"--steps {steps} is less than one iteration ({per_iteration} env steps)")
         cfg = cfg.model_copy(update={"total_steps": steps})
     return cfg
+
+
+def _check_reward_input(cfg: Any, env_id: str) -> None:
+    """The reward's input normalisation fits the env (checked before the nets are built)."""
+    center, scale = getattr(cfg, "reward_input_center", None), getattr(cfg, "reward_input_scale", None)
+    if (center is None) != (scale is None):
+        raise BcirlError("reward_input_center and reward_input_scale go together: set both or neither")
+    obs_dim = env_class(env_id).obs_dim
+    if center is not None and len(center) != obs_dim:
+        raise BcirlError(f"reward_input_center has {len(center)} values; env {env_id!r} observes {obs_dim}")
 
 
 def learn_reward(

@@ -128,6 +128,9 @@ def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
     (["--inner-updates", "2", "--steps", "1280"], "--steps"),  # K = 2 makes an iteration 2560 steps
     (["--method", "airl", "--set", "logprob=raww"], "--set"),
     (["--method", "airl", "--set", "ppo.lrr=1e-3"], "lrr"),
+    (["--env", "trifinger", "--set", "reward_input_center=[0,1]"], "reward_input_center has 2 values"),
+    (["--env", "trifinger", "--method", "airl", "--set", "reward_input_scale=null"], "go together"),
+    (["--env", "trifinger", "--set", "reward_input_scale=-0.1"], "reward_input_scale"),
 ])
 def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
     registry = tmp_path / "reg"

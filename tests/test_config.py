@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+import torch
 
 from bcirl_cli.config import AIRLConfig, config_changes, preset, with_overrides
 from bcirl_cli.errors import BcirlError
@@ -45,3 +46,16 @@ def test_config_changes_lists_the_dotted_settings_that_differ():
     assert config_changes(base, base) == {}
     old = {k: v for k, v in cfg.items() if k != "shaping_hidden"}  # a run from before a setting existed
     assert config_changes(base, old)["shaping_hidden"] is None
+
+
+def test_trifinger_reward_input_is_the_joint_offset_from_the_demo_start_in_tenths_of_a_radian():
+    from bcirl_cli.envs.trifinger import S0_DEMO
+    from bcirl_cli.rl.nets import RewardNet, RewardSpec
+
+    for method in ("bcirl", "airl"):
+        cfg = preset("trifinger", method)
+        assert cfg.reward_input_center == S0_DEMO and cfg.reward_input_scale == 0.1
+        spec = RewardSpec(obs_dim=9, input_center=cfg.reward_input_center, input_scale=cfg.reward_input_scale)
+        net = RewardNet(spec)
+        q = torch.tensor([S0_DEMO, [a + 0.1 for a in S0_DEMO]])
+        assert torch.allclose((q - net.input_center) / net.input_scale, torch.tensor([[0.0] * 9, [1.0] * 9]), atol=1e-5)
