@@ -132,8 +132,10 @@ class TriFingerReachEnv(BatchedEnv):
         return fingertips(obs[:, :9])
 
     def distance(self, obs: torch.Tensor) -> torch.Tensor:
-        err = self.fingertips(obs) - self.goal.view(3, 3).to(obs.dtype)
-        return err.norm(dim=-1).mean(dim=-1)
+        """Mean fingertip distance (...) of observations (..., 9): a rollout's (T, N, 9) too."""
+        flat = obs.reshape(-1, obs.shape[-1])
+        err = self.fingertips(flat) - self.goal.view(3, 3).to(obs.dtype)
+        return err.norm(dim=-1).mean(dim=-1).reshape(obs.shape[:-1])
 
     def render_rgb(self) -> np.ndarray:
         """RGB frame (H, W, 3) uint8 of env copy 0, the three tip goals as red spheres."""

@@ -101,3 +101,13 @@ def test_gymnasium_make_and_render():
     env.close()
     frame2 = TriFingerReachEnv(num_envs=1, dist="train").render_rgb()  # torch backend
     assert frame2.std() > 10 and len(np.unique(frame2.reshape(-1, 3), axis=0)) > 50
+
+
+def test_distance_of_a_rollout_shaped_batch_is_per_transition():
+    """The hand-engineered reward labels whole rollouts, (T, N, 9) (transfer --reward gt-dense)."""
+    env = TriFingerReachEnv(num_envs=4, seed=0)
+    obs = torch.randn(5, 4, 9, generator=torch.Generator().manual_seed(0)) * 0.1 + torch.tensor(S0_DEMO)
+    d = env.distance(obs)
+    assert d.shape == (5, 4)
+    assert torch.allclose(d[2], env.distance(obs[2]), atol=1e-7)  # same up to the gemm's rounding
+    assert torch.equal(env.task_reward(obs), -d)
