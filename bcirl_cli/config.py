@@ -333,7 +333,7 @@ _trifinger_expert_ppo = _trifinger_ppo.model_copy(update={"lr": 1e-3, "lr_decay"
 TRIFINGER_REWARD_INPUT = {"reward_input_center": (0.0, 0.9, -1.7) * 3, "reward_input_scale": 0.1}
 # BC-IRL: the inner policy takes the expert's settings (lr 1e-3 decaying to 0, initial log-std
 # -1; the paper: lr 1e-4, no decay given): with 1e-4 PPO is at 0.051 m after 50k steps even on
-# the true reward, and BC-IRL seed 0 at 40k steps is at 0.091 m with 3e-4, 0.018 m with 1e-3.
+# the true reward, and BC-IRL seed 0 at 40k steps ends at 0.091 m with 3e-4, 0.026 m with 1e-3.
 # tanh mean and a reward that starts near zero (output layer x 0.01), as on point mass: the
 # policy then does not run to the joint limits before the reward has a shape (docs/trifinger.md).
 _trifinger_bcirl_ppo = _trifinger_expert_ppo.model_copy(update={"squash_mean": True})
