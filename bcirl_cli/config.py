@@ -338,8 +338,8 @@ TRIFINGER_REWARD_INPUT = {"reward_input_center": (0.0, 0.9, -1.7) * 3, "reward_i
 # policy then does not run to the joint limits before the reward has a shape (docs/trifinger.md).
 _trifinger_bcirl_ppo = _trifinger_expert_ppo.model_copy(update={"squash_mean": True})
 # Transfer (test-time policies, 100k steps): the expert's settings. The policy's own (lr 1e-4,
-# std 1) are at 0.051 m after 50k steps on the true reward; these end at
-# (seeds 0 / 1 / 2 on the true reward, 100k steps: 0.0029 / 0.0023 / 0.0012 m).
+# std 1) are at 0.051 m after 50k steps on the true reward; these end at 0.0029 / 0.0022 /
+# 0.0015 m (seeds 0-2, `transfer --reward gt-dense --env trifinger --dist train`).
 PRESETS["trifinger"] = {
     "bcirl": BCIRLConfig(ppo=_trifinger_bcirl_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
                          reward_init_gain=0.01, **TRIFINGER_REWARD_INPUT),
