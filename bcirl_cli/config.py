@@ -336,6 +336,7 @@ TRIFINGER_REWARD_INPUT = {"reward_input_center": (0.0, 0.9, -1.7) * 3, "reward_i
 # the true reward, and BC-IRL seed 0 at 40k steps ends at 0.091 m with 3e-4, 0.026 m with 1e-3.
 # tanh mean and a reward that starts near zero (output layer x 0.01), as on point mass: the
 # policy then does not run to the joint limits before the reward has a shape (docs/trifinger.md).
+# Not at the issue's 0.005 m yet: 0.027-0.036 m at 100k steps on seeds 0-2; 500k unmeasured.
 _trifinger_bcirl_ppo = _trifinger_expert_ppo.model_copy(update={"squash_mean": True})
 # Transfer (test-time policies, 100k steps): the expert's settings. The policy's own (lr 1e-4,
 # std 1) are at 0.051 m after 50k steps on the true reward; these end at 0.0029 / 0.0022 /
@@ -385,8 +386,8 @@ PRESETS["fetch"].update({
 })
 # TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps. Its reward and
 # shaping nets see the normalised joint angles (TRIFINGER_REWARD_INPUT), and its policy takes
-# the expert's decay and initial log-std -1: with std 1 and no decay, seed 0 hovers at
-# 0.05-0.07 m from 40k to 150k steps (docs/trifinger.md).
+# the expert's decay and initial log-std -1. Neither is screened at this budget: with or without
+# the log-std change (no decay) seed 0 ends at 0.058 m after 150k steps (docs/trifinger.md).
 PRESETS["trifinger"].update({
     "airl": AIRLConfig(ppo=_trifinger_expert_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
                        **TRIFINGER_REWARD_INPUT),
