@@ -260,8 +260,8 @@ def ppo_update(
 
 
 _CRITIC_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ppo-critic")
-# Smallest batch whose critic steps go to the pool thread (TriFinger's 40 runs inline: 1.5x faster
-# on a loaded 2-core machine, docs/benchmarks.md); point mass (1280) and Fetch (4100) use the thread.
+# Smallest batch whose critic steps go to the pool thread (TriFinger's 40 runs inline: faster on
+# one core, docs/benchmarks.md); point mass (1280) and Fetch (4100) use the thread.
 _CRITIC_THREAD_MIN_BATCH = 1024
 
 
