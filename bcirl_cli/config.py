@@ -76,6 +76,9 @@ class BCIRLConfig(_Config):
     # Scales of the reward's random initial output and first layers (1 = PyTorch's default init).
     reward_init_gain: float = Field(1.0, gt=0)
     reward_feature_gain: float = Field(1.0, gt=0)
+    # Fixed normalisation of the reward's input, (s' - center) / scale (rl/nets.RewardSpec).
+    reward_input_center: tuple[float, ...] | None = None
+    reward_input_scale: float | None = Field(None, gt=0)
     # Adam moments of the inner policy optimiser: "carry" keeps them (detached) across reward
     # steps like ordinary PPO; "fresh" restarts them every update as the authors' release does.
     inner_adam: Literal["carry", "fresh"] = "carry"
@@ -98,6 +101,9 @@ class IRLConfig(_Config):
     reward_batch: int = Field(20, ge=1, description="demo transitions (and as many policy ones) per reward step")
     reward_updates: int = Field(1, ge=1, description="reward steps per PPO update")
     reward_hidden: tuple[int, ...] = (128,)
+    # Fixed normalisation of the reward nets' input, (s - center) / scale (rl/nets.RewardSpec).
+    reward_input_center: tuple[float, ...] | None = None
+    reward_input_scale: float | None = Field(None, gt=0)
     eval_every: int = Field(100, ge=1, description="iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1)
@@ -324,10 +330,26 @@ _trifinger_ppo = PPOConfig(
 # 500k steps and end at 0.005 m (seed 0) with a noisy curve; lr 3e-4 + decay stalls at 0.011 m
 # on seed 1. These settings end at 0.0009-0.0012 m (mean fingertip distance) on seeds 0-2.
 _trifinger_expert_ppo = _trifinger_ppo.model_copy(update={"lr": 1e-3, "lr_decay": True, "init_log_std": -1.0})
+# The reward nets see the joint angles as (q - S0_DEMO) / 0.1 rad: with PyTorch's fan-in init
+# on raw angles (~1-2 rad, the task within ~0.4 rad of S0_DEMO) every tanh unit is nearly linear
+# over the reachable set, the reward starts as a tilted plane and PPO follows it to the joint
+# limits (BC-IRL seed 0 at 100k steps: 0.164 m without it, 0.064 m with it; docs/trifinger.md).
+TRIFINGER_REWARD_INPUT = {"reward_input_center": (0.0, 0.9, -1.7) * 3, "reward_input_scale": 0.1}
+# BC-IRL: the inner policy takes the expert's settings (lr 1e-3 decaying to 0, initial log-std
+# -1; the paper: lr 1e-4, no decay given): with 1e-4 PPO is at 0.051 m after 50k steps even on
+# the true reward, and BC-IRL seed 0 at 40k steps ends at 0.091 m with 3e-4, 0.026 m with 1e-3.
+# tanh mean and a reward that starts near zero (output layer x 0.01), as on point mass: the
+# policy then does not run to the joint limits before the reward has a shape (docs/trifinger.md).
+# Not at the issue's 0.005 m yet: 0.027-0.036 m at 100k steps on seeds 0-2; 500k unmeasured.
+_trifinger_bcirl_ppo = _trifinger_expert_ppo.model_copy(update={"squash_mean": True})
+# Transfer (test-time policies, 100k steps): the expert's settings. The policy's own (lr 1e-4,
+# std 1) are at 0.051 m after 50k steps on the true reward; these end at 0.0029 / 0.0022 /
+# 0.0015 m (seeds 0-2, `transfer --reward gt-dense --env trifinger --dist train`).
 PRESETS["trifinger"] = {
-    "bcirl": BCIRLConfig(ppo=_trifinger_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6),
+    "bcirl": BCIRLConfig(ppo=_trifinger_bcirl_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
+                         reward_init_gain=0.01, **TRIFINGER_REWARD_INPUT),
     "expert": TrainConfig(ppo=_trifinger_expert_ppo, total_steps=200_000),
-    "transfer": TrainConfig(ppo=_trifinger_ppo, total_steps=100_000, reward="learned"),
+    "transfer": TrainConfig(ppo=_trifinger_expert_ppo, total_steps=100_000, reward="learned"),
 }
 # ---- end of Fetch and TriFinger reach presets ----
 
@@ -366,10 +388,13 @@ PRESETS["fetch"].update({
     "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
     "bc": BCConfig(ppo=_fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
 })
-# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps.
+# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps. Its reward and
+# shaping nets see the normalised joint angles (TRIFINGER_REWARD_INPUT), and its policy takes
+# the expert's decay and initial log-std -1. Neither is screened at this budget: with or without
+# the log-std change (no decay) seed 0 ends at 0.058 m after 150k steps (docs/trifinger.md).
 PRESETS["trifinger"].update({
-    "airl": AIRLConfig(ppo=_trifinger_ppo.model_copy(update={"lr": 1e-3}), total_steps=500_000, reward_lr=1e-3,
-                       reward_batch=6),
+    "airl": AIRLConfig(ppo=_trifinger_expert_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
+                       **TRIFINGER_REWARD_INPUT),
     "bc": BCConfig(ppo=_trifinger_ppo, lr=1e-3, batch=5),
 })
 # ---- end of baselines ----
