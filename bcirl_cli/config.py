@@ -8,13 +8,20 @@ from __future__ import annotations
 import json
 from typing import Any, Literal, Sequence
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from bcirl_cli.errors import BcirlError
 
 
 class _Config(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _known_reward_input(name: str) -> str:
+    from bcirl_cli.rl.reward_inputs import reward_input
+
+    reward_input(name)  # ValueError naming the choices
+    return name
 
 
 class PPOConfig(_Config):
@@ -72,6 +79,8 @@ class BCIRLConfig(_Config):
     reward_lr_decay: bool = True
     reward_batch: int = Field(20, ge=1, description="demo transitions per BC loss")
     reward_hidden: tuple[int, ...] = (128,)  # paper: 1 hidden layer of 128 tanh units
+    # The fixed map from observation to the reward net's input (rl/reward_inputs.py); obs = as is.
+    reward_inputs: str = "obs"
     # Scales of the reward's random initial output and first layers (1 = PyTorch's default init).
     reward_init_gain: float = Field(1.0, gt=0)
     reward_feature_gain: float = Field(1.0, gt=0)
@@ -85,6 +94,8 @@ class BCIRLConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1, description="outer iterations between checkpoints")
 
+    _inputs = field_validator("reward_inputs")(_known_reward_input)
+
 
 class IRLConfig(_Config):
     """The MaxEnt-family loop (AIRL, GAIL, GCL, f-IRL): each iteration rolls out the policy, takes
@@ -97,9 +108,13 @@ class IRLConfig(_Config):
     reward_batch: int = Field(20, ge=1, description="demo transitions (and as many policy ones) per reward step")
     reward_updates: int = Field(1, ge=1, description="reward steps per PPO update")
     reward_hidden: tuple[int, ...] = (128,)
+    # The fixed map from observation to the reward's (and discriminator's) input; obs = as is.
+    reward_inputs: str = "obs"
     eval_every: int = Field(100, ge=1, description="iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1)
+
+    _inputs = field_validator("reward_inputs")(_known_reward_input)
 
 
 class AIRLConfig(IRLConfig):

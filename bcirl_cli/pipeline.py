@@ -132,6 +132,7 @@ def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: An
     then BC-IRL's K (``inner_updates``) and ``steps`` as its env-step budget, all checked."""
     from bcirl_cli.config import BCIRLConfig, env_steps_per_iteration, with_overrides
     from bcirl_cli.methods import method_spec
+    from bcirl_cli.rl.reward_inputs import check_reward_input
 
     spec = method_spec(method)
     if method == "maxent":  # say why it cannot run rather than "no preset"
@@ -148,6 +149,11 @@ def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: An
         if inner_updates < 1:
             raise BcirlError(f"--inner-updates must be at least 1, got {inner_updates}")
         cfg = cfg.model_copy(update={"inner_updates": inner_updates})
+    inputs = getattr(cfg, "reward_inputs", "obs")
+    try:
+        check_reward_input(inputs, env_id=env_id, obs_dim=env_class(env_id).obs_dim)
+    except ValueError as e:
+        raise BcirlError(f"reward_inputs: {e}") from None
     per_iteration = env_steps_per_iteration(cfg)
     if steps is not None:
         if per_iteration == 0:

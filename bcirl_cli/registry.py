@@ -325,6 +325,8 @@ class Registry:
             net = RewardNet(RewardSpec.model_validate_json(spec_path.read_bytes()))
         except ValidationError as e:
             raise BcirlError(f"artefact {artefact_id}: file {REWARD_SPEC} is invalid: {first_error(e)}") from None
+        except ValueError as e:  # a reward-input map this version does not have, or a size mismatch
+            raise BcirlError(f"artefact {artefact_id}: file {REWARD_SPEC} is invalid: {e}") from None
         try:
             net.load_state_dict(load_file(weights_path), strict=True)
         except Exception as e:  # a mismatched or unreadable state dict

@@ -304,3 +304,18 @@ def test_find_export_and_bad_index(reg: Registry, tmp_path: Path) -> None:
     with pytest.raises(BcirlError, match="no registry at"):
         Registry(tmp_path / "nowhere", create=False)
     assert not (tmp_path / "nowhere").exists()
+
+
+def test_reward_with_an_input_map_round_trips_and_exports(reg: Registry, tmp_path: Path) -> None:
+    """A Fetch reward that sees goal - ee: the map is stored in spec.json and is part of reward.pt2."""
+    net = make_net(obs_dim=13, inputs="fetch-relative", seed=2)
+    add_reward(reg, net, env="fetch", config=preset("fetch", "bcirl"))
+    x = torch.randn(40, 13)
+    loaded = reg.load_reward("r1")
+    assert loaded.spec.inputs == "fetch-relative" and torch.equal(loaded(x), net(x))
+    m = torch.export.load(str(reg.export("r1", tmp_path / "reward.pt2"))).module()
+    assert torch.allclose(m(x), net(x).detach(), atol=1e-6)
+    spec = json.loads(reg.path("r1", "spec.json").read_text())
+    reg.path("r1", "spec.json").write_text(json.dumps({**spec, "inputs": "polar"}))
+    with pytest.raises(BcirlError, match="r1: file spec.json"):
+        reg.load_reward("r1")

@@ -28,8 +28,8 @@ from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob, gaussian_logprob
 
 class AIRLObjective:
     def __init__(self, *, obs_dim: int, horizon: int, cfg: AIRLConfig) -> None:
-        self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden))
-        self.shaping = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.shaping_hidden))
+        self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs))
+        self.shaping = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.shaping_hidden, inputs=cfg.reward_inputs))
         self.opt = torch.optim.Adam([*self.reward.parameters(), *self.shaping.parameters()], lr=cfg.reward_lr)
         self.horizon, self.gamma, self.batch = horizon, cfg.ppo.gamma, cfg.reward_batch
         self.raw = cfg.logprob == "raw"

@@ -79,7 +79,7 @@ def learn_bcirl(
     ppo = cfg.ppo
     agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seed)
     torch.manual_seed(seed + 1)
-    reward = RewardNet(RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden), out_gain=cfg.reward_init_gain,
+    reward = RewardNet(RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs), out_gain=cfg.reward_init_gain,
                         in_gain=cfg.reward_feature_gain)
     reward_opt = torch.optim.Adam(reward.parameters(), lr=cfg.reward_lr)
     psi = list(reward.parameters())

@@ -106,7 +106,7 @@ class GCLObjective(StateRewardObjective):
     """
 
     def __init__(self, *, obs_dim: int, horizon: int, cfg: GCLConfig, demo_density: DemoDensity | None = None) -> None:
-        self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden))
+        self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs))
         self.opt = torch.optim.Adam(self.reward.parameters(), lr=cfg.reward_lr)
         self.horizon = horizon
         self.demo_batch = max(1, cfg.reward_batch // horizon)  # trajectories per reward step

@@ -17,6 +17,8 @@ import torch.nn.functional as F
 from torch import nn
 from torch.func import functional_call
 
+from bcirl_cli.rl.reward_inputs import reward_input
+
 # A network's parameters as ONE flat vector: an Adam step is then a handful of tensor ops
 # instead of a handful per parameter tensor, which is what a 2-D task's update time is made of.
 Params = torch.Tensor
@@ -115,6 +117,8 @@ class RewardSpec(BaseModel):
     obs_dim: int
     hidden: tuple[int, ...] = (128,)
     clamp: float | None = None  # f-IRL clamps its reward to [-clamp, clamp]
+    #: the fixed map from observation to the net's input (rl/reward_inputs.py; "obs" = identity)
+    inputs: str = "obs"
 
 
 class RewardNet(nn.Module):
@@ -123,12 +127,16 @@ class RewardNet(nn.Module):
     def __init__(self, spec: RewardSpec, *, out_gain: float = 1.0, in_gain: float = 1.0):
         super().__init__()
         self.spec = spec
+        self.inputs = reward_input(spec.inputs)
+        if self.inputs is not None and self.inputs.in_dim != spec.obs_dim:
+            raise ValueError(f"reward input {spec.inputs!r} takes {self.inputs.in_dim}-D observations, "
+                             f"the reward spec says {spec.obs_dim}")
         # PyTorch's default (uniform fan-in) init, not the policy's orthogonal one: on a 2-D input
         # an orthogonal layer scaled by sqrt(2) has rows of norm ~0.18, so every tanh unit is
         # nearly linear over the arena and the reward starts as a tilted plane. BC-IRL then only
         # re-tilts the plane and the policy swings between walls; with fan-in init the units
         # bend inside the arena and the reward can grow a peak at the goal.
-        sizes = (spec.obs_dim, *spec.hidden, 1)
+        sizes = (spec.obs_dim if self.inputs is None else self.inputs.out_dim, *spec.hidden, 1)
         layers: list[nn.Module] = []
         for a, b in zip(sizes[:-1], sizes[1:]):
             layers += [nn.Linear(a, b), nn.Tanh()]
@@ -143,7 +151,8 @@ class RewardNet(nn.Module):
             self.net[-1].bias.mul_(out_gain)
 
     def forward(self, next_obs: torch.Tensor) -> torch.Tensor:
-        r = self.net(next_obs).squeeze(-1)
+        x = next_obs if self.inputs is None else self.inputs(next_obs)
+        r = self.net(x).squeeze(-1)
         if self.spec.clamp is not None:
             r = r.clamp(-self.spec.clamp, self.spec.clamp)
         return r
