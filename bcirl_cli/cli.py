@@ -203,7 +203,8 @@ def transfer_cmd(
 @app.command("report")
 def report_cmd(
     ctx: typer.Context,
-    table: Optional[str] = typer.Option(None, "--table", help="pointmass | pointmass-obstacle"),
+    table: Optional[str] = typer.Option(
+        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
@@ -243,8 +244,10 @@ def report_cmd(
 @app.command("reproduce")
 def reproduce_cmd(
     ctx: typer.Context,
-    table: str = typer.Option("pointmass", "--table", help="pointmass | pointmass-obstacle"),
-    methods: Optional[str] = typer.Option(None, "--methods", help="comma-separated (default: bcirl,airl,gcl,maxent,firl)"),
+    table: str = typer.Option("pointmass", "--table",
+                              help="pointmass | pointmass-obstacle | reach | reach-adapt | trifinger"),
+    methods: Optional[str] = typer.Option(
+        None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
     seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
     steps_scale: float = typer.Option(1.0, "--steps-scale", help="multiply every run's env-step budget"),
     demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5; recorded if missing)"),

@@ -1,12 +1,12 @@
 """Reproduce a paper table: every reward-learning and transfer run it needs, resumable.
 
-For each method and seed the point-mass tables need three runs: learn the reward
-(:func:`bcirl_cli.pipeline.learn_reward`, which also trains the policy of the ``Train`` row), then
-train a new policy with it on the train and on the test distribution
-(:func:`bcirl_cli.transfer.transfer`, mode ``reward``). A run whose artefact is already in the
-registry with the same config hash, seed and demos (and, for a transfer, the same parent reward)
-is reused, so an interrupted reproduction resumes where it stopped. Only methods that learn a
-reward and have a preset for the table's env fit these tables (not ``bc``).
+The runs come from the table's definition (``report/table_defs.py``): for each method of its
+columns and each seed, learn the reward (:func:`bcirl_cli.pipeline.learn_reward`, which also
+trains the policy of a ``Train`` row; BC registers a policy instead), then one transfer
+(:func:`bcirl_cli.transfer.transfer`) per (row, column) that is not the learning run's own metric,
+in the column's mode on the row's distribution, evaluated on the column's backend. A run whose
+artefact is already in the registry with the same config hash, seed and demos (and, for a
+transfer, the same parent) is reused, so an interrupted reproduction resumes where it stopped.
 
 ``steps_scale`` multiplies every run's env-step budget (at least one update each): 1.0 is the
 paper's budget, small values give a quick end-to-end check. The expert that records missing demos
@@ -23,12 +23,12 @@ from bcirl_cli.config import PRESETS, TrainConfig, env_steps_per_iteration, pres
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
-from bcirl_cli.report.tables import PAPER_ORDER, ROW_DIST, TABLES, PaperTable, build_table
+from bcirl_cli.report.tables import PaperTable, build_table, table_def
 from bcirl_cli.transfer import find_transfer, prepare_transfer, transfer
 
 
-#: demonstrations per task (SPEC: 4 for point mass, 100 with the obstacle)
-DEMOS_PER_ENV = {"pointmass": 4, "pointmass-obstacle": 100}
+#: demonstrations per task (SPEC: 4 for point mass, 100 with the obstacle and on Fetch, 1 on TriFinger)
+DEMOS_PER_ENV = {"pointmass": 4, "pointmass-obstacle": 100, "fetch": 100, "trifinger": 1}
 
 
 @dataclass(frozen=True)
@@ -38,10 +38,17 @@ class Run:
     seed: int
     steps: int  # env steps the run takes
     dist: str | None = None  # transfers only
+    mode: str = "reward"  # transfers only
+    eval_backend: str = "torch"  # transfers only
 
     @property
     def label(self) -> str:
-        what = "learn reward" if self.kind == "reward" else f"transfer to {self.dist}"
+        if self.kind == "reward":
+            what = "learn reward"
+        else:
+            how = "" if self.mode == "reward" else f" ({self.mode})"
+            where = "" if self.eval_backend == "torch" else f", evaluated on {self.eval_backend}"
+            what = f"transfer to {self.dist}{how}{where}"
         return f"{self.method} seed {self.seed}: {what}"
 
 
@@ -65,7 +72,8 @@ class ReproduceEvent:
 class ReproduceOutcome:
     table: PaperTable
     rewards: dict[tuple[str, int], str] = field(default_factory=dict)  # (method, seed) -> r<N>
-    transfers: dict[tuple[str, int, str], str] = field(default_factory=dict)  # (method, seed, dist) -> t<N>
+    #: (method, seed, dist, mode, eval_backend) -> t<N>
+    transfers: dict[tuple[str, int, str, str, str], str] = field(default_factory=dict)
     created: list[str] = field(default_factory=list)
     reused: list[str] = field(default_factory=list)
 
@@ -103,15 +111,19 @@ def reproduce(
     """Run (or reuse) every run ``table`` needs and return the assembled table."""
     from bcirl_cli import pipeline
 
-    if table not in TABLES:
-        raise BcirlError(f"--table: unknown table {table!r}; choose one of {', '.join(TABLES)}")
+    tdef = table_def(table)
     if seeds < 1:
         raise BcirlError(f"--seeds must be at least 1, got {seeds}")
     if not steps_scale > 0:
         raise BcirlError(f"--steps-scale must be positive, got {steps_scale}")
-    env = TABLES[table]
-    methods = list(dict.fromkeys(methods)) if methods is not None else list(PAPER_ORDER)
-    known = {m for m in PRESETS.get(env, {}) if m in METHODS and METHODS[m].produces == "reward"}
+    env = tdef.env
+    if tdef.columns is not None:  # a fixed table: its columns' methods
+        known = set(tdef.methods)
+        default = tdef.methods
+    else:  # a column per method: every reward-learning method with a preset for the env
+        known = {m for m in PRESETS.get(env, {}) if m in METHODS and METHODS[m].produces == "reward"}
+        default = list(tdef.default_methods)
+    methods = list(dict.fromkeys(methods)) if methods is not None else default
     unknown = [m for m in methods if m not in known]
     if unknown or not methods:
         raise BcirlError(f"--methods: unknown method(s) {', '.join(unknown) or '(none given)'}; "
@@ -129,13 +141,21 @@ def reproduce(
     assert isinstance(tcfg, TrainConfig)
     transfer_steps = scaled(tcfg, steps_scale, tcfg.ppo.batch_size).total_steps
     transfer_run_steps = max(1, transfer_steps // tcfg.ppo.batch_size) * tcfg.ppo.batch_size
+    transfer_steps_of = {"reward": transfer_run_steps, "policy+reward": transfer_run_steps, "policy": 0}
     for method in methods:
         cfg = preset(env, method)
         cfg = scaled(cfg, steps_scale, _reward_iteration(cfg))
+        wanted: list[tuple[str, str, str]] = []  # (dist, mode, eval_backend), each once
+        for col in tdef.method_columns([method]):
+            for row in tdef.rows:
+                if row.learning and not col.train_by_transfer:
+                    continue
+                if (row.dist, col.mode, col.eval_backend) not in wanted:
+                    wanted.append((row.dist, col.mode, col.eval_backend))
         for seed in range(seeds):
             plan.append((Run("reward", method, seed, _reward_run_steps(cfg)), cfg))
-            for dist in ROW_DIST.values():
-                plan.append((Run("transfer", method, seed, transfer_run_steps, dist), None))
+            for dist, mode, backend in wanted:
+                plan.append((Run("transfer", method, seed, transfer_steps_of[mode], dist, mode, backend), None))
     steps_total = sum(r.steps for r, _ in plan)
 
     # -- demos (shared by every method)
@@ -151,14 +171,14 @@ def reproduce(
     for index, (run, cfg) in enumerate(plan):
         base = dict(index=index, runs=len(plan), run=run, steps_total=steps_total)
         if run.kind == "reward":
-            hits = [m for m in registry.find("reward", env=env, method=run.method, config=cfg, seed=run.seed)
-                    if m.demos_sha256 == demo_sha]
+            hits = [m for m in registry.find(METHODS[run.method].produces, env=env, method=run.method, config=cfg,
+                                             seed=run.seed) if m.demos_sha256 == demo_sha]
             existing = hits[-1] if hits else None
         else:
             rid = outcome.rewards[(run.method, run.seed)]
             # the config transfer() would register, so reuse follows transfer's own rules
-            tconf = prepare_transfer(registry=registry, reward_id=rid, dist=run.dist or "", steps=transfer_steps,
-                                     episodes=episodes).config
+            tconf = prepare_transfer(registry=registry, reward_id=rid, dist=run.dist or "", mode=run.mode,
+                                     steps=transfer_steps, episodes=episodes, eval_backend=run.eval_backend).config
             existing = find_transfer(registry, reward_id=rid, env_id=env, config=tconf, seed=run.seed)
         if existing is not None:
             done += run.steps
@@ -178,15 +198,15 @@ def reproduce(
                 aid = learned.meta.id
             else:
                 aid = transfer(registry=registry, reward_id=outcome.rewards[(run.method, run.seed)],
-                               dist=run.dist or "", mode="reward", steps=transfer_steps, seed=run.seed,
-                               episodes=episodes, progress=on_progress).meta.id
+                               dist=run.dist or "", mode=run.mode, steps=transfer_steps, seed=run.seed,
+                               episodes=episodes, eval_backend=run.eval_backend, progress=on_progress).meta.id
             done = start + run.steps
             outcome.created.append(aid)
             reused = False
         if run.kind == "reward":
             outcome.rewards[(run.method, run.seed)] = aid
         else:
-            outcome.transfers[(run.method, run.seed, run.dist or "")] = aid
+            outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)] = aid
         emit(ReproduceEvent("done", steps_done=done, artefact_id=aid, reused=reused, **base))
 
     outcome.table = build_table(registry, table, methods=methods, reward_ids=outcome.rewards.values(),

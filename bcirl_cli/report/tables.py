@@ -1,15 +1,14 @@
-"""The paper's point-mass tables (Table 1 and the appendix's obstacle table), from the registry.
+"""The paper's tables, from the registry (their rows and columns: ``report/table_defs.py``).
 
-Rows:
+* a ``Train`` row: the policy trained during reward learning, on the train distribution (the
+  reward artefact's own metric), unless the column says its Train cell is a transfer too;
+* every other row: a transfer run on that row's distribution in the column's mode (``reward``:
+  a new policy trained from scratch on the frozen reward; ``policy``: the reward-learning policy
+  zero-shot), evaluated on the column's backend.
 
-* ``Train``: the policy trained during reward learning, on the train distribution
-  (the reward artefact's ``metrics["train_distance"]``);
-* ``Eval (Train)`` / ``Eval (Test)``: a new policy trained from scratch with the frozen learned
-  reward on the train / test distribution (transfer artefacts with ``mode = reward``).
-
-A column per method, in the paper's order. A cell is the mean +- standard error over seeds, where
-each seed contributes one value (the mean final distance over that run's evaluation episodes);
-when a seed has several runs the most recent one counts. The assembled numbers
+A cell is the mean +- standard error over seeds, where each seed contributes one value (that
+run's mean over its evaluation episodes); when a seed has several runs the most recent one
+counts. A cell without runs stays empty ("no runs"), never zero. The assembled numbers
 (:class:`PaperTable`) are rendered to every format from the same values.
 """
 
@@ -30,50 +29,35 @@ from bcirl_cli.config import config_changes, preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
+from bcirl_cli.report.table_defs import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef
 
 FORMATS = ("rich", "markdown", "latex", "csv", "json")
-ROWS = ("Train", "Eval (Train)", "Eval (Test)")
-#: transfer distribution of each evaluation row
-ROW_DIST = {"Eval (Train)": "train", "Eval (Test)": "test"}
-PAPER_ORDER = ("bcirl", "airl", "gcl", "maxent", "firl")
+#: the point-mass tables' rows, and the transfer distribution of each evaluation row
+ROWS = tuple(r.label for r in TABLE_DEFS["pointmass"].rows)
+ROW_DIST = {r.label: r.dist for r in TABLE_DEFS["pointmass"].rows if not r.learning}
 METHOD_LABELS = {name: spec.label for name, spec in METHODS.items()}
 #: table name -> env the table is about
-TABLES = {"pointmass": "pointmass", "pointmass-obstacle": "pointmass-obstacle"}
-
-_PAPER_ROWS = {
-    # Table 1 of the paper: final distance, mean over 3 seeds x 100 episodes (None = "NA")
-    "pointmass": {
-        "Train": (0.03, 0.08, 0.00, None, 0.07),
-        "Eval (Train)": (0.03, 0.08, 2.07, 0.30, 0.08),
-        "Eval (Test)": (0.04, 0.53, 1.60, 0.36, 1.04),
-    },
-    # appendix: point mass with obstacle
-    "pointmass-obstacle": {
-        "Train": (0.08, 0.62, 1.30, None, 0.41),
-        "Eval (Train)": (0.62, 1.42, 2.02, 1.07, 0.61),
-        "Eval (Test)": (0.79, 1.42, 2.01, 0.83, 1.53),
-    },
-}
-#: PAPER[table][row][method] = the paper's value (None where the paper says NA)
+TABLES = {name: t.env for name, t in TABLE_DEFS.items()}
+#: PAPER[table][row][column] = the paper's value (None where the paper says NA)
 PAPER: dict[str, dict[str, dict[str, float | None]]] = {
-    t: {row: dict(zip(PAPER_ORDER, vals)) for row, vals in rows.items()} for t, rows in _PAPER_ROWS.items()
+    name: {r.label: {c: v for (row, c), v in t.paper.items() if row == r.label} for r in t.rows}
+    for name, t in TABLE_DEFS.items()
 }
-# appendix, BC-IRL with a gradient-based MPC inner loop on point mass (no Train figure given)
-PAPER["pointmass"]["Eval (Train)"]["bcirl-mpc"] = 0.06
-PAPER["pointmass"]["Eval (Test)"]["bcirl-mpc"] = 0.07
+_NOT_GIVEN = object()
 
 
 @dataclass
 class Cell:
-    """One (row, method) entry: a value per seed and their mean and standard error."""
+    """One (row, column) entry: a value per seed and their mean and standard error."""
 
     row: str
-    method: str
+    method: str  # the column's key (the method's name in the point-mass tables)
     values: list[float] = field(default_factory=list)  # one per seed, in seed order
     seeds: list[int | None] = field(default_factory=list)
     ids: list[str] = field(default_factory=list)  # the artefact each value comes from
     paper: float | None = None
     na: bool = False  # the method has no value for this row by design (exact MaxEnt's Train)
+    paper_given: bool = True  # False: the paper reports no value for this cell
 
     @property
     def n(self) -> int:
@@ -95,25 +79,32 @@ class Cell:
 
     def as_dict(self) -> dict[str, Any]:
         return {"row": self.row, "method": self.method, "mean": self.mean, "se": self.se, "n": self.n, "na": self.na,
-                "paper": self.paper, "values": self.values, "seeds": self.seeds, "ids": self.ids}
+                "paper": self.paper, "paper_given": self.paper_given, "values": self.values, "seeds": self.seeds, "ids": self.ids}
 
 
 @dataclass
 class PaperTable:
     table: str
     env: str
-    methods: list[str]
+    methods: list[str]  # the column keys, in order
     cells: dict[tuple[str, str], Cell]
     rows: tuple[str, ...] = ROWS
     metric: str = "final distance to the goal (Euclidean norm; lower is better)"
     notes: list[str] = field(default_factory=list)
+    labels: dict[str, str] = field(default_factory=dict)  # column key -> header
+    title: str = ""
+    digits: int = 3
+    paper_digits: int = 2
 
     def cell(self, row: str, method: str) -> Cell:
         return self.cells[(row, method)]
 
+    def label(self, key: str) -> str:
+        return self.labels.get(key) or METHOD_LABELS.get(key, key)
+
     def as_dict(self) -> dict[str, Any]:
         return {"table": self.table, "env": self.env, "metric": self.metric, "rows": list(self.rows),
-                "methods": self.methods, "notes": self.notes,
+                "methods": self.methods, "labels": {m: self.label(m) for m in self.methods}, "notes": self.notes,
                 "cells": [self.cells[(r, m)].as_dict() for r in self.rows for m in self.methods]}
 
 
@@ -154,118 +145,142 @@ def order_methods(methods: Iterable[str]) -> list[str]:
     return [m for m in PAPER_ORDER if m in ms] + sorted(ms - set(PAPER_ORDER))
 
 
+def table_def(table: str) -> TableDef:
+    try:
+        return TABLE_DEFS[table]
+    except KeyError:
+        raise BcirlError(f"--table: unknown table {table!r}; choose one of {', '.join(TABLE_DEFS)}") from None
+
+
+def _learning_runs(registry: Registry, env: str) -> list[ArtefactMeta]:
+    """Reward artefacts and pure-imitation policies (BC) of ``env``, oldest first."""
+    return sorted(registry.find("reward", env=env) + registry.find("policy", env=env), key=lambda m: m.created_at)
+
+
+def _transfer_key(t: ArtefactMeta) -> tuple[str | None, str, str, str]:
+    cfg = t.config
+    mode = cfg.get("mode", t.info.get("mode"))
+    return t.parent, cfg.get("dist", t.info.get("dist")), mode, cfg.get("eval_backend", "torch")
+
+
 def build_table(
     registry: Registry, table: str, *, methods: Iterable[str] | None = None,
     reward_ids: Iterable[str] | None = None, transfer_ids: Iterable[str] | None = None,
 ) -> PaperTable:
     """Assemble ``table`` from the registry.
 
-    ``methods`` fixes the columns (default: the methods of the env's reward artefacts, or the
-    paper's five when there are none). ``reward_ids`` / ``transfer_ids`` restrict the runs used
-    (``reproduce`` passes the runs it made); by default every run in the registry counts.
+    ``methods`` fixes the columns: a per-method table's (default: the methods of the env's reward
+    artefacts, or the paper's when there are none), or a fixed table's columns of those methods.
+    ``reward_ids`` / ``transfer_ids`` restrict the runs used (``reproduce`` passes the runs it
+    made); by default every run in the registry counts.
     """
-    if table not in TABLES:
-        raise BcirlError(f"--table: unknown table {table!r}; choose one of {', '.join(TABLES)}")
-    env = TABLES[table]
-    rewards = registry.find("reward", env=env)
+    tdef = table_def(table)
+    env = tdef.env
+    learned = _learning_runs(registry, env)
     if reward_ids is not None:
         wanted = set(reward_ids)
-        rewards = [m for m in rewards if m.id in wanted]
+        learned = [m for m in learned if m.id in wanted]
     transfers = registry.find("transfer", env=env)
     if transfer_ids is not None:
         wanted_t = set(transfer_ids)
         transfers = [m for m in transfers if m.id in wanted_t]
-    cols = order_methods(methods) if methods is not None else (order_methods({m.method for m in rewards}) or list(PAPER_ORDER))
+    if tdef.columns is not None:
+        cols = tdef.method_columns(list(methods) if methods is not None else tdef.methods)
+    else:
+        found = {m.method for m in learned if m.kind == "reward"}
+        names = order_methods(methods) if methods is not None else (order_methods(found) or list(tdef.default_methods))
+        cols = tdef.method_columns(names)
 
-    by_parent: dict[tuple[str, str], list[ArtefactMeta]] = {}
+    by_key: dict[tuple[str | None, str, str, str], list[ArtefactMeta]] = {}
     for t in transfers:
-        if t.parent is None or t.config.get("mode", t.info.get("mode")) != "reward":
-            continue
-        dist = t.config.get("dist", t.info.get("dist"))
-        by_parent.setdefault((t.parent, dist), []).append(t)
+        if t.parent is not None:
+            by_key.setdefault(_transfer_key(t), []).append(t)
 
     cells: dict[tuple[str, str], Cell] = {}
-    notes: list[str] = []
+    notes: list[str] = list(tdef.notes)
     episodes: set[int] = set()
-    for method in cols:
-        kept, dropped = _latest_per_seed(m for m in rewards if m.method == method)
+    for method in dict.fromkeys(c.method for c in cols):
+        label = METHOD_LABELS.get(method, method)
+        kept, dropped = _latest_per_seed(m for m in learned if m.method == method)
         if dropped:
-            notes.append(f"{METHOD_LABELS.get(method, method)}: {dropped} older reward run(s) of a seed already "
+            notes.append(f"{label}: {dropped} older reward run(s) of a seed already "
                          f"counted were left out (the latest run per seed counts)")
         budgets = sorted({r.config.get("total_steps") for r in kept if r.config.get("total_steps")})
         if len({r.config_hash for r in kept}) > 1:
-            notes.append(f"{METHOD_LABELS.get(method, method)}: runs with different configs are mixed "
+            notes.append(f"{label}: runs with different configs are mixed "
                          f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)")
         changed = _preset_changes(env, method, kept)
         if changed:
-            notes.append(f"{METHOD_LABELS.get(method, method)}: not the preset config "
-                         f"({', '.join(changed)})")
-        for row in ROWS:
-            cell = Cell(row=row, method=method, paper=PAPER.get(table, {}).get(row, {}).get(method),
-                        na=row == "Train" and method in METHODS and not METHODS[method].has_train_row)
-            for r in kept:
-                if row == "Train":
-                    value, source = r.metrics.get("train_distance"), r
-                else:
-                    runs = by_parent.get((r.id, ROW_DIST[row]), [])
-                    if not runs:
+            notes.append(f"{label}: not the preset config ({', '.join(changed)})")
+        for col in (c for c in cols if c.method == method):
+            for row in tdef.rows:
+                from_learning = row.learning and not col.train_by_transfer
+                paper = tdef.paper.get((row.label, col.key), _NOT_GIVEN)
+                cell = Cell(row=row.label, method=col.key, paper=None if paper is _NOT_GIVEN else paper,  # type: ignore[arg-type]
+                            paper_given=paper is not _NOT_GIVEN,
+                            na=from_learning and method in METHODS and not METHODS[method].has_train_row)
+                for r in kept:
+                    if from_learning:
+                        value, source = r.metrics.get(tdef.learn_metric), r
+                    else:
+                        runs = by_key.get((r.id, row.dist, col.mode, col.eval_backend), [])
+                        if not runs:
+                            continue
+                        source = max(runs, key=lambda m: _num(m.id))
+                        value = source.metrics.get(tdef.transfer_metric)
+                        if source.metrics.get("episodes"):
+                            episodes.add(int(source.metrics["episodes"]))  # type: ignore[arg-type]
+                    if value is None:
                         continue
-                    source = max(runs, key=lambda m: _num(m.id))
-                    value = source.metrics.get("distance")
-                    if source.metrics.get("episodes"):
-                        episodes.add(int(source.metrics["episodes"]))  # type: ignore[arg-type]
-                if value is None:
-                    continue
-                cell.values.append(float(value))
-                cell.seeds.append(r.seed)
-                cell.ids.append(source.id)
-            cells[(row, method)] = cell
+                    cell.values.append(float(value))
+                    cell.seeds.append(r.seed)
+                    cell.ids.append(source.id)
+                cells[(row.label, col.key)] = cell
     if episodes:
         notes.append("evaluation episodes per transfer run: " + ", ".join(str(e) for e in sorted(episodes)))
-    return PaperTable(table=table, env=env, methods=cols, cells=cells, notes=notes)
+    return PaperTable(table=table, env=env, methods=[c.key for c in cols], cells=cells,
+                      rows=tuple(r.label for r in tdef.rows), metric=tdef.metric, notes=notes,
+                      labels={c.key: c.label for c in cols}, title=tdef.title, digits=tdef.digits,
+                      paper_digits=tdef.paper_digits)
 
 
 # -- rendering -----------------------------------------------------------------------------------
-DIGITS = 3
-
-
-def _f(x: float | None, digits: int = DIGITS) -> str:
+def _f(x: float | None, digits: int) -> str:
     return "-" if x is None else f"{x:.{digits}f}"
 
 
-def _paper(x: float | None) -> str:
-    return "NA" if x is None else f"{x:.2f}"
+def _paper(c: Cell, digits: int = 2) -> str:
+    """The paper's value; ``NA`` where the paper says so, ``not given`` where it has none."""
+    if not c.paper_given:
+        return "not given"
+    return "NA" if c.paper is None else f"{c.paper:.{digits}f}"
 
 
-def cell_text(c: Cell, *, pm: str = "±") -> str:
+def cell_text(c: Cell, *, pm: str = "±", digits: int = 3) -> str:
     """``mean ± se`` (just the mean for one seed), ``NA`` or ``no runs``."""
     if c.na:
         return "NA"
     if c.n == 0:
         return "no runs"
-    return _f(c.mean) + ("" if c.se is None else f" {pm} {_f(c.se)}")
-
-
-def _label(method: str) -> str:
-    return METHOD_LABELS.get(method, method)
+    return _f(c.mean, digits) + ("" if c.se is None else f" {pm} {_f(c.se, digits)}")
 
 
 def _title(t: PaperTable) -> str:
-    name = "Point mass" if t.env == "pointmass" else "Point mass with obstacle"
-    return f"{name}: {t.metric}; mean ± s.e. over seeds, with the paper's value"
+    return f"{t.title or t.table}: {t.metric}; mean ± s.e. over seeds, with the paper's value"
 
 
 def rich_table(t: PaperTable) -> Table:
     table = Table(title=_title(t), show_lines=True)
     table.add_column("")
     for m in t.methods:
-        table.add_column(_label(m), justify="right")
+        table.add_column(t.label(m), justify="right")
     for row in t.rows:
         cells = []
         for m in t.methods:
             c = t.cell(row, m)
-            text = cell_text(c) if c.n == 0 else f"{cell_text(c)}  n={c.n}"
-            cells.append(f"{text}\n[dim]paper {_paper(c.paper)}[/dim]")
+            text = cell_text(c, digits=t.digits)
+            text = text if c.n == 0 else f"{text}  n={c.n}"
+            cells.append(f"{text}\n[dim]paper {_paper(c, t.paper_digits)}[/dim]")
         table.add_row(row, *cells)
     if t.notes:
         table.caption = "; ".join(t.notes)
@@ -273,14 +288,14 @@ def rich_table(t: PaperTable) -> Table:
 
 
 def _markdown(t: PaperTable) -> str:
-    lines = [f"**{_title(t)}**", "", "| | " + " | ".join(_label(m) for m in t.methods) + " |",
+    lines = [f"**{_title(t)}**", "", "| | " + " | ".join(t.label(m) for m in t.methods) + " |",
              "|---|" + "---|" * len(t.methods)]
     for row in t.rows:
         cells = []
         for m in t.methods:
             c = t.cell(row, m)
             extra = f"n={c.n}; " if c.n else ""
-            cells.append(f"{cell_text(c)} ({extra}paper {_paper(c.paper)})")
+            cells.append(f"{cell_text(c, digits=t.digits)} ({extra}paper {_paper(c, t.paper_digits)})")
         lines.append(f"| {row} | " + " | ".join(cells) + " |")
     lines += [""] + [f"- {n}" for n in t.notes]
     return "\n".join(lines).rstrip() + "\n"
@@ -288,14 +303,14 @@ def _markdown(t: PaperTable) -> str:
 
 def _latex(t: PaperTable) -> str:
     lines = [f"% {_title(t)}", "\\begin{tabular}{l" + "c" * len(t.methods) + "}", "\\toprule",
-             " & " + " & ".join(_label(m) for m in t.methods) + " \\\\", "\\midrule"]
+             " & " + " & ".join(t.label(m) for m in t.methods) + " \\\\", "\\midrule"]
     for row in t.rows:
         cells = []
         for m in t.methods:
             c = t.cell(row, m)
-            ours = cell_text(c) if c.n == 0 else f"${cell_text(c, pm=chr(92) + 'pm')}$"
+            ours = cell_text(c) if c.n == 0 else f"${cell_text(c, pm=chr(92) + 'pm', digits=t.digits)}$"
             n = f" $n{{=}}{c.n}$" if c.n else ""
-            cells.append(f"{ours}{n} ({_paper(c.paper)})")
+            cells.append(f"{ours}{n} ({_paper(c, t.paper_digits)})")
         lines.append(f"{row} & " + " & ".join(cells) + " \\\\")
     lines += ["\\bottomrule", "\\end{tabular}"] + [f"% {n}" for n in t.notes]
     return "\n".join(lines) + "\n"
@@ -331,5 +346,5 @@ def render(t: PaperTable, fmt: str = "markdown", *, width: int = 160) -> str:
     raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
 
 
-__all__ = ["FORMATS", "PAPER", "PAPER_ORDER", "ROWS", "TABLES", "Cell", "PaperTable", "build_table",
-           "cell_text", "order_methods", "render", "rich_table"]
+__all__ = ["FORMATS", "PAPER", "PAPER_ORDER", "ROWS", "TABLES", "Cell", "Column", "PaperTable", "Row", "TableDef",
+           "build_table", "cell_text", "order_methods", "render", "rich_table", "table_def"]
