@@ -4,6 +4,8 @@ already registered with the same config."""
 from __future__ import annotations
 
 
+from pathlib import Path
+
 import pytest
 import torch
 from demo_helpers import write_proportional_demos
@@ -129,3 +131,28 @@ def test_bad_arguments(tmp_path, kwargs, needle):
     with Registry(tmp_path / "reg") as reg:
         with pytest.raises(BcirlError, match=needle):
             reproduce(registry=reg, **kwargs)
+
+
+FETCH_DEMOS = Path(__file__).resolve().parents[1] / "demos" / "fetch.h5"
+
+
+def test_reach_table_runs_the_policy_columns_and_reuses_them(tmp_path):
+    """BC and GAIL fill only (Policy) columns: one learning run each and a zero-shot transfer per
+    test distribution (the Train cell is the learning run's own); a rerun makes nothing new."""
+    torch.set_num_threads(1)
+    with Registry(tmp_path / "reg") as reg:
+        out = reproduce(registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3,
+                        demos_path=FETCH_DEMOS)
+        assert sorted(out.rewards) == [("bc", 0), ("gail", 0)]
+        assert out.rewards[("bc", 0)].startswith("p") and out.rewards[("gail", 0)].startswith("r")
+        modes = {(k[0], k[3], k[4]) for k in out.transfers}
+        assert modes == {("bc", "policy", "torch"), ("gail", "policy", "torch")} and len(out.transfers) == 12
+        t = out.table
+        assert t.methods == ["bc-policy", "gail-policy"]
+        assert all(t.cell(row, col).n == 1 for row in t.rows for col in t.methods)
+        assert t.cell("Train", "bc-policy").ids == [out.rewards[("bc", 0)]]
+        again = reproduce(registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3,
+                          demos_path=FETCH_DEMOS)
+        assert again.created == [] and len(again.reused) == 14
+    with Registry(tmp_path / "reg2") as reg, pytest.raises(BcirlError, match="unknown method.*choose from airl, bc"):
+        reproduce(registry=reg, table="reach", methods=["gcl"])
