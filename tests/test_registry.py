@@ -308,9 +308,9 @@ def test_find_export_and_bad_index(reg: Registry, tmp_path: Path) -> None:
 
 def test_reward_with_an_input_map_round_trips_and_exports(reg: Registry, tmp_path: Path) -> None:
     """A Fetch reward that sees goal - ee: the map is stored in spec.json and is part of reward.pt2."""
-    net = make_net(obs_dim=13, inputs="fetch-relative", seed=2)
+    net = make_net(obs_dim=16, inputs="fetch-relative", seed=2)
     add_reward(reg, net, env="fetch", config=preset("fetch", "bcirl"))
-    x = torch.randn(40, 13)
+    x = torch.randn(40, 16)
     loaded = reg.load_reward("r1")
     assert loaded.spec.inputs == "fetch-relative" and torch.equal(loaded(x), net(x))
     m = torch.export.load(str(reg.export("r1", tmp_path / "reward.pt2"))).module()

@@ -4,9 +4,13 @@ Robot: the vendored ``assets/fetch/fetch_arm.urdf`` (kinematics of fetch_ros' fe
 base fixed at the origin, torso lift locked at ``TORSO_HEIGHT``. All positions are in the base
 frame (x forward, y left, z up), in metres.
 
-State = observation (13-D): the 7 arm joint angles (shoulder pan, shoulder lift, upper-arm roll,
-elbow flex, forearm roll, wrist flex, wrist roll; rad), the end-effector position (3) and the goal
-(3). The end effector is ``ee_link``, 0.08 m ahead of ``gripper_link`` (between the finger pads).
+State (13-D): the 7 arm joint angles (shoulder pan, shoulder lift, upper-arm roll, elbow flex,
+forearm roll, wrist flex, wrist roll; rad), the end-effector position (3) and the goal (3). The end
+effector is ``ee_link``, 0.08 m ahead of ``gripper_link`` (between the finger pads). Observation
+(16-D): the state and the goal relative to the end effector, (goal - ee) / ``OFFSET_SCALE`` (3),
+as habitat-lab's reach task observes it. Without the offset a 1 x 128 tanh policy has to subtract
+two absolute points to act: PPO with AIRL's policy settings (lr 1e-4 decaying, initial log-std -1)
+on the dense reward reached 31-52% train success in 1M steps; with it, 100% from 205k on (seed 0).
 
 Action (7-D, clipped to [-1, 1]): desired joint velocities as a fraction of ``MAX_JOINT_SPEED``.
 One step lasts ``DT`` seconds, so the torch model moves joint i by a_i * MAX_JOINT_SPEED * DT
@@ -72,6 +76,8 @@ DT = 0.1  # s per env step
 MAX_JOINT_SPEED = 0.6  # rad/s at |action| = 1 (URDF limits: 1.26 .. 2.27 rad/s)
 JOINT_STEP = MAX_JOINT_SPEED * DT  # rad per step at |action| = 1
 ROLL_LIMIT = math.pi  # soft limit for the continuous roll joints
+#: metres per unit of the observed goal offset: the success radius, so |offset| < 1 is a success
+OFFSET_SCALE = 0.1
 
 
 @lru_cache(maxsize=1)
@@ -105,15 +111,15 @@ def bullet_spec():
 class FetchReachEnv(BatchedEnv):
     env_id = "fetch"
     gym_id = "bcirl/FetchReach-v0"
-    obs_dim = 13
+    obs_dim = 16
     act_dim = 7
     horizon = 20
     distributions = ("train", "easy", "medium", "hard", "region-easy", "region-medium", "region-hard")
     backends = ("torch", "pybullet")
     metric_name = "success rate"
     success_threshold = 0.1
-    #: slices of the state/observation vector
-    Q, EE, GOAL = slice(0, 7), slice(7, 10), slice(10, 13)
+    #: slices of the state and observation vectors (the offset: observation only)
+    Q, EE, GOAL, OFFSET = slice(0, 7), slice(7, 10), slice(10, 13), slice(13, 16)
     level_of: ClassVar[dict[str, str]] = {d: d.removeprefix("region-") for d in distributions}
 
     def __init__(self, *, num_envs: int, dist: str = "train", seed: int | None = None, backend: str = "torch"):
@@ -179,7 +185,15 @@ class FetchReachEnv(BatchedEnv):
         ee = torch.as_tensor(self.bullet.tip_positions()[:, 0], dtype=torch.float32)
         return q, ee
 
+    def observe(self, state: torch.Tensor) -> torch.Tensor:
+        """[state, (goal - ee) / OFFSET_SCALE]."""
+        if state.shape[-1] != 13:
+            raise ValueError(f"Fetch state must be 13-D [q, ee, goal], got shape {tuple(state.shape)}")
+        offset = (state[..., self.GOAL] - state[..., self.EE]) / OFFSET_SCALE
+        return torch.cat([state, offset], dim=-1)
+
     def distance(self, obs: torch.Tensor) -> torch.Tensor:
+        """||ee - goal|| of states or observations (both start with [q, ee, goal])."""
         return (obs[:, self.EE] - obs[:, self.GOAL]).norm(dim=-1)
 
     # -- rendering --------------------------------------------------------------------------

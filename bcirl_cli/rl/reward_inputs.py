@@ -1,10 +1,10 @@
 """What a learned reward sees: a named, fixed map from an env's observation to the reward net's input.
 
-The default, ``obs``, is the observation itself. On Fetch the observation is [7 joint angles,
-absolute end-effector position, absolute goal]; a reward must then compute the goal offset from two
-absolute 3-D points with one layer of tanh units, and fitted to the true -distance on train states
-it ranks Hard states barely better than chance (rank correlation 0.10, against 0.68 for the offset
-alone; issue 14's diagnosis). The Fetch maps give it the offset directly, in fixed units:
+The default, ``obs``, is the observation itself. Fetch's observation holds the absolute end-effector
+position and goal beside their offset; a reward fitted to the true -distance on train states from
+[joints, ee, goal] ranks Hard states barely better than chance (rank correlation 0.10, against 0.68
+for the offset alone; issue 14's diagnosis): absolute positions let it fit the training cube in
+ways that do not carry to new goals. The Fetch maps drop them, in fixed units:
 
 * ``fetch-relative``: [(q - HOME) / JOINT_RANGE, (goal - ee) / OFFSET_SCALE] (10-D), what
   habitat-lab's reach task observes (the joints and the goal relative to the end effector);
@@ -25,8 +25,7 @@ from bcirl_cli.envs import fetch
 
 #: radians a joint can move in one Fetch episode at full speed: joint deviations become ~[-1, 1]
 JOINT_RANGE = fetch.JOINT_STEP * fetch.FetchReachEnv.horizon
-#: metres per unit of the goal offset: the success radius, so "inside the threshold" is |x| < 1
-OFFSET_SCALE = 0.1
+OFFSET_SCALE = fetch.OFFSET_SCALE  # metres per unit of the goal offset (the success radius)
 
 
 @dataclass(frozen=True)
@@ -46,7 +45,7 @@ class RewardInput:
 
 
 def _fetch_offset(obs: torch.Tensor) -> torch.Tensor:
-    return (obs[..., fetch.FetchReachEnv.GOAL] - obs[..., fetch.FetchReachEnv.EE]) / OFFSET_SCALE
+    return obs[..., fetch.FetchReachEnv.OFFSET]  # (goal - ee) / OFFSET_SCALE, as the env observes it
 
 
 def _fetch_relative(obs: torch.Tensor) -> torch.Tensor:
@@ -57,9 +56,9 @@ def _fetch_relative(obs: torch.Tensor) -> torch.Tensor:
 REWARD_INPUTS: dict[str, RewardInput] = {
     r.name: r
     for r in (
-        RewardInput("fetch-relative", 13, 10, "fetch", _fetch_relative,
+        RewardInput("fetch-relative", fetch.FetchReachEnv.obs_dim, 10, "fetch", _fetch_relative,
                     "joints (rad from HOME, / 1.2) and goal - end effector (m / 0.1)"),
-        RewardInput("fetch-offset", 13, 3, "fetch", _fetch_offset, "goal - end effector (m / 0.1)"),
+        RewardInput("fetch-offset", fetch.FetchReachEnv.obs_dim, 3, "fetch", _fetch_offset, "goal - end effector (m / 0.1)"),
     )
 }
 NAMES = ("obs", *REWARD_INPUTS)

@@ -10,7 +10,7 @@ import torch
 import bcirl_cli.envs  # noqa: F401  (registers the gymnasium ids)
 from bcirl_cli.envs import make_env
 from bcirl_cli.envs.experts import fetch_expert, run_expert
-from bcirl_cli.envs.fetch import GOAL_CORNER, HOME, JOINT_STEP, START_NOISE, TRAIN_SIDE, FetchReachEnv
+from bcirl_cli.envs.fetch import GOAL_CORNER, HOME, JOINT_STEP, OFFSET_SCALE, START_NOISE, TRAIN_SIDE, FetchReachEnv
 from bcirl_cli.errors import BcirlError
 
 DISTS = FetchReachEnv.distributions
@@ -21,7 +21,7 @@ G_MAX = {"train": 0.2, "easy": 0.25, "medium": 0.4, "hard": 0.55}
 def test_class_attributes():
     assert FetchReachEnv.metric_name == "success rate"
     assert FetchReachEnv.success_threshold == 0.1
-    assert FetchReachEnv.horizon == 20 and FetchReachEnv.act_dim == 7 and FetchReachEnv.obs_dim == 13
+    assert FetchReachEnv.horizon == 20 and FetchReachEnv.act_dim == 7 and FetchReachEnv.obs_dim == 16
     assert FetchReachEnv.backends == ("torch", "pybullet")
 
 
@@ -50,6 +50,7 @@ def test_goal_and_start_distributions(dist):
     assert dev.amax().item() > 0.9 * START_NOISE[level]  # the noise is really that wide
     # the observation's end effector is the forward kinematics of its joints
     assert torch.allclose(obs[:, env.EE], env.chain.forward(q), atol=1e-6)
+    assert torch.allclose(obs[:, env.OFFSET], (goal - obs[:, env.EE]) / 0.1, atol=1e-5)
 
 
 def test_dynamics_step_size_and_joint_limits():
@@ -110,13 +111,13 @@ def test_gymnasium_make_both_backends():
     for backend in ("torch", "pybullet"):
         env = gym.make("bcirl/FetchReach-v0", dist="hard", backend=backend)
         obs, _ = env.reset(seed=0)
-        assert obs.shape == (13,) and env.observation_space.contains(obs)
+        assert obs.shape == (16,) and env.observation_space.contains(obs)
         obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-        assert obs.shape == (13,) and reward == pytest.approx(-info["distance"], abs=1e-6)
+        assert obs.shape == (16,) and reward == pytest.approx(-info["distance"], abs=1e-6)
         env.close()
     vec = gym.make_vec("bcirl/FetchReach-v0", num_envs=5, vectorization_mode="vector_entry_point", dist="easy")
     obs, _ = vec.reset(seed=0)
-    assert obs.shape == (5, 13)
+    assert obs.shape == (5, 16)
 
 
 @pytest.mark.parametrize("backend", ["torch", "pybullet"])
@@ -129,3 +130,18 @@ def test_render_rgb_is_a_real_frame(backend):
     env.step_torch(torch.ones(2, 7))
     assert not np.array_equal(env.render_rgb(), frame)  # the arm moved
     env.close()
+
+
+def test_observation_is_the_state_and_the_scaled_goal_offset():
+    env = FetchReachEnv(num_envs=32, seed=7)
+    obs = env.reset_torch(7)
+    assert env.state is not None and env.state.shape == (32, 13) and obs.shape == (32, 16)
+    assert torch.equal(obs[:, :13], env.state)
+    assert OFFSET_SCALE == 0.1 == FetchReachEnv.success_threshold
+    offset = obs[:, env.OFFSET]
+    assert torch.allclose(offset * OFFSET_SCALE, env.state[:, 10:13] - env.state[:, 7:10], atol=1e-6)
+    # in units of the success radius: |offset| < 1 exactly when the end effector is within 0.1 m
+    res = env.step_torch(torch.zeros(32, 7))
+    assert torch.allclose(res.obs[:, env.OFFSET].norm(dim=1) * 0.1, res.info["distance"], atol=1e-6)
+    with pytest.raises(ValueError, match="Fetch state must be 13-D"):
+        env.observe(torch.zeros(4, 16))

@@ -43,7 +43,7 @@ def _check_layout(path: Path, env_id: str, num: int, horizon: int, obs_dim: int,
 def _replay(env, ds) -> torch.Tensor:
     """Re-run the stored actions from the stored starts in the torch model; next observations (N, T, d)."""
     env.reset_torch(0)
-    env.state = torch.stack([ep.observations[0] for ep in ds.episodes])
+    env.state = torch.stack([ep.observations[0] for ep in ds.episodes])[:, : 13 if env.env_id == "fetch" else None]
     acts = torch.stack([ep.actions for ep in ds.episodes])
     out = []
     for t in range(env.horizon):
@@ -53,7 +53,7 @@ def _replay(env, ds) -> torch.Tensor:
 
 # -- Fetch: 100 episodes from the PPO expert -------------------------------------------------------
 def test_fetch_demos_layout_starts_and_goals():
-    ds = _check_layout(DEMOS / "fetch.h5", "fetch", 100, 20, 13, 7)
+    ds = _check_layout(DEMOS / "fetch.h5", "fetch", 100, 20, 16, 7)
     env = FetchReachEnv(num_envs=1)
     starts = torch.stack([ep.observations[0] for ep in ds.episodes])
     q, ee, goal = starts[:, env.Q], starts[:, env.EE], starts[:, env.GOAL]

@@ -49,14 +49,14 @@ def root(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("reach") / "reg"
     with Registry(root) as reg:
         for seed in BCIRL_TRAIN:
-            r = _learned(reg, "fetch", "bcirl", seed, {"train_success": BCIRL_TRAIN[seed], "train_distance": 0.05}, 13)
+            r = _learned(reg, "fetch", "bcirl", seed, {"train_success": BCIRL_TRAIN[seed], "train_distance": 0.05}, 16)
             _transfer(reg, "fetch", r, seed, "easy", _fetch(EASY_REWARD[seed]))
             _transfer(reg, "fetch", r, seed, "hard", _fetch(0.5), mode="policy")
             if seed in EASY_PYBULLET:
                 _transfer(reg, "fetch", r, seed, "easy", _fetch(EASY_PYBULLET[seed]), eval_backend="pybullet")
-        a = _learned(reg, "fetch", "airl", 0, {"train_success": 0.7}, 13)
+        a = _learned(reg, "fetch", "airl", 0, {"train_success": 0.7}, 16)
         _transfer(reg, "fetch", a, 0, "train", _fetch(0.0))  # a real zero: shown as 0.000, n=1
-        b = _learned(reg, "fetch", "bc", 0, {"train_success": 0.6, "train_distance": 0.1}, 13)
+        b = _learned(reg, "fetch", "bc", 0, {"train_success": 0.6, "train_distance": 0.1}, 16)
         _transfer(reg, "fetch", b, 0, "region-hard", _fetch(0.25), mode="policy")
         t = _learned(reg, "trifinger", "bcirl", 0, {"train_distance": 0.0031}, 9)
         _transfer(reg, "trifinger", t, 0, "medium", {"distance": 0.0072, "success_rate": 1.0})

@@ -31,44 +31,46 @@ def test_fetch_relative_values_and_shape():
     assert x.shape == (64, 10)
     q, ee, goal = obs[:, FetchReachEnv.Q], obs[:, FetchReachEnv.EE], obs[:, FetchReachEnv.GOAL]
     assert torch.allclose(x[:, :7], (q - torch.tensor(HOME)) / 1.2)
-    assert torch.allclose(x[:, 7:], (goal - ee) / 0.1)
+    assert torch.allclose(x[:, 7:], (goal - ee) / 0.1, atol=1e-5)
     # the offset's norm in units of the success radius: < 1 exactly when the episode would succeed
     assert torch.equal(x[:, 7:].norm(dim=1) * 0.1 < 0.1 + 1e-7, FetchReachEnv(num_envs=1).distance(obs) < 0.1 + 1e-7)
 
 
 def test_fetch_relative_at_home_on_the_goal_is_zero():
-    obs = torch.zeros(1, 13)
-    obs[0, :7] = torch.tensor(HOME)
-    obs[0, 7:10] = obs[0, 10:13] = torch.tensor([0.5, -0.1, 0.8])
+    state = torch.zeros(1, 13)
+    state[0, :7] = torch.tensor(HOME)
+    state[0, 7:10] = state[0, 10:13] = torch.tensor([0.5, -0.1, 0.8])
+    obs = FetchReachEnv(num_envs=1).observe(state)
     assert torch.allclose(reward_input("fetch-relative")(obs), torch.zeros(1, 10))
 
 
 def test_fetch_offset_and_any_leading_shape():
-    obs = _fetch_obs(12).reshape(3, 4, 13)  # (T, N, d) as rollouts store them
+    obs = _fetch_obs(12).reshape(3, 4, 16)  # (T, N, d) as rollouts store them
     x = reward_input("fetch-offset")(obs)
     assert x.shape == (3, 4, 3)
-    assert torch.allclose(x, (obs[..., 10:13] - obs[..., 7:10]) * 10)
+    assert torch.allclose(x, (obs[..., 10:13] - obs[..., 7:10]) * 10, atol=1e-5)
 
 
 def test_bad_inputs_raise():
-    with pytest.raises(ValueError, match="takes 13-D observations, got shape \\(5, 2\\)"):
+    with pytest.raises(ValueError, match="takes 16-D observations, got shape \\(5, 2\\)"):
         reward_input("fetch-relative")(torch.zeros(5, 2))
     with pytest.raises(ValueError, match="unknown reward input 'polar'; choose one of obs, fetch-relative"):
         reward_input("polar")
-    with pytest.raises(ValueError, match="reads fetch's 13-D observations, not pointmass's 2-D ones"):
+    with pytest.raises(ValueError, match="reads fetch's 16-D observations, not pointmass's 2-D ones"):
         check_reward_input("fetch-offset", env_id="pointmass", obs_dim=2)
-    with pytest.raises(ValueError, match="takes 13-D observations, the reward spec says 2"):
+    with pytest.raises(ValueError, match="takes 16-D observations, the reward spec says 2"):
         RewardNet(RewardSpec(obs_dim=2, inputs="fetch-offset"))
     check_reward_input("obs", env_id="pointmass", obs_dim=2)  # the identity fits every env
 
 
 def test_reward_net_applies_the_map():
     torch.manual_seed(0)
-    net = RewardNet(RewardSpec(obs_dim=13, inputs="fetch-offset"))
+    net = RewardNet(RewardSpec(obs_dim=16, inputs="fetch-offset"))
     assert net.net[0].in_features == 3
     obs = _fetch_obs(8)
     moved = obs.clone()
     moved[:, 7:13] += 0.3  # shift end effector and goal together: the offset, so the reward, is unchanged
+    moved[:, :7] += 0.2  # and the joints: this map ignores them
     assert torch.allclose(net(obs), net(moved), atol=1e-6)
     assert net(obs).shape == (8,)
 
