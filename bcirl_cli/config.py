@@ -110,6 +110,12 @@ class IRLConfig(_Config):
     reward_hidden: tuple[int, ...] = (128,)
     # The fixed map from observation to the reward's (and discriminator's) input; obs = as is.
     reward_inputs: str = "obs"
+    # Scale of the reward nets' random initial output layer (1 = PyTorch's default init): a
+    # full-size random reward is a landscape PPO climbs before the discriminator has learnt anything.
+    reward_init_gain: float = Field(1.0, gt=0)
+    # Scale of their first layer (1 = PyTorch's default): larger bends the tanh units over a smaller
+    # region, so the reward can peak at the goal instead of tilting the whole space.
+    reward_feature_gain: float = Field(1.0, gt=0)
     eval_every: int = Field(100, ge=1, description="iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1)
@@ -124,7 +130,10 @@ class AIRLConfig(IRLConfig):
     # log pi in the logit: of the executed (clipped) action, or the raw Gaussian sample's density.
     # With 'raw', -log pi in the policy's reward grows with the std for free (the env clips), so
     # PPO drives the std up without bound (methods/airl.py).
-    logprob: Literal["executed", "raw"] = "executed"
+    # 'none': the logit is f alone (no log pi): with a 7-D action clipped to the box, log pi of a
+    # demo action at the bound under a narrow policy is ~ -5 per dimension, which saturates every
+    # expert logit and leaves f learning only "low wherever the policy goes" (docs/reach.md).
+    logprob: Literal["executed", "raw", "none"] = "executed"
 
 
 class GAILConfig(IRLConfig):
@@ -319,8 +328,21 @@ _fetch_ppo = PPOConfig(
 # success depending on the seed; with these two changes every seed tried (0-5) is at 100% by 200k
 # steps and ends at a mean final distance of ~0.01 m (success threshold 0.1 m).
 _fetch_expert_ppo = _fetch_ppo.model_copy(update={"lr": 1e-3, "init_log_std": -1.0})
+# BC-IRL keeps the paper's lr, batch and budget; the settings the paper does not give (seed 0 at
+# 1M steps, docs/reach.md; with the paper's settings alone and the reward on the observation: 0%):
+# - reward_inputs "fetch-relative": the reward sees [joints, goal - ee], not the absolute positions
+#   (it fits the training cube with them in ways that do not carry to new goals);
+# - reward_init_gain 0.01 / reward_feature_gain 4 (as on point mass): the reward starts flat, so
+#   PPO does not first climb a random landscape, and its units bend within ~1/4 of the input's
+#   scale, so it can peak at the goal; without the x4, runs peaked 0.1-0.3 m off it and collapsed;
+# - reward_lr_decay False: the paper does not say it decays; 1M steps are only 243 reward steps;
+# - ppo.init_log_std -1 (std 0.37 of the action box, as for the expert): with std 1 PPO on the
+#   dense reward itself needs ~836k steps to pass 90%.
+_fetch_bcirl_ppo = _fetch_ppo.model_copy(update={"init_log_std": -1.0})
 PRESETS["fetch"] = {
-    "bcirl": BCIRLConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128),
+    "bcirl": BCIRLConfig(ppo=_fetch_bcirl_ppo, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128,
+                         reward_lr_decay=False, reward_inputs="fetch-relative", reward_init_gain=0.01,
+                         reward_feature_gain=4.0),
     "expert": TrainConfig(ppo=_fetch_expert_ppo, total_steps=1_000_000),
     "transfer": TrainConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward="learned"),
 }

@@ -52,3 +52,25 @@ def test_obstacle_policy_goes_around_the_obstacle():
     res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
     assert res.metrics["train_distance"] < 0.3, (res.metrics, STUCK_AT_OBSTACLE)
     assert res.metrics["bc_loss"] < 1.0, res.metrics  # 13.6 when stuck at the obstacle
+
+
+FETCH_DEMOS = DEMOS.with_name("fetch.h5")
+
+
+@pytest.mark.slow
+def test_fetch_bcirl_improves_on_the_policy_it_started_from():
+    """A short Fetch BC-IRL run (the preset, 205k env steps = 50 reward steps) ends with a policy
+    that reaches more training goals than the freshly initialised one it started from (which
+    barely moves: its mean action is ~0, so it succeeds only where HOME is already near the goal)."""
+    from bcirl_cli.rl.ppo import Agent, evaluate
+
+    torch.set_num_threads(1)
+    cfg = preset("fetch", "bcirl").model_copy(update={"total_steps": 205_000})
+    _, demos = load_demos(FETCH_DEMOS, "fetch")
+    env = make_env("fetch", num_envs=cfg.ppo.num_envs, seed=0)
+    eval_env = make_env("fetch", num_envs=200, seed=1)
+    start = evaluate(eval_env, Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg.ppo, seed=0), seed=2)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    end = evaluate(eval_env, res.agent, seed=2)
+    assert end.success_rate >= start.success_rate + 0.15, (start, end)
+    assert end.mean < start.mean, (start, end)
