@@ -246,7 +246,21 @@ def transfer(
     curve: list[dict[str, Any]] = []
     env_steps = 0
     start = time.perf_counter()
-    if cfg is not None:
+    # Training is deterministic and never reads the evaluation backend, so a run that only
+    # evaluates elsewhere (train on torch, evaluate on pybullet) reuses the policy of the run
+    # already registered with the same config evaluated on the training backend.
+    trained = None
+    if cfg is not None and mode == "reward" and ev_backend != backend:
+        twin = find_transfer(registry, reward_id=reward_id, env_id=env_id,
+                             config={**config, "eval_backend": backend}, seed=seed)
+        if twin is not None and POLICY_FILE in twin.files:
+            trained = twin
+    if trained is not None:
+        agent = load_policy(registry, trained.id)
+        env_steps = int(trained.info.get("env_steps", 0))
+        if progress is not None:
+            progress(0, 1, env_steps, {})
+    elif cfg is not None:
         if mode == "policy+reward":
             assert agent is not None
             ev0 = evaluate(curve_env, agent, seed=seed + 10_000)
@@ -272,6 +286,8 @@ def transfer(
             "wall_seconds": round(time.perf_counter() - start, 1)}
     if gt is not None:
         info["gt_reward"] = gt
+    if trained is not None:
+        info["policy_from"] = trained.id  # trained there; only the final evaluation ran here
     files = {POLICY_FILE: agent.to_bytes()} if cfg is not None else {}
     meta = registry.register("transfer", env=env_id, method=method, config=config, seed=seed, metrics=metrics,
                              curve=curve, parent=None if parent is None else parent.id, info=info, files=files)

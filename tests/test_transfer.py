@@ -215,12 +215,29 @@ def test_gt_dense_transfer_solves_the_test_distribution(tmp_path):
 def test_zero_shot_on_pybullet_matches_the_torch_model(tmp_path):
     """Train-side torch, evaluation on pybullet physics: the same policy lands in the same place."""
     cfg = preset("fetch", "bcirl")
-    agent = Agent.create(obs_dim=13, act_dim=7, cfg=cfg.ppo, seed=0)
+    agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
     with Registry(tmp_path / "reg") as reg:
         rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
-                           reward=RewardNet(RewardSpec(obs_dim=13)), files={"policy.pt": agent.to_bytes()}).id
+                           reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()}).id
         on_torch = transfer(registry=reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0)
         on_bullet = transfer(registry=reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0,
                              backend="torch", eval_backend="pybullet")
     assert on_bullet.meta.config["eval_backend"] == "pybullet"
     assert on_torch.metrics["distance"] == pytest.approx(on_bullet.metrics["distance"], abs=0.02)
+
+
+def test_a_reward_run_evaluated_elsewhere_reuses_the_policy_trained_on_torch(tmp_path):
+    """Training never reads the evaluation backend: the pybullet-evaluated run of a reward-mode
+    transfer takes the torch-evaluated twin's policy (same bytes) and only evaluates it."""
+    cfg = preset("fetch", "bcirl")
+    agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
+    with Registry(tmp_path / "reg") as reg:
+        rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
+                           reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()}).id
+        first = transfer(registry=reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0)
+        second = transfer(registry=reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0,
+                          eval_backend="pybullet")
+        assert second.meta.info["policy_from"] == first.meta.id and "policy_from" not in first.meta.info
+        assert reg.path(second.meta.id, "policy.pt").read_bytes() == reg.path(first.meta.id, "policy.pt").read_bytes()
+        assert second.meta.config["eval_backend"] == "pybullet" and second.meta.info["env_steps"] == 4100
+        assert second.metrics["success_rate"] == pytest.approx(first.metrics["success_rate"], abs=0.34)
