@@ -393,10 +393,18 @@ PRESETS["pointmass-obstacle"].update(_pm_baselines(_pmo, 15_000_000, 256, lr_ove
 PRESETS["pointmass-obstacle"]["bcirl-mpc"] = BCIRLMPCConfig(reward_batch=256, iterations=250)
 # Fetch: AIRL and GAIL reward lr 1e-4, reward batch 128, policy lr 1e-4 with decay; BC policy lr
 # 1e-4 without decay; 1M env steps.
-_fetch_adv_ppo = _fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": True})
+# Both keep the paper's lrs, batch and budget; as for BC-IRL, the policy starts at log-std -1 and
+# the discriminator sees [joints, goal - ee] from a flat start with x4 first-layer units.
+# AIRL's logit is f alone (logprob "none"): with log pi in it, demo actions at the action bound
+# have log pi ~ -5 per dimension under the narrow policy, every expert logit saturates, f only
+# learns "low where the policy goes", and the arm flees: at most 9% train success on the curve
+# of every setting tried with it (docs/reach.md); without it, 100% at 1M steps (seed 0).
+_fetch_adv_ppo = _fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": True, "init_log_std": -1.0})
+_fetch_disc = dict(reward_inputs="fetch-relative", reward_init_gain=0.01, reward_feature_gain=4.0)
 PRESETS["fetch"].update({
-    "airl": AIRLConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
-    "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
+    "airl": AIRLConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, logprob="none",
+                       **_fetch_disc),
+    "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, **_fetch_disc),
     "bc": BCConfig(ppo=_fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
 })
 # TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps.
