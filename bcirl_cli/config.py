@@ -398,7 +398,8 @@ PRESETS["pointmass-obstacle"]["bcirl-mpc"] = BCIRLMPCConfig(reward_batch=256, it
 # AIRL's logit is f alone (logprob "none"): with log pi in it, demo actions at the action bound
 # have log pi ~ -5 per dimension under the narrow policy, every expert logit saturates, f only
 # learns "low where the policy goes", and the arm flees: at most 9% train success on the curve
-# of every setting tried with it (docs/reach.md); without it, 100% at 1M steps (seed 0).
+# of every setting tried with it on this observation (docs/reach.md); without it, 100% at 1M
+# steps (seed 0).
 _fetch_adv_ppo = _fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": True, "init_log_std": -1.0})
 _fetch_disc = dict(reward_inputs="fetch-relative", reward_init_gain=0.01, reward_feature_gain=4.0)
 PRESETS["fetch"].update({
