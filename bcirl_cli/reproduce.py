@@ -23,6 +23,7 @@ from bcirl_cli.config import PRESETS, TrainConfig, env_steps_per_iteration, pres
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
+from bcirl_cli.report.table_defs import variant_config
 from bcirl_cli.report.tables import PaperTable, build_table, table_def
 from bcirl_cli.transfer import find_transfer, prepare_transfer, transfer
 
@@ -40,11 +41,17 @@ class Run:
     dist: str | None = None  # transfers only
     mode: str = "reward"  # transfers only
     eval_backend: str = "torch"  # transfers only
+    variant: str = ""  # the learning run's --set overrides in a study's grid ("" = the preset)
+
+    @property
+    def learner(self) -> tuple:
+        """Key of the learning run: (method, seed), plus the variant in a study's grid."""
+        return (self.method, self.seed) + ((self.variant,) if self.variant else ())
 
     @property
     def label(self) -> str:
         if self.kind == "reward":
-            what = "learn reward"
+            what = "learn reward" + (f" ({self.variant})" if self.variant else "")
         else:
             how = "" if self.mode == "reward" else f" ({self.mode})"
             where = "" if self.eval_backend == "torch" else f", evaluated on {self.eval_backend}"
@@ -71,7 +78,8 @@ class ReproduceEvent:
 @dataclass
 class ReproduceOutcome:
     table: PaperTable
-    rewards: dict[tuple[str, int], str] = field(default_factory=dict)  # (method, seed) -> r<N>
+    #: (method, seed) -> r<N>; (method, seed, variant) in a study's grid
+    rewards: dict[tuple, str] = field(default_factory=dict)
     #: (method, seed, dist, mode, eval_backend) -> t<N>
     transfers: dict[tuple[str, int, str, str, str], str] = field(default_factory=dict)
     created: list[str] = field(default_factory=list)
@@ -143,19 +151,25 @@ def reproduce(
     transfer_run_steps = max(1, transfer_steps // tcfg.ppo.batch_size) * tcfg.ppo.batch_size
     transfer_steps_of = {"reward": transfer_run_steps, "policy+reward": transfer_run_steps, "policy": 0}
     for method in methods:
-        cfg = preset(env, method)
-        cfg = scaled(cfg, steps_scale, _reward_iteration(cfg))
-        wanted: list[tuple[str, str, str]] = []  # (dist, mode, eval_backend), each once
+        # the learning runs this method's cells come from: its preset, or one per grid variant
+        learners: dict[str, tuple[Any, list[tuple[str, str, str]]]] = {}  # variant -> (cfg, transfers)
         for col in tdef.method_columns([method]):
             for row in tdef.rows:
+                variant = ",".join((*row.overrides, *col.overrides))
+                if variant not in learners:
+                    cfg = variant_config(env, method, row, col) if variant else preset(env, method)
+                    learners[variant] = (scaled(cfg, steps_scale, _reward_iteration(cfg)), [])
+                wanted = learners[variant][1]  # (dist, mode, eval_backend), each once
                 if row.learning and not col.train_by_transfer:
                     continue
                 if (row.dist, col.mode, col.eval_backend) not in wanted:
                     wanted.append((row.dist, col.mode, col.eval_backend))
         for seed in range(seeds):
-            plan.append((Run("reward", method, seed, _reward_run_steps(cfg)), cfg))
-            for dist, mode, backend in wanted:
-                plan.append((Run("transfer", method, seed, transfer_steps_of[mode], dist, mode, backend), None))
+            for variant, (cfg, wanted) in learners.items():
+                plan.append((Run("reward", method, seed, _reward_run_steps(cfg), variant=variant), cfg))
+                for dist, mode, backend in wanted:
+                    plan.append((Run("transfer", method, seed, transfer_steps_of[mode], dist, mode, backend,
+                                     variant=variant), None))
     steps_total = sum(r.steps for r, _ in plan)
 
     # -- demos (shared by every method)
@@ -175,7 +189,7 @@ def reproduce(
                                              seed=run.seed) if m.demos_sha256 == demo_sha]
             existing = hits[-1] if hits else None
         else:
-            rid = outcome.rewards[(run.method, run.seed)]
+            rid = outcome.rewards[run.learner]
             # the config transfer() would register, so reuse follows transfer's own rules
             tconf = prepare_transfer(registry=registry, reward_id=rid, dist=run.dist or "", mode=run.mode,
                                      steps=transfer_steps, episodes=episodes, eval_backend=run.eval_backend).config
@@ -197,14 +211,14 @@ def reproduce(
                                                 demos_path=demos_path, seed=run.seed, cfg=cfg, progress=on_progress)
                 aid = learned.meta.id
             else:
-                aid = transfer(registry=registry, reward_id=outcome.rewards[(run.method, run.seed)],
+                aid = transfer(registry=registry, reward_id=outcome.rewards[run.learner],
                                dist=run.dist or "", mode=run.mode, steps=transfer_steps, seed=run.seed,
                                episodes=episodes, eval_backend=run.eval_backend, progress=on_progress).meta.id
             done = start + run.steps
             outcome.created.append(aid)
             reused = False
         if run.kind == "reward":
-            outcome.rewards[(run.method, run.seed)] = aid
+            outcome.rewards[run.learner] = aid
         else:
             outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)] = aid
         emit(ReproduceEvent("done", steps_done=done, artefact_id=aid, reused=reused, **base))

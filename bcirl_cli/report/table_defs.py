@@ -21,6 +21,8 @@ class Row:
     label: str
     dist: str  # the distribution of the transfer (and of the learning run, for a learning row)
     learning: bool = False  # the cell is the reward-learning run's own metric (a Train row)
+    #: ``--set`` overrides of the learning run this row's cells come from (a study's grid row)
+    overrides: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -32,6 +34,8 @@ class Column:
     eval_backend: str = "torch"
     #: a learning row of this column is a transfer instead (e.g. trained on torch, evaluated on pybullet)
     train_by_transfer: bool = False
+    #: ``--set`` overrides of the learning run this column's cells come from (a study's grid column)
+    overrides: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -58,9 +62,21 @@ class TableDef:
         return [Column(m, m, METHODS[m].label if m in METHODS else m) for m in methods]
 
     @property
+    def variants(self) -> bool:
+        """Cells come from runs with settings changed from the preset (a study, not the main table)."""
+        return any(r.overrides for r in self.rows) or any(c.overrides for c in self.columns or ())
+
+    @property
     def methods(self) -> list[str]:
         """The methods of the fixed columns, in column order (empty for a per-method table)."""
         return list(dict.fromkeys(c.method for c in self.columns or ()))
+
+
+def variant_config(env: str, method: str, row: Row, col: Column):
+    """The preset of ``method`` on ``env`` with the row's and the column's overrides."""
+    from bcirl_cli.config import preset, with_overrides
+
+    return with_overrides(preset(env, method), [*row.overrides, *col.overrides])
 
 
 PAPER_ORDER = ("bcirl", "airl", "gcl", "maxent", "firl")
@@ -150,4 +166,16 @@ TRIFINGER = TableDef(
            "starts s0 ~ N(s0_demo, delta)",),
 )
 
-TABLE_DEFS: dict[str, TableDef] = {t.name: t for t in (POINTMASS, POINTMASS_OBSTACLE, REACH, REACH_ADAPT, TRIFINGER)}
+# appendix: BC-IRL's train success over policy lr x reward lr (every other setting the preset's)
+_LRS = ("1e-4", "1e-3", "1e-2", "1e-1")
+REACH_LR = TableDef(
+    name="reach-lr", env="fetch", title="Fetch reach, BC-IRL over policy lr (rows) x reward lr (columns)",
+    metric=_SUCCESS, learn_metric="train_success", transfer_metric="success_rate",
+    rows=tuple(Row(f"policy lr {x}", "train", learning=True, overrides=(f"ppo.lr={x}",)) for x in _LRS),
+    columns=tuple(Column(f"reward-lr-{x}", "bcirl", f"reward lr {x}", overrides=(f"reward_lr={x}",)) for x in _LRS),
+    notes=("each cell: the reward-learning policy's train success with that policy lr and reward lr, every "
+           "other setting the BC-IRL preset's; one seed per cell is enough for this study (n per cell shown)",),
+)
+
+TABLE_DEFS: dict[str, TableDef] = {
+    t.name: t for t in (POINTMASS, POINTMASS_OBSTACLE, REACH, REACH_ADAPT, REACH_LR, TRIFINGER)}

@@ -24,12 +24,12 @@ from typing import Any, Iterable
 from rich.console import Console
 from rich.table import Table
 
-from bcirl_cli.artefacts import ArtefactMeta
+from bcirl_cli.artefacts import ArtefactMeta, config_hash
 from bcirl_cli.config import config_changes, preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
-from bcirl_cli.report.table_defs import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef
+from bcirl_cli.report.table_defs import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, variant_config
 
 FORMATS = ("rich", "markdown", "latex", "csv", "json")
 #: the point-mass tables' rows, and the transfer distribution of each evaluation row
@@ -209,17 +209,22 @@ def build_table(
         if len({r.config_hash for r in kept}) > 1:
             notes.append(f"{label}: runs with different configs are mixed "
                          f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)")
-        changed = _preset_changes(env, method, kept)
+        changed = [] if tdef.variants else _preset_changes(env, method, kept)
         if changed:
             notes.append(f"{label}: not the preset config ({', '.join(changed)})")
         for col in (c for c in cols if c.method == method):
             for row in tdef.rows:
+                runs_here = kept
+                if row.overrides or col.overrides:  # a grid cell: only runs of exactly that variant
+                    want = config_hash(variant_config(env, method, row, col))
+                    runs_here = _latest_per_seed(m for m in learned if m.method == method
+                                                 and m.config_hash == want)[0]
                 from_learning = row.learning and not col.train_by_transfer
                 paper = tdef.paper.get((row.label, col.key), _NOT_GIVEN)
                 cell = Cell(row=row.label, method=col.key, paper=None if paper is _NOT_GIVEN else paper,  # type: ignore[arg-type]
                             paper_given=paper is not _NOT_GIVEN,
                             na=from_learning and method in METHODS and not METHODS[method].has_train_row)
-                for r in kept:
+                for r in runs_here:
                     if from_learning:
                         value, source = r.metrics.get(tdef.learn_metric), r
                     else:

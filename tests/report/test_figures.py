@@ -151,10 +151,10 @@ def test_cli_report_figure(root, tmp_path):
 
 def test_frames_figure_of_a_reach_policy_and_refusal_on_pointmass(root, tmp_path):
     cfg = preset("fetch", "bcirl")
-    agent = Agent.create(obs_dim=13, act_dim=7, cfg=cfg.ppo, seed=0)
+    agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
     with Registry(tmp_path / "reg") as reg:
         meta = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
-                            reward=RewardNet(RewardSpec(obs_dim=13)), files={"policy.pt": agent.to_bytes()})
+                            reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()})
         paths = make_figure("frames", registry=reg, reward_id=meta.id, out_dir=tmp_path / "figs")
     img = check_image(paths)
     assert img.shape[1] > 3 * img.shape[0]  # a row of frames

@@ -135,3 +135,23 @@ def test_cli_report_reach(root):
     assert res.output.startswith("table,row,method,mean,se,n,paper,seeds,ids\nreach,Train,bcirl-reward,")
     res = CliRunner().invoke(app, ["--registry", str(root), "report", "--table", "reech"])
     assert "unknown table 'reech'" in str(res.exception)  # main() maps it to one line and exit 2
+
+
+def test_reach_lr_cells_come_from_runs_of_exactly_that_variant(tmp_path):
+    from bcirl_cli.report.table_defs import TABLE_DEFS, variant_config
+
+    tdef = TABLE_DEFS["reach-lr"]
+    row, col = tdef.rows[1], tdef.columns[2]  # policy lr 1e-3, reward lr 1e-2
+    with Registry(tmp_path / "reg") as reg:
+        cfg = variant_config("fetch", "bcirl", row, col)
+        assert cfg.ppo.lr == 1e-3 and cfg.reward_lr == 1e-2 and cfg.reward_inputs == "fetch-relative"
+        reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0, metrics={"train_success": 0.6},
+                     reward=RewardNet(RewardSpec(obs_dim=16)))
+        _learned(reg, "fetch", "bcirl", 0, {"train_success": 1.0}, 16)  # the preset: in no grid cell
+        t = build_table(reg, "reach-lr")
+    assert t.rows == ("policy lr 1e-4", "policy lr 1e-3", "policy lr 1e-2", "policy lr 1e-1")
+    assert t.methods == ["reward-lr-1e-4", "reward-lr-1e-3", "reward-lr-1e-2", "reward-lr-1e-1"]
+    assert t.cell("policy lr 1e-3", "reward-lr-1e-2").values == [0.6]
+    assert sum(c.n for c in t.cells.values()) == 1  # every other cell is missing, not the preset's 1.0
+    assert "no runs (paper not given)" in render(t, "markdown")
+    assert not any("not the preset" in n for n in t.notes)
