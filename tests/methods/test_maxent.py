@@ -124,7 +124,7 @@ def test_learns_on_the_obstacle_env():
 def test_envs_without_a_grid_get_a_clear_error():
     _, demos = load_demos(DEMO_DIR / "pointmass.h5", "pointmass")
     env = make_env("fetch", num_envs=1, seed=0)
-    with pytest.raises(BcirlError, match=r"maxent needs a state space it can grid: env 'fetch' has 13-D") as e:
+    with pytest.raises(BcirlError, match=r"maxent needs a state space it can grid: env 'fetch' has 16-D") as e:
         learn_maxent(env=env, eval_env=env, demos=demos, cfg=_small_cfg(), seed=0)
     assert "pointmass" in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(BcirlError, match="trifinger"):
