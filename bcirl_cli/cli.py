@@ -204,7 +204,7 @@ def transfer_cmd(
 def report_cmd(
     ctx: typer.Context,
     table: Optional[str] = typer.Option(
-        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | trifinger"),
+        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
@@ -245,7 +245,7 @@ def report_cmd(
 def reproduce_cmd(
     ctx: typer.Context,
     table: str = typer.Option("pointmass", "--table",
-                              help="pointmass | pointmass-obstacle | reach | reach-adapt | trifinger"),
+                              help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
     methods: Optional[str] = typer.Option(
         None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
     seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
