@@ -202,11 +202,11 @@ def build_table(
     for method in dict.fromkeys(c.method for c in cols):
         label = METHOD_LABELS.get(method, method)
         kept, dropped = _latest_per_seed(m for m in learned if m.method == method)
-        if dropped:
+        if dropped and not tdef.variants:  # in a study the runs of a seed are different variants
             notes.append(f"{label}: {dropped} older reward run(s) of a seed already "
                          f"counted were left out (the latest run per seed counts)")
         budgets = sorted({r.config.get("total_steps") for r in kept if r.config.get("total_steps")})
-        if len({r.config_hash for r in kept}) > 1:
+        if len({r.config_hash for r in kept}) > 1 and not tdef.variants:
             notes.append(f"{label}: runs with different configs are mixed "
                          f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)")
         changed = [] if tdef.variants else _preset_changes(env, method, kept)
