@@ -61,3 +61,16 @@ def test_airl_entropy_bonus_does_not_pay_for_a_wider_std(samples):
     raw, executed = bonus["raw"], bonus["executed"]
     assert raw[2] - raw[0] > 11.0, raw  # 2 dims x 6 nats
     assert max(executed[1:]) < executed[0], executed  # wider only piles the mass onto the bounds
+
+
+def test_airl_without_log_pi_uses_f_alone(samples):
+    """logprob='none' (the Fetch preset): the discriminator logit and the policy's reward are the
+    shaped f itself, whatever the policy's action likelihoods."""
+    agent, ro = samples
+    torch.manual_seed(3)
+    obj = AIRLObjective(obs_dim=2, horizon=5, cfg=preset("pointmass", "airl").model_copy(update={"logprob": "none"}))
+    with torch.no_grad():
+        f = obj.f(ro.obs, ro.next_obs, ro.dones)
+        assert torch.equal(obj.policy_reward(ro, agent), f)
+        assert torch.equal(obj.log_pi(agent, ro.obs, ro.actions, stored=ro.logprobs), torch.zeros(f.shape))
+    assert preset("fetch", "airl").logprob == "none"
