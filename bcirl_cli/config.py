@@ -9,13 +9,20 @@ import json
 import math
 from typing import Any, Literal, Sequence
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from bcirl_cli.errors import BcirlError
 
 
 class _Config(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+def _known_reward_input(name: str) -> str:
+    from bcirl_cli.rl.reward_inputs import reward_input
+
+    reward_input(name)  # ValueError naming the choices
+    return name
 
 
 class PPOConfig(_Config):
@@ -73,12 +80,11 @@ class BCIRLConfig(_Config):
     reward_lr_decay: bool = True
     reward_batch: int = Field(20, ge=1, description="demo transitions per BC loss")
     reward_hidden: tuple[int, ...] = (128,)  # paper: 1 hidden layer of 128 tanh units
+    # The fixed map from observation to the reward net's input (rl/reward_inputs.py); obs = as is.
+    reward_inputs: str = "obs"
     # Scales of the reward's random initial output and first layers (1 = PyTorch's default init).
     reward_init_gain: float = Field(1.0, gt=0)
     reward_feature_gain: float = Field(1.0, gt=0)
-    # Fixed normalisation of the reward's input, (s' - center) / scale (rl/nets.RewardSpec).
-    reward_input_center: tuple[float, ...] | None = None
-    reward_input_scale: float | None = Field(None, gt=0)
     # Adam moments of the inner policy optimiser: "carry" keeps them (detached) across reward
     # steps like ordinary PPO; "fresh" restarts them every update as the authors' release does.
     inner_adam: Literal["carry", "fresh"] = "carry"
@@ -88,6 +94,8 @@ class BCIRLConfig(_Config):
     eval_every: int = Field(100, ge=1, description="outer iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1, description="outer iterations between checkpoints")
+
+    _inputs = field_validator("reward_inputs")(_known_reward_input)
 
 
 class IRLConfig(_Config):
@@ -101,12 +109,19 @@ class IRLConfig(_Config):
     reward_batch: int = Field(20, ge=1, description="demo transitions (and as many policy ones) per reward step")
     reward_updates: int = Field(1, ge=1, description="reward steps per PPO update")
     reward_hidden: tuple[int, ...] = (128,)
-    # Fixed normalisation of the reward nets' input, (s - center) / scale (rl/nets.RewardSpec).
-    reward_input_center: tuple[float, ...] | None = None
-    reward_input_scale: float | None = Field(None, gt=0)
+    # The fixed map from observation to the reward's (and discriminator's) input; obs = as is.
+    reward_inputs: str = "obs"
+    # Scale of the reward nets' random initial output layer (1 = PyTorch's default init): a
+    # full-size random reward is a landscape PPO climbs before the discriminator has learnt anything.
+    reward_init_gain: float = Field(1.0, gt=0)
+    # Scale of their first layer (1 = PyTorch's default): larger bends the tanh units over a smaller
+    # region, so the reward can peak at the goal instead of tilting the whole space.
+    reward_feature_gain: float = Field(1.0, gt=0)
     eval_every: int = Field(100, ge=1, description="iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1)
+
+    _inputs = field_validator("reward_inputs")(_known_reward_input)
 
 
 class AIRLConfig(IRLConfig):
@@ -116,7 +131,10 @@ class AIRLConfig(IRLConfig):
     # log pi in the logit: of the executed (clipped) action, or the raw Gaussian sample's density.
     # With 'raw', -log pi in the policy's reward grows with the std for free (the env clips), so
     # PPO drives the std up without bound (methods/airl.py).
-    logprob: Literal["executed", "raw"] = "executed"
+    # 'none': the logit is f alone (no log pi): with a 7-D action clipped to the box, log pi of a
+    # demo action at the bound under a narrow policy is ~ -5 per dimension, which saturates every
+    # expert logit and leaves f learning only "low wherever the policy goes" (docs/reach.md).
+    logprob: Literal["executed", "raw", "none"] = "executed"
 
 
 class GAILConfig(IRLConfig):
@@ -314,8 +332,21 @@ _fetch_ppo = PPOConfig(
 # success depending on the seed; with these two changes every seed tried (0-5) is at 100% by 200k
 # steps and ends at a mean final distance of ~0.01 m (success threshold 0.1 m).
 _fetch_expert_ppo = _fetch_ppo.model_copy(update={"lr": 1e-3, "init_log_std": -1.0})
+# BC-IRL keeps the paper's lr, batch and budget; the settings the paper does not give (seed 0 at
+# 1M steps, docs/reach.md; with the paper's settings alone and the reward on the observation: 0%):
+# - reward_inputs "fetch-relative": the reward sees [joints, goal - ee], not the absolute positions
+#   (it fits the training cube with them in ways that do not carry to new goals);
+# - reward_init_gain 0.01 / reward_feature_gain 4 (as on point mass): the reward starts flat, so
+#   PPO does not first climb a random landscape, and its units bend within ~1/4 of the input's
+#   scale, so it can peak at the goal; without the x4, runs peaked 0.1-0.3 m off it and collapsed;
+# - reward_lr_decay False: the paper does not say it decays; 1M steps are only 243 reward steps;
+# - ppo.init_log_std -1 (std 0.37 of the action box, as for the expert): with std 1 PPO on the
+#   dense reward itself needs ~836k steps to pass 90%.
+_fetch_bcirl_ppo = _fetch_ppo.model_copy(update={"init_log_std": -1.0})
 PRESETS["fetch"] = {
-    "bcirl": BCIRLConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128),
+    "bcirl": BCIRLConfig(ppo=_fetch_bcirl_ppo, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128,
+                         reward_lr_decay=False, reward_inputs="fetch-relative", reward_init_gain=0.01,
+                         reward_feature_gain=4.0),
     "expert": TrainConfig(ppo=_fetch_expert_ppo, total_steps=1_000_000),
     "transfer": TrainConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward="learned"),
 }
@@ -334,7 +365,7 @@ _trifinger_expert_ppo = _trifinger_ppo.model_copy(update={"lr": 1e-3, "lr_decay"
 # on raw angles (~1-2 rad, the task within ~0.4 rad of S0_DEMO) every tanh unit is nearly linear
 # over the reachable set, the reward starts as a tilted plane and PPO follows it to the joint
 # limits (BC-IRL seed 0 at 100k steps: 0.164 m without it, 0.064 m with it; docs/trifinger.md).
-TRIFINGER_REWARD_INPUT = {"reward_input_center": (0.0, 0.9, -1.7) * 3, "reward_input_scale": 0.1}
+TRIFINGER_REWARD_INPUT = {"reward_inputs": "trifinger-centred"}
 # BC-IRL: the inner policy takes the expert's settings (lr 1e-3 decaying to 0, initial log-std
 # -1; the paper: lr 1e-4, no decay given): with 1e-4 PPO is at 0.051 m after 50k steps even on
 # the true reward, and BC-IRL seed 0 at 40k steps ends at 0.091 m with 3e-4, 0.026 m with 1e-3.
@@ -382,10 +413,19 @@ PRESETS["pointmass-obstacle"].update(_pm_baselines(_pmo, 15_000_000, 256, lr_ove
 PRESETS["pointmass-obstacle"]["bcirl-mpc"] = BCIRLMPCConfig(reward_batch=256, iterations=250)
 # Fetch: AIRL and GAIL reward lr 1e-4, reward batch 128, policy lr 1e-4 with decay; BC policy lr
 # 1e-4 without decay; 1M env steps.
-_fetch_adv_ppo = _fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": True})
+# Both keep the paper's lrs, batch and budget; as for BC-IRL, the policy starts at log-std -1 and
+# the discriminator sees [joints, goal - ee] from a flat start with x4 first-layer units.
+# AIRL's logit is f alone (logprob "none"): with log pi in it, demo actions at the action bound
+# have log pi ~ -5 per dimension under the narrow policy, every expert logit saturates, f only
+# learns "low where the policy goes", and the arm flees: at most 9% train success on the curve
+# of every setting tried with it on this observation (docs/reach.md); without it, 100% at 1M
+# steps (seed 0).
+_fetch_adv_ppo = _fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": True, "init_log_std": -1.0})
+_fetch_disc = dict(reward_inputs="fetch-relative", reward_init_gain=0.01, reward_feature_gain=4.0)
 PRESETS["fetch"].update({
-    "airl": AIRLConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
-    "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128),
+    "airl": AIRLConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, logprob="none",
+                       **_fetch_disc),
+    "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, **_fetch_disc),
     "bc": BCConfig(ppo=_fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
 })
 # TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps. Its reward and

@@ -4,6 +4,8 @@ already registered with the same config."""
 from __future__ import annotations
 
 
+from pathlib import Path
+
 import pytest
 import torch
 from demo_helpers import write_proportional_demos
@@ -62,8 +64,9 @@ def test_rerun_reuses_the_first_run_and_does_the_rest(interrupted):
     assert interrupted["final"] == {"rewards": ["r1", "r2"], "transfers": ["t1", "t2", "t3", "t4"]}  # no duplicate
     assert out.reused == ["r1"] and out.created == ["t1", "t2", "r2", "t3", "t4"]
     assert out.rewards == {("bcirl", 0): "r1", ("maxent", 0): "r2"}
-    assert out.transfers == {("bcirl", 0, "train"): "t1", ("bcirl", 0, "test"): "t2",
-                             ("maxent", 0, "train"): "t3", ("maxent", 0, "test"): "t4"}
+    rt = ("reward", "torch")  # every point-mass transfer: a new policy on the frozen reward, torch physics
+    assert out.transfers == {("bcirl", 0, "train", *rt): "t1", ("bcirl", 0, "test", *rt): "t2",
+                             ("maxent", 0, "train", *rt): "t3", ("maxent", 0, "test", *rt): "t4"}
     # progress: overall steps rise to the total (MaxEnt's reward learning takes no env steps)
     steps = [e.steps_done for e in interrupted["second"] if e.event in ("progress", "done")]
     assert steps == sorted(steps) and steps[-1] == done[-1].steps_total == 1280 * 5
@@ -128,3 +131,28 @@ def test_bad_arguments(tmp_path, kwargs, needle):
     with Registry(tmp_path / "reg") as reg:
         with pytest.raises(BcirlError, match=needle):
             reproduce(registry=reg, **kwargs)
+
+
+FETCH_DEMOS = Path(__file__).resolve().parents[1] / "demos" / "fetch.h5"
+
+
+def test_reach_table_runs_the_policy_columns_and_reuses_them(tmp_path):
+    """BC and GAIL fill only (Policy) columns: one learning run each and a zero-shot transfer per
+    test distribution (the Train cell is the learning run's own); a rerun makes nothing new."""
+    torch.set_num_threads(1)
+    with Registry(tmp_path / "reg") as reg:
+        out = reproduce(registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3,
+                        demos_path=FETCH_DEMOS)
+        assert sorted(out.rewards) == [("bc", 0), ("gail", 0)]
+        assert out.rewards[("bc", 0)].startswith("p") and out.rewards[("gail", 0)].startswith("r")
+        modes = {(k[0], k[3], k[4]) for k in out.transfers}
+        assert modes == {("bc", "policy", "torch"), ("gail", "policy", "torch")} and len(out.transfers) == 12
+        t = out.table
+        assert t.methods == ["bc-policy", "gail-policy"]
+        assert all(t.cell(row, col).n == 1 for row in t.rows for col in t.methods)
+        assert t.cell("Train", "bc-policy").ids == [out.rewards[("bc", 0)]]
+        again = reproduce(registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3,
+                          demos_path=FETCH_DEMOS)
+        assert again.created == [] and len(again.reused) == 14
+    with Registry(tmp_path / "reg2") as reg, pytest.raises(BcirlError, match="unknown method.*choose from airl, bc"):
+        reproduce(registry=reg, table="reach", methods=["gcl"])
