@@ -36,7 +36,6 @@ def run_one(epochs: int, iterations: int, threads: int) -> dict:
     from bcirl_cli.config import preset
     from bcirl_cli.envs import make_env
     from bcirl_cli.methods.base import Demos
-    from bcirl_cli.methods.bcirl import learn_bcirl
 
     torch.set_num_threads(threads)
     cfg = preset("pointmass", "bcirl")
@@ -48,15 +47,22 @@ def run_one(epochs: int, iterations: int, threads: int) -> dict:
     demos = Demos(obs=obs, actions=-obs.clamp(-1, 1), next_obs=obs * 0.75)
     env = make_env("pointmass", num_envs=cfg.ppo.num_envs, seed=0)
     eval_env = make_env("pointmass", num_envs=100, seed=1)
-    warm = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * 10})
-    learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=warm, seed=0)  # warm-up
-    start = time.perf_counter()
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
-    elapsed = time.perf_counter() - start
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    res, elapsed, peak_mb = _timed_bcirl(env, eval_env, demos, cfg, warmup_iterations=10)
     return {"epochs": epochs, "minibatches": cfg.ppo.minibatches, "iterations": iterations,
             "seconds": elapsed, "iterations_per_s": iterations / elapsed,
             "env_steps_per_s": res.env_steps / elapsed, "peak_rss_mb": peak_mb, "threads": threads}
+
+
+def _timed_bcirl(env, eval_env, demos, cfg, *, warmup_iterations: int):
+    """A warm-up run, then the timed ``learn_bcirl`` run: (result, seconds, peak RSS in MB)."""
+    from bcirl_cli.methods.bcirl import learn_bcirl
+
+    warm = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * warmup_iterations})
+    learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=warm, seed=0)
+    start = time.perf_counter()
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    elapsed = time.perf_counter() - start
+    return res, elapsed, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def run_trifinger(iterations: int, threads: int) -> dict:
@@ -66,7 +72,6 @@ def run_trifinger(iterations: int, threads: int) -> dict:
     from bcirl_cli.envs import make_env
     from bcirl_cli.envs.trifinger import S0_DEMO
     from bcirl_cli.methods.base import Demos
-    from bcirl_cli.methods.bcirl import learn_bcirl
 
     torch.set_num_threads(threads)
     cfg = preset("trifinger", "bcirl")
@@ -77,12 +82,7 @@ def run_trifinger(iterations: int, threads: int) -> dict:
     demos = Demos(obs=obs, actions=torch.rand(5, 9, generator=gen) * 2 - 1, next_obs=obs + 0.05)
     env = make_env("trifinger", num_envs=cfg.ppo.num_envs, seed=0)
     eval_env = make_env("trifinger", num_envs=cfg.eval_episodes, seed=1)
-    warm = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * 20})
-    learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=warm, seed=0)  # warm-up
-    start = time.perf_counter()
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
-    elapsed = time.perf_counter() - start
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    res, elapsed, peak_mb = _timed_bcirl(env, eval_env, demos, cfg, warmup_iterations=20)
     rate = res.env_steps / elapsed
     return {"epochs": cfg.ppo.epochs, "minibatches": cfg.ppo.minibatches, "iterations": iterations,
             "seconds": elapsed, "iterations_per_s": iterations / elapsed, "env_steps_per_s": rate,
