@@ -260,7 +260,7 @@ def transfer(
     # Training is deterministic and never reads the evaluation backend, so a run that only
     # evaluates elsewhere (train on torch, evaluate on pybullet) reuses the policy of the run
     # already registered with the same config evaluated on the training backend.
-    trained = None
+    trained = store = None
     if cfg is not None and mode == "reward" and ev_backend != backend:
         twin = find_transfer(registry, reward_id=reward_id, env_id=env_id,
                              config={**config, "eval_backend": backend}, seed=seed)
@@ -309,7 +309,7 @@ def transfer(
     files = {POLICY_FILE: agent.to_bytes()} if cfg is not None else {}
     meta = registry.register("transfer", env=env_id, method=method, config=config, seed=seed, metrics=metrics,
                              curve=curve, parent=None if parent is None else parent.id, info=info, files=files)
-    if cfg is not None:
+    if store is not None:  # registered: the run's snapshots are no longer needed
         store.finish()
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
 
