@@ -371,7 +371,7 @@ TRIFINGER_REWARD_INPUT = {"reward_inputs": "trifinger-centred"}
 # the true reward, and BC-IRL seed 0 at 40k steps ends at 0.091 m with 3e-4, 0.026 m with 1e-3.
 # tanh mean and a reward that starts near zero (output layer x 0.01), as on point mass: the
 # policy then does not run to the joint limits before the reward has a shape (docs/trifinger.md).
-# Not at the 0.005 m yet: 0.027-0.036 m at 100k steps on seeds 0-2; 500k unmeasured.
+# Not at the 0.005 m yet: 0.015-0.038 m at 500k steps on seeds 0-2 (docs/trifinger.md).
 _trifinger_bcirl_ppo = _trifinger_expert_ppo.model_copy(update={"squash_mean": True})
 # Transfer (test-time policies, 100k steps): the expert's settings. The policy's own (lr 1e-4,
 # std 1) are at 0.051 m after 50k steps on the true reward; these end at 0.0029 / 0.0022 /
@@ -428,13 +428,12 @@ PRESETS["fetch"].update({
     "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, **_fetch_disc),
     "bc": BCConfig(ppo=_fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
 })
-# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps. Its reward and
-# shaping nets see the normalised joint angles (TRIFINGER_REWARD_INPUT), and its policy takes
-# the expert's decay and initial log-std -1. Neither is screened at this budget: with or without
-# the log-std change (no decay) seed 0 ends at 0.058 m after 150k steps (docs/trifinger.md).
+# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps. The reward
+# nets see the raw joint angles: at 500k steps (seed 0) the centred input ends at 0.096-0.098 m
+# (with either policy settings), the raw one at 0.022 m (docs/trifinger.md).
 PRESETS["trifinger"].update({
-    "airl": AIRLConfig(ppo=_trifinger_expert_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
-                       **TRIFINGER_REWARD_INPUT),
+    "airl": AIRLConfig(ppo=_trifinger_ppo.model_copy(update={"lr": 1e-3}), total_steps=500_000, reward_lr=1e-3,
+                       reward_batch=6),
     "bc": BCConfig(ppo=_trifinger_ppo, lr=1e-3, batch=5),
 })
 # ---- end of baselines ----

@@ -101,11 +101,10 @@ def test_trifinger_centred_is_the_joint_offset_from_the_demo_start_in_tenths_of_
     assert torch.allclose(x[0], torch.tensor([[0.0] * 9, [1.0] * 9]), atol=1e-5)
 
 
-def test_trifinger_presets_centre_the_reward_input_and_only_trifinger_takes_it():
+def test_trifinger_bcirl_preset_centres_the_reward_input_and_only_trifinger_takes_it():
     from bcirl_cli.config import preset
 
-    for method in ("bcirl", "airl"):
-        assert preset("trifinger", method).reward_inputs == "trifinger-centred"
+    assert preset("trifinger", "bcirl").reward_inputs == "trifinger-centred"
     check_reward_input("trifinger-centred", env_id="trifinger", obs_dim=9)
     with pytest.raises(ValueError, match="trifinger's 9-D observations"):
         check_reward_input("trifinger-centred", env_id="pointmass", obs_dim=2)
