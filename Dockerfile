@@ -1,6 +1,6 @@
 # bcirl: learn reward functions from demonstrations (BC-IRL and baselines), CPU only.
 #   docker build -t bcirl .
-#   docker run --rm --user "$(id -u):$(id -g)" -v "$PWD/rewards:/work/rewards" bcirl learn-reward --env pointmass
+#   docker run --rm --user "$(id -u):$(id -g)" -v "$PWD/rewards:/bcirl/rewards" bcirl learn-reward --env pointmass
 # On a network that reaches no image registry or PyTorch index, supply both (README, "Docker"):
 #   docker build --build-arg BASE_IMAGE=my/debian-python:bookworm --build-arg WHEELS=wheels -t bcirl .
 # BASE_IMAGE: any Debian-like image with python3 (3.11 or newer: tomllib reads pyproject.toml) and
@@ -39,7 +39,7 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PATH=/opt/venv/bin:$PATH \
-    BCIRL_HOME=/work/rewards
+    BCIRL_HOME=/bcirl/rewards
 COPY --from=deps /opt/venv /opt/venv
 
 # The project itself; its dependencies (and setuptools for the build) are already in the venv.
@@ -48,13 +48,13 @@ COPY pyproject.toml README.md ./
 COPY bcirl_cli/ bcirl_cli/
 RUN pip install --no-deps --no-build-isolation . \
     && useradd --create-home --uid 1000 bcirl \
-    && mkdir -p /work/rewards \
-    && chown -R bcirl:bcirl /work
+    && mkdir -p /bcirl/rewards \
+    && chown -R bcirl:bcirl /bcirl
 
-WORKDIR /work
+WORKDIR /bcirl
 COPY --chown=1000:1000 demos/ demos/
 # The registry: mount a host folder here to keep the learned rewards.
-VOLUME ["/work/rewards"]
+VOLUME ["/bcirl/rewards"]
 
 # the bcirl user created above
 USER 1000:1000

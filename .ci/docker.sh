@@ -238,12 +238,12 @@ uid=$(id -u)
 registry=$RUN_DIR/registry
 mkdir -p "$registry"
 chown "$uid:$uid" "$registry"
-out=$(docker run --rm --network none --user "$uid:$uid" -v "$registry:/work/rewards" "$IMAGE" \
+out=$(docker run --rm --network none --user "$uid:$uid" -v "$registry:/bcirl/rewards" "$IMAGE" \
     learn-reward --env pointmass --method bcirl --steps "$SMOKE_STEPS" --json 2>"$RUN_DIR/learn.log") \
     || { tail -20 "$RUN_DIR/learn.log" >&2; die "learn-reward in the image failed"; }
 echo "docker: learn-reward printed $out"
 rid=$(python3 -c 'import json, sys; print(json.loads(sys.argv[1])["id"])' "$out")
-listing=$(docker run --rm --network none --user "$uid:$uid" -v "$registry:/work/rewards" "$IMAGE" rewards list)
+listing=$(docker run --rm --network none --user "$uid:$uid" -v "$registry:/bcirl/rewards" "$IMAGE" rewards list)
 grep -q "$rid" <<<"$listing" || die "rewards list in a new container does not show $rid"
 [ -n "$(find "$registry" -mindepth 2 -type f | head -1)" ] || die "no artefact file under the host registry"
 foreign=$(find "$registry" ! -uid "$uid" | head -5)

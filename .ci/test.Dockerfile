@@ -8,7 +8,7 @@ USER 0:0
 COPY wheels/ /tmp/wheels/
 RUN pip install --no-cache-dir --no-index --find-links /tmp/wheels /tmp/wheels/*.whl \
     && rm -rf /tmp/wheels
-WORKDIR /work
+WORKDIR /bcirl
 COPY --chown=1000:1000 pyproject.toml Dockerfile ./
 COPY --chown=1000:1000 .ci/test.Dockerfile .ci/
 COPY --chown=1000:1000 tests/ tests/
