@@ -137,6 +137,9 @@ def learn_reward_cmd(
     backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     overrides: Optional[list[str]] = typer.Option(
         None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"),
+    variant: Optional[str] = typer.Option(
+        None, "--variant", help="a named variant of the method (e.g. airl: executed-logprob; gcl: mixture-proposal); "
+                                "--set applies on top"),
     resume: bool = typer.Option(False, "--resume", help="continue the last checkpoint a killed run of this same run left"),
     as_json: bool = JsonOpt,
 ) -> None:
@@ -148,6 +151,10 @@ def learn_reward_cmd(
     pipeline.check_seed(seed)
     pipeline.set_determinism()
     _check_backend(env, backend)
+    if variant is not None:
+        from bcirl_cli.variants import variant as named_variant
+
+        overrides = [*named_variant(method, variant).settings, *(overrides or ())]
     cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates, overrides=overrides or ())
     demos_path = demos or pipeline.default_demos(env)
     pipeline.load_demos(demos_path, env)  # fail on bad demos before opening the registry
@@ -226,13 +233,31 @@ def report_cmd(
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
     out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),
+    claims: bool = typer.Option(False, "--claims", help="check the paper's claims on the registry's runs "
+                                                        "(with --table: that table's claims)"),
 ) -> None:
-    """The paper's tables and figures from what the registry holds."""
+    """The paper's tables, claims and figures from what the registry holds."""
     from bcirl_cli.registry import Registry
 
-    if (table is None) == (figure is None):
-        raise BcirlError("report: give exactly one of --table NAME or --figure NAME")
+    if claims and figure is not None:
+        raise BcirlError("report: --claims and --figure do not go together")
+    if not claims and (table is None) == (figure is None):
+        raise BcirlError("report: give exactly one of --table NAME, --figure NAME or --claims")
     with Registry(_registry_root(ctx), create=False) as registry:
+        if claims:
+            from bcirl_cli.report.claims import check_claims, render_claims
+            from bcirl_cli.report.tables import FORMATS
+
+            if fmt not in FORMATS:
+                raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+            text = render_claims(check_claims(registry, table=table), fmt)
+            if out_path is not None:
+                out_path.parent.mkdir(parents=True, exist_ok=True)
+                out_path.write_text(text)
+                err.print(f"wrote {out_path}", highlight=False)
+            else:
+                sys.stdout.write(text)
+            return
         if table is not None:
             from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
 

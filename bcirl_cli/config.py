@@ -395,8 +395,10 @@ def _pm_baselines(ppo_kw: dict, total_steps: int, reward_batch: int, lr_override
 
     common = dict(total_steps=total_steps, reward_batch=reward_batch)
     return {
-        "airl": AIRLConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, **common),
-        "gcl": GCLConfig(ppo=ppo(3e-4, True), reward_lr=3e-4, **common),
+        # AIRL and GCL as the paper ran them: the raw Gaussian log pi, policy-only importance weights;
+        # the corrections are named variants (bcirl_cli/variants.py: executed-logprob, mixture-proposal)
+        "airl": AIRLConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, logprob="raw", **common),
+        "gcl": GCLConfig(ppo=ppo(3e-4, True), reward_lr=3e-4, proposal="policy", **common),
         "maxent": MaxEntConfig(reward_lr=1e-3, reward_batch=reward_batch),
         "firl": FIRLConfig(ppo=ppo(3e-4, False), reward_lr=3e-4, reward_clamp=10.0, **common),
         "gail": GAILConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, **common),

@@ -224,6 +224,10 @@ def learn_reward(
     # wall time is lineage, not config: it depends on the machine and what else was running
     info: dict[str, Any] = {"env_steps": result.env_steps, "backend": backend, "method_label": spec.label,
                             "wall_seconds": round(time.perf_counter() - start, 1)}
+    from bcirl_cli.variants import identify
+
+    if (named := identify(env_id, method, cfg)) is not None:
+        info["variant"] = named  # lineage: the named variant this config is (variants.py)
     if method == "gail":
         info["pseudo_reward"] = True  # the discriminator logit: GAIL is judged by its policy
     common = dict(env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,

@@ -143,14 +143,14 @@ def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
 def test_set_changes_the_recorded_config_and_the_report_says_so(tmp_path):
     registry = tmp_path / "reg"
     res = bcirl("learn-reward", "--env", "pointmass", "--method", "airl", "--steps", "1280", "--json",
-                "--set", "logprob=raw", "--set", "ppo.lr=3e-4", registry=registry)
+                "--set", "logprob=executed", "--set", "ppo.lr=3e-4", registry=registry)
     assert res.returncode == 0, res.stderr
     meta = json.loads(bcirl("rewards", "show", "r1", "--json", registry=registry).stdout)["artefact"]
-    assert meta["config"]["logprob"] == "raw" and meta["config"]["ppo"]["lr"] == 3e-4
+    assert meta["config"]["logprob"] == "executed" and meta["config"]["ppo"]["lr"] == 3e-4
     assert meta["config"]["reward_lr"] == 1e-3  # the rest is the preset
     report = bcirl("report", "--table", "pointmass", "--format", "markdown", registry=registry)
     assert report.returncode == 0, report.stderr
-    assert "AIRL: not the preset config (logprob=\"raw\", ppo.lr=0.0003, total_steps=1280)" in report.stdout
+    assert "AIRL: not the preset config (logprob=\"executed\", ppo.lr=0.0003, total_steps=1280)" in report.stdout
 
 
 def test_bc_registers_a_policy_that_transfers_zero_shot_only(tmp_path):

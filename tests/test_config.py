@@ -11,13 +11,13 @@ from bcirl_cli.errors import BcirlError
 
 def test_overrides_reach_nested_settings_and_keep_their_types():
     base = preset("pointmass", "airl")
-    cfg = with_overrides(base, ["logprob=raw", "ppo.lr=3e-4", "ppo.lr_decay=false", "reward_hidden=[64, 64]",
+    cfg = with_overrides(base, ["logprob=executed", "ppo.lr=3e-4", "ppo.lr_decay=false", "reward_hidden=[64, 64]",
                                 "total_steps=1e6"])
     assert isinstance(cfg, AIRLConfig)
-    assert cfg.logprob == "raw" and cfg.ppo.lr == 3e-4 and cfg.ppo.lr_decay is False
+    assert cfg.logprob == "executed" and cfg.ppo.lr == 3e-4 and cfg.ppo.lr_decay is False
     assert cfg.reward_hidden == (64, 64) and cfg.total_steps == 1_000_000 and isinstance(cfg.total_steps, int)
     assert cfg.ppo.num_envs == base.ppo.num_envs and cfg.reward_lr == base.reward_lr  # the rest is the preset
-    assert base.logprob == "executed"  # the preset itself is untouched
+    assert base.logprob == "raw"  # the preset itself (the paper's AIRL) is untouched
     assert with_overrides(base, []) == base
 
 
@@ -41,8 +41,8 @@ def test_bad_overrides_are_one_line_errors_naming_the_setting(item, needle):
 
 def test_config_changes_lists_the_dotted_settings_that_differ():
     base = preset("pointmass", "airl").model_dump(mode="json")
-    cfg = with_overrides(preset("pointmass", "airl"), ["logprob=raw", "ppo.lr=3e-4"]).model_dump(mode="json")
-    assert config_changes(base, cfg) == {"logprob": "raw", "ppo.lr": 3e-4}
+    cfg = with_overrides(preset("pointmass", "airl"), ["logprob=executed", "ppo.lr=3e-4"]).model_dump(mode="json")
+    assert config_changes(base, cfg) == {"logprob": "executed", "ppo.lr": 3e-4}
     assert config_changes(base, base) == {}
     old = {k: v for k, v in cfg.items() if k != "shaping_hidden"}  # a run from before a setting existed
     assert config_changes(base, old)["shaping_hidden"] is None

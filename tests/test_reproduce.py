@@ -64,7 +64,7 @@ def test_rerun_reuses_the_first_run_and_does_the_rest(interrupted):
     assert interrupted["final"] == {"rewards": ["r1", "r2"], "transfers": ["t1", "t2", "t3", "t4"]}  # no duplicate
     assert out.reused == ["r1"] and out.created == ["t1", "t2", "r2", "t3", "t4"]
     assert out.rewards == {("bcirl", 0): "r1", ("maxent", 0): "r2"}
-    rt = ("reward", "torch")  # every point-mass transfer: a new policy on the frozen reward, torch physics
+    rt = ("reward", "torch", "")  # every point-mass transfer: a new policy on the frozen reward, torch physics
     assert out.transfers == {("bcirl", 0, "train", *rt): "t1", ("bcirl", 0, "test", *rt): "t2",
                              ("maxent", 0, "train", *rt): "t3", ("maxent", 0, "test", *rt): "t4"}
     # progress: overall steps rise to the total (MaxEnt's reward learning takes no env steps)

@@ -36,6 +36,7 @@ class Column:
     train_by_transfer: bool = False
     #: ``--set`` overrides of the learning run this column's cells come from (a study's grid column)
     overrides: tuple[str, ...] = ()
+    variant: str = ""  # the named variant of ``method`` this column is (``bcirl_cli/variants.py``)
 
 
 @dataclass(frozen=True)
@@ -50,6 +51,8 @@ class TableDef:
     #: fixed columns; None = one ``reward`` column per method (the point-mass tables)
     columns: tuple[Column, ...] | None = None
     default_methods: tuple[str, ...] = ()  # the methods of a per-method table when none are run
+    #: (method, variant) pairs: a column each, after its method's, in a per-method table
+    variant_columns: tuple[tuple[str, str], ...] = ()
     #: paper[(row label, column key)]; None = the paper says NA; a missing key: the paper gives none
     paper: dict[tuple[str, str], float | None] = field(default_factory=dict)
     notes: tuple[str, ...] = ()
@@ -59,7 +62,11 @@ class TableDef:
     def method_columns(self, methods: list[str]) -> list[Column]:
         if self.columns is not None:
             return [c for c in self.columns if c.method in methods]
-        return [Column(m, m, METHODS[m].label if m in METHODS else m) for m in methods]
+        cols = []
+        for m in methods:
+            cols.append(Column(m, m, METHODS[m].label if m in METHODS else m))
+            cols += [variant_column(m, v) for method, v in self.variant_columns if method == m]
+        return cols
 
     @property
     def variants(self) -> bool:
@@ -79,6 +86,16 @@ def variant_config(env: str, method: str, row: Row, col: Column):
     return with_overrides(preset(env, method), [*row.overrides, *col.overrides])
 
 
+def variant_column(method: str, name: str) -> Column:
+    """The column of a named variant: its runs are those whose config is the variant's."""
+    from bcirl_cli.variants import variant
+
+    v = variant(method, name)
+    return Column(f"{method}/{name}", method, v.label, overrides=v.settings, variant=name)
+
+
+#: the corrections beside the paper's baselines (docs/methods.md): AIRL's log pi, GCL's proposal
+_PM_VARIANTS = (("airl", "executed-logprob"), ("gcl", "mixture-proposal"))
 PAPER_ORDER = ("bcirl", "airl", "gcl", "maxent", "firl")
 _PM_ROWS = (Row("Train", "train", learning=True), Row("Eval (Train)", "train"), Row("Eval (Test)", "test"))
 
@@ -90,7 +107,7 @@ def _grid(rows: tuple[str, ...], cols: tuple[str, ...], values: dict[str, tuple[
 _PM_METRIC = "final distance to the goal (Euclidean norm; lower is better)"
 POINTMASS = TableDef(
     name="pointmass", env="pointmass", title="Point mass", metric=_PM_METRIC, learn_metric="train_distance",
-    transfer_metric="distance", rows=_PM_ROWS, default_methods=PAPER_ORDER,
+    transfer_metric="distance", rows=_PM_ROWS, default_methods=PAPER_ORDER, variant_columns=_PM_VARIANTS,
     # Table 1 of the paper: final distance, mean over 3 seeds x 100 episodes (None = "NA")
     paper={**_grid(tuple(r.label for r in _PM_ROWS), PAPER_ORDER, {
         "Train": (0.03, 0.08, 0.00, None, 0.07),
@@ -102,7 +119,7 @@ POINTMASS = TableDef(
 POINTMASS_OBSTACLE = TableDef(
     name="pointmass-obstacle", env="pointmass-obstacle", title="Point mass with obstacle", metric=_PM_METRIC,
     learn_metric="train_distance", transfer_metric="distance", rows=_PM_ROWS, default_methods=PAPER_ORDER,
-    paper=_grid(tuple(r.label for r in _PM_ROWS), PAPER_ORDER, {
+    variant_columns=_PM_VARIANTS, paper=_grid(tuple(r.label for r in _PM_ROWS), PAPER_ORDER, {
         "Train": (0.08, 0.62, 1.30, None, 0.41),
         "Eval (Train)": (0.62, 1.42, 2.02, 1.07, 0.61),
         "Eval (Test)": (0.79, 1.42, 2.01, 0.83, 1.53)}),

@@ -30,6 +30,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.table_defs import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, variant_config
+from bcirl_cli.variants import describe, identify
 
 FORMATS = ("rich", "markdown", "latex", "csv", "json")
 #: the point-mass tables' rows, and the transfer distribution of each evaluation row
@@ -109,13 +110,16 @@ class PaperTable:
 
 
 # -- assembly ------------------------------------------------------------------------------------
-def _latest_per_seed(metas: Iterable[ArtefactMeta]) -> tuple[list[ArtefactMeta], int]:
-    """One artefact per seed (the most recently registered), in seed order; and how many were dropped."""
+def _latest_per_seed(metas: Iterable[ArtefactMeta], prefer: str | None = None) -> tuple[list[ArtefactMeta], int]:
+    """One artefact per seed (the most recently registered, but one with config hash ``prefer``
+    before any other), in seed order; and how many were dropped."""
     by_seed: dict[int | None, ArtefactMeta] = {}
     count = 0
     for m in metas:  # registry order: oldest first
         count += 1
-        by_seed[m.seed] = m
+        held = by_seed.get(m.seed)
+        if held is None or m.config_hash == prefer or held.config_hash != prefer:
+            by_seed[m.seed] = m
     kept = sorted(by_seed.values(), key=lambda m: (m.seed is None, m.seed or 0))
     return kept, count - len(kept)
 
@@ -201,10 +205,18 @@ def build_table(
     episodes: set[int] = set()
     for method in dict.fromkeys(c.method for c in cols):
         label = METHOD_LABELS.get(method, method)
-        kept, dropped = _latest_per_seed(m for m in learned if m.method == method)
+        # the method's own column counts none of the runs its variant columns count
+        taken = {c.variant for c in cols if c.method == method and c.variant}
+        named = {m.id: identify(env, method, m.config) for m in learned if m.method == method} if taken else {}
+        try:  # a seed's run of the preset itself counts before its runs of a study's grid
+            base_hash = config_hash(preset(env, method))
+        except BcirlError:
+            base_hash = None
+        kept, dropped = _latest_per_seed((m for m in learned if m.method == method and named.get(m.id) not in taken),
+                                         prefer=base_hash)
         if dropped and not tdef.variants:  # in a study the runs of a seed are different variants
             notes.append(f"{label}: {dropped} older reward run(s) of a seed already "
-                         f"counted were left out (the latest run per seed counts)")
+                         f"counted were left out (per seed: the latest run of the preset, else the latest run)")
         budgets = sorted({r.config.get("total_steps") for r in kept if r.config.get("total_steps")})
         if len({r.config_hash for r in kept}) > 1 and not tdef.variants:
             notes.append(f"{label}: runs with different configs are mixed "
@@ -213,9 +225,13 @@ def build_table(
         if changed:
             notes.append(f"{label}: not the preset config ({', '.join(changed)})")
         for col in (c for c in cols if c.method == method):
+            if col.variant:
+                notes.append(f"{col.label}: variant {describe(env, method, col.variant)}")
             for row in tdef.rows:
                 runs_here = kept
-                if row.overrides or col.overrides:  # a grid cell: only runs of exactly that variant
+                if col.variant:  # a named variant's column: its runs, at any budget
+                    runs_here = _latest_per_seed(m for m in learned if named.get(m.id) == col.variant)[0]
+                elif row.overrides or col.overrides:  # a grid cell: only runs of exactly that variant
                     want = config_hash(variant_config(env, method, row, col))
                     runs_here = _latest_per_seed(m for m in learned if m.method == method
                                                  and m.config_hash == want)[0]

@@ -81,7 +81,7 @@ def test_learn_gcl_brings_the_policy_near_the_goal_and_keeps_it_there():
     the goal from every train start (it starts at distance 1). With pi alone as the proposal it
     had got there by 0.8-1.2M steps and drifted back out to 0.71-0.79 by 2M (methods/gcl.py)."""
     _, demos = load_demos(DEMOS, "pointmass")
-    cfg = _cfg(total_steps=2_000_000, eval_episodes=100, eval_every=100)
+    cfg = _cfg(total_steps=2_000_000, eval_episodes=100, eval_every=100, proposal="mixture")  # the variant
     env = make_env("pointmass", num_envs=cfg.ppo.num_envs, dist="train", seed=0)
     eval_env = make_env("pointmass", num_envs=cfg.eval_episodes, dist="train", seed=1)
     res = learn_gcl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)

@@ -65,7 +65,7 @@ def _se(values: list[float]) -> float:
 def test_cells_are_mean_and_standard_error_over_seeds(root):
     with Registry(root) as reg:
         t = build_table(reg, "pointmass")
-    assert t.methods == ["bcirl", "airl"]
+    assert t.methods == ["bcirl", "airl", "airl/executed-logprob"]  # a variant column beside its method
     train = t.cell("Train", "bcirl")
     assert train.n == 3 and train.seeds == [0, 1, 2]
     assert train.mean == pytest.approx(0.04) and train.se == pytest.approx(0.02 / math.sqrt(3))
@@ -107,7 +107,7 @@ def test_every_format_carries_the_same_numbers(root):
     texts = {fmt: render(t, fmt) for fmt in FORMATS}
     data = json.loads(texts["json"])
     rows = list(csv.DictReader(io.StringIO(texts["csv"])))
-    assert len(rows) == len(data["cells"]) == 9
+    assert len(rows) == len(data["cells"]) == 15  # bcirl, airl, its variant, gcl, its variant
     for cell, row in zip(data["cells"], rows):
         c = t.cell(cell["row"], cell["method"])
         assert (row["row"], row["method"]) == (cell["row"], cell["method"])
@@ -116,7 +116,7 @@ def test_every_format_carries_the_same_numbers(root):
         assert (float(row["se"]) if row["se"] else None) == c.se and int(row["n"]) == c.n
         for fmt in ("rich", "markdown", "latex"):
             text = texts[fmt]
-            paper = "NA" if c.paper is None else f"{c.paper:.2f}"
+            paper = "not given" if not c.paper_given else "NA" if c.paper is None else f"{c.paper:.2f}"
             assert paper in text, (fmt, paper)
             if c.n == 0:
                 assert "no runs" in text
