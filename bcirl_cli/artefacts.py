@@ -252,7 +252,7 @@ class ArtefactMeta(BaseModel):
         parsed = parse_id(self.id)
         if parsed is None or parsed[0] != self.kind:
             raise ValueError(f"id {self.id!r} is not a valid id for a {self.kind} (prefix {PREFIX[self.kind]!r})")
-        if self.parent is not None and parse_id(self.parent) is None:
+        if self.parent is not None and parse_id(self.parent.rpartition(":")[2]) is None:  # reach:r1: shipped (layers.py)
             raise ValueError(f"parent {self.parent!r} is not an artefact id")
         for sha in [*self.files.values(), self.config_hash, *([self.demos_sha256] if self.demos_sha256 else [])]:
             if not _SHA_RE.match(sha):

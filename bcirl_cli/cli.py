@@ -199,13 +199,15 @@ def transfer_cmd(
 ) -> None:
     """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
     from bcirl_cli import pipeline
-    from bcirl_cli.registry import Registry
     from bcirl_cli.transfer import prepare_transfer, transfer
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()
     gt = reward in ("gt-dense", "gt-sparse")
-    with Registry(_registry_root(ctx), create=gt) as registry:
+    from bcirl_cli.layers import open_layered
+
+    # a gt reward, or a shipped one (study:r12), may start your registry; your own ids must be in it
+    with open_layered(_registry_root(ctx), create=gt or ":" in reward) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
                                 episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
         total = plan.total_updates  # bad input fails above, before the progress bar
@@ -237,13 +239,14 @@ def report_cmd(
                                                         "(with --table: that table's claims)"),
 ) -> None:
     """The paper's tables, claims and figures from what the registry holds."""
-    from bcirl_cli.registry import Registry
 
     if claims and figure is not None:
         raise BcirlError("report: --claims and --figure do not go together")
     if not claims and (table is None) == (figure is None):
         raise BcirlError("report: give exactly one of --table NAME, --figure NAME or --claims")
-    with Registry(_registry_root(ctx), create=False) as registry:
+    from bcirl_cli.layers import open_layered
+
+    with open_layered(_registry_root(ctx), create=False) as registry:
         if claims:
             from bcirl_cli.report.claims import check_claims, render_claims
             from bcirl_cli.report.tables import FORMATS

@@ -73,6 +73,8 @@ class Registry:
 
     def __init__(self, root: str | Path | None = None, *, create: bool = True) -> None:
         self.root = Path(root) if root is not None else default_root()
+        #: a parent in a read-only layer under this registry (layers.py: study:r12) is allowed
+        self._external: Any = lambda _parent: False
         db_path = self.root / DB_FILE
         has_index = db_path.is_file() and db_path.stat().st_size > 0
         if not has_index and artefact_folders(self.root):
@@ -222,7 +224,7 @@ class Registry:
             if reward is not None and name in REWARD_FILES:
                 raise BcirlError(f"file name {name!r} is reserved for the reward network")
         cfg = config.model_dump(mode="json") if isinstance(config, BaseModel) else json_data(dict(config), "config")
-        if parent is not None and parse_id(parent) is None:
+        if parent is not None and parse_id(parent) is None and not self._external(parent):
             raise BcirlError(f"parent {parent!r} is not an artefact id")
         if demos is not None and demos_sha256 is None:
             if not Path(demos).is_file():
@@ -263,7 +265,7 @@ class Registry:
             try:
                 with self._transaction():
                     self._adopt_orphans()  # a killed registration's complete folder keeps its id
-                    if parent is not None and self._row(parent) is None:
+                    if parent is not None and self._row(parent) is None and not self._external(parent):
                         raise BcirlError(f"parent {parent} is not in the registry")
                     num = self._next_num(kind)
                     meta = ArtefactMeta(id=f"{PREFIX[kind]}{num}", created_at=utc_now(), files=hashes, **fields)
@@ -502,7 +504,7 @@ class Registry:
                 name = p.relative_to(folder).as_posix()
                 if p.is_file() and name != META_FILE and name not in meta.files:
                     problems.append(Problem(severity="warning", id=aid, file=name, message="file is not listed in meta.json"))
-            if meta.parent and meta.parent not in rows:
+            if meta.parent and meta.parent not in rows and ":" not in meta.parent:  # reach:r1 is a shipped one
                 problems.append(Problem(severity="warning", id=aid, message=f"parent {meta.parent} is no longer registered"))
         for entry in sorted(self.root.iterdir()):
             if parse_id(entry.name) and entry.is_dir() and entry.name not in rows:

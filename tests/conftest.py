@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 from typing import Callable
 
@@ -9,6 +10,10 @@ import pytest
 import torch
 
 from demo_helpers import write_proportional_demos
+
+# the shipped registries (rewards/study/) stay out of every test's registry, subprocesses included;
+# tests/test_layers.py points BCIRL_SHIPPED at its own
+os.environ["BCIRL_SHIPPED"] = "none"
 
 
 @pytest.fixture(autouse=True)
