@@ -107,7 +107,8 @@ def collect_demos_cmd(
 ) -> None:
     """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
     from bcirl_cli import pipeline
-    from bcirl_cli.config import TrainConfig, preset
+    from bcirl_cli.config import TrainConfig
+    from bcirl_cli.presets import preset
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()

@@ -1,6 +1,6 @@
-"""Configs as pydantic models; the paper's hyperparameters (appendix tables) as named presets.
+"""The config schemas: frozen, strict pydantic models, one per method, and ``--set`` overrides.
 
-Where the paper and the authors' release disagree we follow the paper and say so in a comment.
+The values the paper gives live in ``presets/``; a field here is every choice a run can make.
 """
 
 from __future__ import annotations
@@ -147,7 +147,7 @@ class GCLConfig(IRLConfig):
 
     # 'mixture': every sample is weighted by 1/2 pi(tau) + 1/2 q_demo(tau), q_demo a Gaussian
     # policy fitted to the demos once (Finn et al.'s mixture proposal). 'policy': by pi alone;
-    # then the demos' weights take over Z_hat once the policy narrows (README, point-mass table).
+    # then the demos' weights take over Z_hat once the policy narrows (docs/pointmass.md).
     proposal: Literal["mixture", "policy"] = "mixture"
     demo_density_min_std: float = Field(0.1, gt=0, description="floor on q_demo's action std")
     demo_density_steps: int = Field(2000, ge=1, description="Adam steps fitting q_demo to the demos")
@@ -160,10 +160,8 @@ class FIRLConfig(IRLConfig):
 
     reward_clamp: float = Field(10.0, gt=0, description="reward clamped to [-c, c] (paper: 10)")
     alpha: float = Field(1.0, gt=0, description="MaxEnt temperature of rho_theta ~ exp(R / alpha)")
-    # The classifier must track the moving policy: with 1 step of lr 3e-4 per PPO update it lags,
-    # calls the states the policy is leaving "expert", and the covariance step then raises the
-    # reward there (the policy ends at the walls: 1.2-1.5 at 640k steps, 3 settings tried). With
-    # these, 0.14 / 0.19 at 640k steps (2 runs); the paper gives no classifier settings.
+    # The classifier must track the moving policy, or it calls the states the policy is leaving
+    # "expert" and the reward rises there; the paper gives no classifier settings (docs/methods.md).
     disc_lr: float = Field(1e-3, gt=0)
     disc_updates: int = Field(10, ge=1)
     disc_hidden: tuple[int, ...] = (128,)
@@ -220,53 +218,6 @@ def env_steps_per_iteration(cfg: _Config) -> int:
     return 0
 
 
-PRESETS: dict[str, dict[str, _Config]] = {}
-
-
-def _pm_ppo(**kw: object) -> PPOConfig:
-    return PPOConfig(**kw)  # type: ignore[arg-type]
-
-
-# Point mass (paper Table "2D navigation without obstacle"): policy batch 1280 = 256 envs x 5
-# steps, 4 minibatches x 4 epochs (the release uses 2 epochs for BC-IRL), entropy 1e-4.
-PRESETS["pointmass"] = {
-    # tanh on the policy mean (the release leaves it unsquashed): PPO pushes an unsquashed mean
-    # far past the action clip, where the reward can no longer steer it (see README, BC-IRL notes).
-    # The reward starts at ~0 (output layer x 0.01): a full-size random reward is a tilt that PPO
-    # climbs to a wall within the first ~50 updates, before a reward lr of 1e-4 can reshape it, and
-    # a policy pinned at the bound gives BC-IRL no gradient (seeds 1 and 2 never left the wall).
-    # First layer x 4: units that bend within ~0.4 of state, so the reward can peak at the goal.
-    "bcirl": BCIRLConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True, squash_mean=True), reward_lr=1e-4, reward_batch=20,
-                         reward_init_gain=0.01, reward_feature_gain=4.0),
-    "expert": TrainConfig(ppo=_pm_ppo(lr=3e-4, lr_decay=True), total_steps=1_000_000),
-    "transfer": TrainConfig(ppo=_pm_ppo(lr=1e-4, lr_decay=True), total_steps=5_000_000, reward="learned"),
-}
-# Point mass with obstacle: T = 50, policy batch 6400 = 128 envs x 50, policy lr 3e-4, reward
-# batch 256, 15M steps of reward learning (the paper; the release uses 2e7).
-_pmo = dict(num_envs=128, num_steps=50, lr=3e-4, lr_decay=True)
-# BC-IRL takes the point-mass init settings and tanh mean: with the full-size reward init and an
-# unsquashed mean its policy was pushed into the obstacle by 1.9M steps and stayed there (0.788,
-# BC loss 13.6 at 15M, seed 0). Reward lr 3e-4 (the paper gives none for this task): with the
-# point-mass 1e-4, 15M steps got past the obstacle on one seed of three (seed 0's tanh mean
-# saturated pointing at the obstacle, README, obstacle table); with 3e-4 all three got past and
-# ended at 0.114 / 0.361 / 0.239 (seeds 0-2; with 1e-4 0.788 / 0.778 / 0.042).
-PRESETS["pointmass-obstacle"] = {
-    "bcirl": BCIRLConfig(ppo=_pm_ppo(**_pmo, squash_mean=True), total_steps=15_000_000, reward_lr=3e-4,
-                         reward_batch=256, reward_init_gain=0.01, reward_feature_gain=4.0),
-    "expert": TrainConfig(ppo=_pm_ppo(**_pmo), total_steps=5_000_000),
-    "transfer": TrainConfig(ppo=_pm_ppo(**_pmo), total_steps=5_000_000, reward="learned"),
-}
-
-
-def preset(env: str, method: str) -> _Config:
-    """The paper's config for (env, method); a clear error when there is none."""
-    try:
-        return PRESETS[env][method]
-    except KeyError:
-        have = ", ".join(sorted(PRESETS.get(env, {}))) or "none"
-        raise BcirlError(f"no preset for --env {env!r} with method {method!r} (have: {have})") from None
-
-
 def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set") -> _Config:
     """``cfg`` with KEY=VALUE overrides, validated by its model, so a typo or a bad value fails in
     one line before anything runs. Dotted keys reach nested settings (``ppo.lr=3e-4``); a value is
@@ -315,125 +266,3 @@ def config_changes(base: dict[str, Any], other: dict[str, Any], prefix: str = ""
         elif a != b:
             out[f"{prefix}{key}"] = b
     return out
-
-
-# ---- Fetch and TriFinger reach presets (paper appendix tables; envs/fetch.py, envs/trifinger.py) ----
-# Both use 1 hidden layer of 128 tanh units for policy and reward (paper appendix).
-# Fetch: policy batch 4096 in the paper; rollouts here are whole 20-step episodes, so the batch is
-# 205 envs x 20 steps = 4100 (the nearest multiple of 20 that splits into 4 minibatches).
-# 4 minibatches x 4 epochs, entropy 0, policy lr 3e-4 without decay, reward lr 3e-4, reward batch
-# 128, 1M env steps for reward learning and for each test setting.
-_fetch_ppo = PPOConfig(
-    num_envs=205, num_steps=20, lr=3e-4, lr_decay=False, epochs=4, minibatches=4, ent_coef=0.0, hidden=(128,)
-)
-# Expert (the paper gives no numbers for it): PPO on the hand-engineered dense reward -distance
-# with the policy settings above, except lr 1e-3 and an initial log-std of -1 (std 0.37 of the
-# [-1, 1] action box). With the policy's own lr 3e-4 and std 1, 1M steps reach 55-100% train
-# success depending on the seed; with these two changes every seed tried (0-5) is at 100% by 200k
-# steps and ends at a mean final distance of ~0.01 m (success threshold 0.1 m).
-_fetch_expert_ppo = _fetch_ppo.model_copy(update={"lr": 1e-3, "init_log_std": -1.0})
-# BC-IRL keeps the paper's lr, batch and budget; the settings the paper does not give (seed 0 at
-# 1M steps, docs/reach.md; with the paper's settings alone and the reward on the observation: 0%):
-# - reward_inputs "fetch-relative": the reward sees [joints, goal - ee], not the absolute positions
-#   (it fits the training cube with them in ways that do not carry to new goals);
-# - reward_init_gain 0.01 / reward_feature_gain 4 (as on point mass): the reward starts flat, so
-#   PPO does not first climb a random landscape, and its units bend within ~1/4 of the input's
-#   scale, so it can peak at the goal; without the x4, runs peaked 0.1-0.3 m off it and collapsed;
-# - reward_lr_decay False: the paper does not say it decays; 1M steps are only 243 reward steps;
-# - ppo.init_log_std -1 (std 0.37 of the action box, as for the expert): with std 1 PPO on the
-#   dense reward itself needs ~836k steps to pass 90%.
-_fetch_bcirl_ppo = _fetch_ppo.model_copy(update={"init_log_std": -1.0})
-PRESETS["fetch"] = {
-    "bcirl": BCIRLConfig(ppo=_fetch_bcirl_ppo, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128,
-                         reward_lr_decay=False, reward_inputs="fetch-relative", reward_init_gain=0.01,
-                         reward_feature_gain=4.0),
-    "expert": TrainConfig(ppo=_fetch_expert_ppo, total_steps=1_000_000),
-    "transfer": TrainConfig(ppo=_fetch_ppo, total_steps=1_000_000, reward="learned"),
-}
-# TriFinger: policy batch 40 = 8 envs x 5 steps, 4 minibatches x 2 epochs, entropy 0.005, policy
-# lr 1e-4 without decay, reward lr 1e-3, reward batch 6; 500k steps of reward learning and 100k
-# for each test-time policy.
-_trifinger_ppo = PPOConfig(
-    num_envs=8, num_steps=5, lr=1e-4, lr_decay=False, epochs=2, minibatches=4, ent_coef=0.005, hidden=(128,)
-)
-# Expert: PPO on the dense reward -distance with the settings above except lr 1e-3 decaying
-# linearly to 0, initial log-std -1, 200k steps. The policy's own settings (lr 1e-4, std 1) take
-# 500k steps and end at 0.005 m (seed 0) with a noisy curve; lr 3e-4 + decay stalls at 0.011 m
-# on seed 1. These settings end at 0.0009-0.0012 m (mean fingertip distance) on seeds 0-2.
-_trifinger_expert_ppo = _trifinger_ppo.model_copy(update={"lr": 1e-3, "lr_decay": True, "init_log_std": -1.0})
-# The reward nets see the joint angles as (q - S0_DEMO) / 0.1 rad: with PyTorch's fan-in init
-# on raw angles (~1-2 rad, the task within ~0.4 rad of S0_DEMO) every tanh unit is nearly linear
-# over the reachable set, the reward starts as a tilted plane and PPO follows it to the joint
-# limits (BC-IRL seed 0 at 100k steps: 0.164 m without it, 0.064 m with it; docs/trifinger.md).
-TRIFINGER_REWARD_INPUT = {"reward_inputs": "trifinger-centred"}
-# BC-IRL: the inner policy takes the expert's settings (lr 1e-3 decaying to 0, initial log-std
-# -1; the paper: lr 1e-4, no decay given): with 1e-4 PPO is at 0.051 m after 50k steps even on
-# the true reward, and BC-IRL seed 0 at 40k steps ends at 0.091 m with 3e-4, 0.026 m with 1e-3.
-# tanh mean and a reward that starts near zero (output layer x 0.01), as on point mass: the
-# policy then does not run to the joint limits before the reward has a shape (docs/trifinger.md).
-# Not at the issue's 0.005 m yet: 0.015-0.038 m at 500k steps on seeds 0-2 (docs/trifinger.md).
-_trifinger_bcirl_ppo = _trifinger_expert_ppo.model_copy(update={"squash_mean": True})
-# Transfer (test-time policies, 100k steps): the expert's settings. The policy's own (lr 1e-4,
-# std 1) are at 0.051 m after 50k steps on the true reward; these end at 0.0029 / 0.0022 /
-# 0.0015 m (seeds 0-2, `transfer --reward gt-dense --env trifinger --dist train`).
-PRESETS["trifinger"] = {
-    "bcirl": BCIRLConfig(ppo=_trifinger_bcirl_ppo, total_steps=500_000, reward_lr=1e-3, reward_batch=6,
-                         reward_init_gain=0.01, **TRIFINGER_REWARD_INPUT),
-    "expert": TrainConfig(ppo=_trifinger_expert_ppo, total_steps=200_000),
-    "transfer": TrainConfig(ppo=_trifinger_expert_ppo, total_steps=100_000, reward="learned"),
-}
-# ---- end of Fetch and TriFinger reach presets ----
-
-
-# ---- Baselines (paper appendix hyperparameter tables; SPEC "Hyperparameters") ----
-# Point mass: the policy settings of every baseline are the paper's per-method policy lr/decay
-# over the shared 256 x 5 batch, 4 x 4 epochs/minibatches, entropy 1e-4; 5M env steps like BC-IRL.
-# MaxEnt's policy settings do not apply here: exact MaxEnt learns no policy (its Train cell is NA).
-def _pm_baselines(ppo_kw: dict, total_steps: int, reward_batch: int, lr_override: float | None = None) -> dict:
-    def ppo(lr: float, decay: bool) -> PPOConfig:
-        return _pm_ppo(**{**ppo_kw, "lr": lr_override or lr, "lr_decay": decay})
-
-    common = dict(total_steps=total_steps, reward_batch=reward_batch)
-    return {
-        "airl": AIRLConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, **common),
-        "gcl": GCLConfig(ppo=ppo(3e-4, True), reward_lr=3e-4, **common),
-        "maxent": MaxEntConfig(reward_lr=1e-3, reward_batch=reward_batch),
-        "firl": FIRLConfig(ppo=ppo(3e-4, False), reward_lr=3e-4, reward_clamp=10.0, **common),
-        "gail": GAILConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, **common),
-        "bc": BCConfig(ppo=ppo(1e-4, False), batch=reward_batch, lr=1e-3),
-        "bcirl-mpc": BCIRLMPCConfig(reward_batch=reward_batch),
-    }
-
-
-PRESETS["pointmass"].update(_pm_baselines({}, 5_000_000, 20))
-# obstacle: policy lr 3e-4 for every method, reward batch 256, policy batch 6400, 15M steps
-PRESETS["pointmass-obstacle"].update(_pm_baselines(_pmo, 15_000_000, 256, lr_override=3e-4))
-# MPC through T = 50 steps costs ~1.1 s an iteration at batch 256; it stalls at the wall from the
-# start (rejected steps give no action gradient; the paper: it fails here), so 250 iterations.
-PRESETS["pointmass-obstacle"]["bcirl-mpc"] = BCIRLMPCConfig(reward_batch=256, iterations=250)
-# Fetch: AIRL and GAIL reward lr 1e-4, reward batch 128, policy lr 1e-4 with decay; BC policy lr
-# 1e-4 without decay; 1M env steps.
-# Both keep the paper's lrs, batch and budget; as for BC-IRL, the policy starts at log-std -1 and
-# the discriminator sees [joints, goal - ee] from a flat start with x4 first-layer units.
-# AIRL's logit is f alone (logprob "none"): with log pi in it, demo actions at the action bound
-# have log pi ~ -5 per dimension under the narrow policy, every expert logit saturates, f only
-# learns "low where the policy goes", and the arm flees: at most 9% train success on the curve
-# of every setting tried with it on this observation (docs/reach.md); without it, 100% at 1M
-# steps (seed 0).
-_fetch_adv_ppo = _fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": True, "init_log_std": -1.0})
-_fetch_disc = dict(reward_inputs="fetch-relative", reward_init_gain=0.01, reward_feature_gain=4.0)
-PRESETS["fetch"].update({
-    "airl": AIRLConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, logprob="none",
-                       **_fetch_disc),
-    "gail": GAILConfig(ppo=_fetch_adv_ppo, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, **_fetch_disc),
-    "bc": BCConfig(ppo=_fetch_ppo.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
-})
-# TriFinger: AIRL reward lr 1e-3, reward batch 6, policy lr 1e-3; 500k env steps. The reward
-# nets see the raw joint angles: at 500k steps (seed 0) the centred input ends at 0.096-0.098 m
-# (with either policy settings), the raw one at 0.022 m (docs/trifinger.md).
-PRESETS["trifinger"].update({
-    "airl": AIRLConfig(ppo=_trifinger_ppo.model_copy(update={"lr": 1e-3}), total_steps=500_000, reward_lr=1e-3,
-                       reward_batch=6),
-    "bc": BCConfig(ppo=_trifinger_ppo, lr=1e-3, batch=5),
-})
-# ---- end of baselines ----

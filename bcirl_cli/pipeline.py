@@ -13,7 +13,8 @@ from typing import Any, Callable, Sequence
 import torch
 
 from bcirl_cli.artefacts import ArtefactMeta
-from bcirl_cli.config import TrainConfig, preset
+from bcirl_cli.config import TrainConfig
+from bcirl_cli.presets import preset
 from bcirl_cli.demos import DemoSet, Episode, read_demos, write_demos
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError

@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from bcirl_cli.config import PRESETS, TrainConfig, env_steps_per_iteration, preset
+from bcirl_cli.config import TrainConfig, env_steps_per_iteration
+from bcirl_cli.presets import PRESETS, preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry

@@ -25,7 +25,8 @@ from typing import Any, Callable
 import torch
 
 from bcirl_cli.artefacts import ArtefactMeta
-from bcirl_cli.config import PPOConfig, TrainConfig, preset
+from bcirl_cli.config import PPOConfig, TrainConfig
+from bcirl_cli.presets import preset
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry

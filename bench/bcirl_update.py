@@ -33,7 +33,7 @@ def run_one(epochs: int, iterations: int, threads: int) -> dict:
         return run_trifinger(iterations, threads)
     import torch
 
-    from bcirl_cli.config import preset
+    from bcirl_cli.presets import preset
     from bcirl_cli.envs import make_env
     from bcirl_cli.methods.base import Demos
 
@@ -68,7 +68,7 @@ def _timed_bcirl(env, eval_env, demos, cfg, *, warmup_iterations: int):
 def run_trifinger(iterations: int, threads: int) -> dict:
     import torch
 
-    from bcirl_cli.config import preset
+    from bcirl_cli.presets import preset
     from bcirl_cli.envs import make_env
     from bcirl_cli.envs.trifinger import S0_DEMO
     from bcirl_cli.methods.base import Demos

@@ -5,7 +5,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from bcirl_cli.config import AIRLConfig, config_changes, preset, with_overrides
+from bcirl_cli.config import AIRLConfig, config_changes, with_overrides
+from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
 
 

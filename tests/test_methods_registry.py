@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.methods import METHODS
 from bcirl_cli.pipeline import learn_reward
 from bcirl_cli.registry import Registry

@@ -14,7 +14,7 @@ import pytest
 import torch
 
 from bcirl_cli.artefacts import ArtefactMeta, config_hash
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec

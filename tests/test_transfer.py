@@ -11,7 +11,7 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry

@@ -74,7 +74,8 @@ class TableDef:
 
 def variant_config(env: str, method: str, row: Row, col: Column):
     """The preset of ``method`` on ``env`` with the row's and the column's overrides."""
-    from bcirl_cli.config import preset, with_overrides
+    from bcirl_cli.config import with_overrides
+    from bcirl_cli.presets import preset
 
     return with_overrides(preset(env, method), [*row.overrides, *col.overrides])
 

@@ -25,7 +25,8 @@ from rich.console import Console
 from rich.table import Table
 
 from bcirl_cli.artefacts import ArtefactMeta, config_hash
-from bcirl_cli.config import config_changes, preset
+from bcirl_cli.config import config_changes
+from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry

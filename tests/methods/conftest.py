@@ -8,7 +8,7 @@ from typing import Callable, Sequence
 import pytest
 import torch
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.pipeline import load_demos

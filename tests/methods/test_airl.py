@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.methods.airl import AIRLObjective
 from bcirl_cli.methods.gail import GAILObjective
 from bcirl_cli.rl.ppo import Agent

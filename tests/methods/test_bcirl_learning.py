@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl
 from bcirl_cli.pipeline import load_demos

@@ -9,7 +9,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import FIRLConfig, preset
+from bcirl_cli.config import FIRLConfig
+from bcirl_cli.presets import preset
 from bcirl_cli.methods.firl import FIRLObjective, js_h
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"

@@ -8,7 +8,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import GCLConfig, preset
+from bcirl_cli.config import GCLConfig
+from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.gcl import DemoDensity, GCLObjective, demo_trajectories, learn_gcl, trajectory_logq

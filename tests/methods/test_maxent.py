@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.envs.pointmass import ARENA, inside_obstacle
 from bcirl_cli.errors import BcirlError

@@ -13,7 +13,7 @@ from demo_helpers import write_proportional_demos
 from matplotlib.image import imread
 from typer.testing import CliRunner
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.envs.pointmass import OBSTACLE_CENTRE, OBSTACLE_SIZE, inside_obstacle
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry

@@ -13,7 +13,7 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.table_defs import TABLE_DEFS
 from bcirl_cli.report.tables import FORMATS, build_table, render

@@ -13,7 +13,7 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.tables import FORMATS, PAPER, build_table, render

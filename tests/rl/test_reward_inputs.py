@@ -102,7 +102,7 @@ def test_trifinger_centred_is_the_joint_offset_from_the_demo_start_in_tenths_of_
 
 
 def test_trifinger_bcirl_preset_centres_the_reward_input_and_only_trifinger_takes_it():
-    from bcirl_cli.config import preset
+    from bcirl_cli.presets import preset
 
     assert preset("trifinger", "bcirl").reward_inputs == "trifinger-centred"
     check_reward_input("trifinger-centred", env_id="trifinger", obs_dim=9)
