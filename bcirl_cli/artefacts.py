@@ -30,13 +30,14 @@ import re
 import shutil
 import subprocess
 from collections.abc import Callable, Mapping
-from datetime import datetime, timezone
 from pathlib import Path
+from datetime import datetime
 from typing import Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.util import package_version, sha256_file, utc_now  # noqa: F401 (re-exported)
 
 FORMAT_VERSION = 1
 
@@ -68,14 +69,6 @@ def config_hash(config: BaseModel | dict[str, Any]) -> str:
     """sha256 of the canonical JSON of a config: equal configs give equal hashes."""
     data = config.model_dump(mode="json") if isinstance(config, BaseModel) else config
     return hashlib.sha256(canonical_json(data).encode()).hexdigest()
-
-
-def sha256_file(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 # -- writing artefact files (used by bcirl_cli.registry) -----------------------------------------
@@ -134,7 +127,7 @@ def check_writable(folder: Path, what: str) -> None:
         probe.write_bytes(b"")
         probe.unlink()
     except OSError as e:
-        raise BcirlError(f"{what}: folder {folder} is not writable ({e.strerror or e}); nothing was run") from None
+        raise BcirlError(f"folder {folder} is not writable ({e.strerror or e}); nothing was run", field=what) from None
 
 
 def json_data(value: Any, what: str) -> Any:
@@ -190,16 +183,6 @@ def write_file(path: Path, source: FileSource, name: str) -> None:
             raise BcirlError(f"artefact file {name!r}: the writer did not create it")
     else:
         raise BcirlError(f"artefact file {name!r}: expected bytes, a Path or a callable, got {type(source).__name__}")
-
-
-def package_version() -> str:
-    from bcirl_cli import __version__
-
-    return __version__
-
-
-def utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
 def first_error(e: ValidationError) -> str:

@@ -20,7 +20,6 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
-from bcirl_cli.envs import env_class
 from bcirl_cli.errors import BcirlError
 
 app = typer.Typer(
@@ -61,7 +60,7 @@ def _emit(as_json: bool, payload: dict[str, Any], table: Table | None = None) ->
 
 @contextmanager
 def _progress(description: str, total: int, *, quiet: bool = False) -> Iterator[Any]:
-    """A rich progress bar on stderr; yields a callback(completed, fields)."""
+    """A rich progress bar on stderr; yields a callback(completed, fields, steps)."""
     progress = Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
         TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TimeRemainingColumn(),
@@ -70,20 +69,42 @@ def _progress(description: str, total: int, *, quiet: bool = False) -> Iterator[
     with progress:
         task = progress.add_task(description, total=total, info="")
         start = time.perf_counter()
+        last: dict[str, float] = {}  # an evaluation's number stays shown until the next one
 
         def update(completed: int, info: dict[str, float], steps: int) -> None:
             rate = steps / max(time.perf_counter() - start, 1e-9)
-            text = "  ".join(f"{k} {v:.3f}" for k, v in info.items()) + f"  {rate:,.0f} steps/s"
+            last.update(info)
+            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items()) + f"  {rate:,.0f} steps/s"
             progress.update(task, completed=completed, info=text)
 
         yield update
 
 
-def _check_backend(env: str, backend: str) -> None:
-    """Unknown env or backend: a clear error before any work starts."""
-    cls = env_class(env)
-    if backend not in cls.backends:
-        raise BcirlError(f"--backend: env {env!r} has no backend {backend!r}; choose one of {', '.join(cls.backends)}")
+#: the stats a progress bar shows, and their labels: the training rollouts' own numbers (the
+#: registered metrics are a separate deterministic evaluation, printed at the end)
+_SHOWN = {"bc_loss": "bc loss", "loss": "loss", "train_distance": "rollout dist", "eval_distance": "eval dist"}
+
+
+def _shown(stats: dict[str, float]) -> dict[str, float]:
+    return {label: stats[k] for k, label in _SHOWN.items() if k in stats}
+
+
+def _final_eval_words(plan: Any) -> str:
+    episodes = getattr(plan.cfg, "eval_episodes", None)
+    return (f"of {episodes} deterministic train-distribution episodes after training" if episodes
+            else "those of the method's own final step")
+
+
+@contextmanager
+def _interrupted(*, resume_hint: bool) -> Iterator[None]:
+    """Ctrl-C: say what was kept (nothing half-registered; a resumable checkpoint if one was taken)."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        how = ("the last checkpoint is kept: rerun the same command with --resume to continue"
+               if resume_hint else "rerun the same command to start it again")
+        err.print(f"interrupted: nothing was registered; {how}", highlight=False, soft_wrap=True)
+        raise typer.Exit(130)
 
 
 def _metrics_table(title: str, rows: dict[str, Any]) -> Table:
@@ -107,21 +128,13 @@ def collect_demos_cmd(
 ) -> None:
     """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
     from bcirl_cli import pipeline
-    from bcirl_cli.config import TrainConfig
-    from bcirl_cli.presets import preset
 
-    pipeline.check_seed(seed)
     pipeline.set_determinism()
-    _check_backend(env, backend)
-    cfg = preset(env, "expert")
-    assert isinstance(cfg, TrainConfig)
-    target = out_path or pipeline.default_demos(env)
-    total = max(1, cfg.total_steps // cfg.ppo.batch_size)
-    with _progress(f"expert PPO on {env}", total, quiet=as_json) as bar:
-        demo_set = pipeline.collect_demos(
-            env, num=num, seed=seed, out=target, cache_dir=_registry_root(ctx) / "experts", backend=backend,
-            on_update=lambda u, steps, st: bar(u + 1, {"dist": st["train_distance"]}, steps),
-        )
+    plan = pipeline.prepare_collect(env, num=num, seed=seed, out=out_path, cache_dir=_registry_root(ctx) / "experts",
+                                    backend=backend)
+    target = plan.out
+    with _progress(f"expert PPO on {env}", plan.iterations, quiet=as_json) as bar:
+        demo_set = pipeline.collect_demos(plan, progress=lambda it, n, steps, st: bar(it + 1, _shown(st), steps))
     payload = {"path": str(target), "sha256": demo_set.sha256, **demo_set.attrs.model_dump(exclude={"expert"})}
     _emit(as_json, payload, _metrics_table(f"demos written to {target}", payload))
 
@@ -143,31 +156,22 @@ def learn_reward_cmd(
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
     from bcirl_cli import pipeline
-    from bcirl_cli.config import env_steps_per_iteration
     from bcirl_cli.registry import Registry
 
-    pipeline.check_seed(seed)
     pipeline.set_determinism()
-    _check_backend(env, backend)
-    cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates, overrides=overrides or ())
-    demos_path = demos or pipeline.default_demos(env)
-    pipeline.load_demos(demos_path, env)  # fail on bad demos before opening the registry
-    per_iteration = env_steps_per_iteration(cfg)
-    iterations = max(1, cfg.total_steps // per_iteration) if per_iteration else cfg.iterations
-    shown = {"bc_loss": "bc", "loss": "loss", "train_distance": "dist"}
+    plan = pipeline.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
+                                  inner_updates=inner_updates, overrides=overrides or (), backend=backend)
     with Registry(_registry_root(ctx)) as registry:
         registry.preflight()  # a damaged or read-only index fails here, not after the training
         if not resume:
-            left = pipeline.pending_checkpoint(registry, env_id=env, method=method, seed=seed, cfg=cfg,
-                                               backend=backend, demos_path=demos_path)
+            left = pipeline.pending_checkpoint(registry, plan)
             if left is not None:
                 err.print(f"note: a killed run of this same run left a checkpoint at iteration {left}; "
                           "add --resume to continue it", highlight=False, soft_wrap=True)
-        with _progress(f"{method} on {env}", iterations, quiet=as_json) as bar:
+        with _interrupted(resume_hint=True), _progress(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
             outcome = pipeline.learn_reward(
-                env_id=env, method=method, registry=registry, demos_path=demos_path, seed=seed, cfg=cfg,
-                backend=backend, resume=resume,
-                progress=lambda it, n, s, st: bar(it + 1, {v: st[k] for k, v in shown.items() if k in st}, s),
+                plan, registry=registry, resume=resume,
+                progress=lambda it, n, s, st: bar(it + 1, _shown(st), s),
             )
     if resume:
         err.print("resumed from iteration {}".format(outcome.resumed_from) if outcome.resumed_from is not None
@@ -175,6 +179,10 @@ def learn_reward_cmd(
     payload = {"id": outcome.meta.id, "kind": outcome.meta.kind, "env": env, "method": method, "seed": seed,
                "metrics": outcome.metrics}
     _emit(as_json, payload, _metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))
+    if not as_json:
+        err.print(f"{outcome.meta.id} is in {_registry_root(ctx) / outcome.meta.id} "
+                  f"(bcirl rewards show {outcome.meta.id}); its metrics are {_final_eval_words(plan)}",
+                  highlight=False, soft_wrap=True)
 
 
 @app.command("transfer")
@@ -194,22 +202,18 @@ def transfer_cmd(
     """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
     from bcirl_cli import pipeline
     from bcirl_cli.registry import Registry
-    from bcirl_cli.transfer import prepare_transfer, transfer
+    from bcirl_cli.transfer import GT_REWARDS, prepare_transfer, transfer
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()
-    gt = reward in ("gt-dense", "gt-sparse")
-    with Registry(_registry_root(ctx), create=gt) as registry:
+    with Registry(_registry_root(ctx), create=reward in GT_REWARDS) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
                                 episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
-        total = plan.total_updates  # bad input fails above, before the progress bar
-        registry.preflight()
-        with _progress(f"transfer {reward} -> {dist} ({mode})", total, quiet=as_json) as bar:
-            outcome = transfer(
-                registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps, seed=seed, episodes=episodes,
-                backend=backend, eval_backend=eval_backend, env=env,
-                progress=lambda u, n, s, st: bar(u + 1, {"dist": st["train_distance"]} if "train_distance" in st else {}, s),
-            )
+        registry.preflight()  # bad input fails above, before the progress bar
+        with _interrupted(resume_hint=False), \
+                _progress(f"transfer {reward} -> {dist} ({mode})", plan.total_updates, quiet=as_json) as bar:
+            outcome = transfer(plan, registry=registry, seed=seed,
+                               progress=lambda u, n, s, st: bar(u + 1, _shown(st), s))
     m = outcome.meta
     payload = {"id": m.id, "parent": m.parent, "env": m.env, "method": m.method, "mode": mode, "dist": dist,
                "seed": seed, "metrics": outcome.metrics}
@@ -238,7 +242,7 @@ def report_cmd(
             from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
 
             if fmt not in FORMATS:
-                raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+                raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
             assembled = build_table(registry, table)
             if out_path is not None:
                 out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -275,11 +279,11 @@ def reproduce_cmd(
     """Run (or reuse) every run a paper table needs, then print the table. Rerun to resume."""
     from bcirl_cli import pipeline
     from bcirl_cli.registry import Registry
-    from bcirl_cli.report.tables import FORMATS, render, rich_table
+    from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
     from bcirl_cli.reproduce import ReproduceEvent, reproduce
 
     if fmt not in FORMATS:
-        raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+        raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
     pipeline.set_determinism()
     wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None
     progress = Progress(
@@ -308,18 +312,20 @@ def reproduce_cmd(
             registry.preflight()
             outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds, steps_scale=steps_scale,
                                 demos_path=demos, episodes=episodes, progress=on_event)
+            assembled = build_table(registry, table, methods=outcome.methods, reward_ids=outcome.rewards.values(),
+                                    transfer_ids=outcome.transfers.values())
     except KeyboardInterrupt:
         err.print("interrupted: finished runs are registered; rerun the same command to resume")
         raise typer.Exit(130)
     err.print(f"{len(outcome.created)} runs made, {len(outcome.reused)} reused", highlight=False)
     if out_path is not None:
         out_path.parent.mkdir(parents=True, exist_ok=True)
-        out_path.write_text(render(outcome.table, fmt))
+        out_path.write_text(render(assembled, fmt))
         err.print(f"wrote {out_path}", highlight=False)
     if fmt == "rich":
-        out.print(rich_table(outcome.table))
+        out.print(rich_table(assembled))
     else:
-        sys.stdout.write(render(outcome.table, fmt))
+        sys.stdout.write(render(assembled, fmt))
 
 
 def _add_rewards_group() -> None:
@@ -331,12 +337,30 @@ def _add_rewards_group() -> None:
 _add_rewards_group()
 
 
+#: library field -> the option that sets it, for error messages
+FLAGS = {
+    "env": "--env", "method": "--method", "dist": "--dist", "mode": "--mode", "steps": "--steps", "seed": "--seed",
+    "seeds": "--seeds", "episodes": "--episodes", "backend": "--backend", "eval_backend": "--eval-backend",
+    "inner_updates": "--inner-updates", "num": "--num", "out": "--out", "reward": "--reward", "demos": "--demos",
+    "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
+    "steps_scale": "--steps-scale", "overrides": "--set", "reward_inputs": "--set reward_inputs",
+}
+
+
+def _worded(e: BcirlError) -> str:
+    """The error's line with its field replaced by the option that sets it."""
+    field = getattr(e, "field", None)
+    if field is None:
+        return str(e)
+    return f"{FLAGS.get(field, field)}: {e.message}"
+
+
 def main() -> None:
     try:
         rc = app(standalone_mode=False)  # a command's typer.Exit(code) comes back as the return value
         sys.exit(rc if isinstance(rc, int) else 0)
     except BcirlError as e:
-        err.print(f"[red]error:[/red] {e}", highlight=False, soft_wrap=True)
+        err.print(f"[red]error:[/red] {_worded(e)}", highlight=False, soft_wrap=True)
         sys.exit(e.exit_code)
     except typer.Exit as e:
         sys.exit(e.exit_code)

@@ -19,13 +19,11 @@ up to 2.7 while the env clipped them to 1). :func:`read_demos` rejects any actio
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import math
 import os
 import tempfile
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Literal
 
@@ -34,6 +32,7 @@ import torch
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.util import package_version, sha256_file, utc_now
 
 FORMAT = "bcirl-demos"
 FORMAT_VERSION = 1
@@ -55,16 +54,6 @@ EPISODE_DATASETS: dict[str, tuple[str, str | None]] = {
 }
 
 
-def _package_version() -> str:
-    from bcirl_cli import __version__
-
-    return __version__
-
-
-def _utc_now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
 class DemoAttrs(BaseModel):
     """File-level attributes of a demo set."""
 
@@ -78,8 +67,8 @@ class DemoAttrs(BaseModel):
     #: the expert's mean task metric on these episodes (e.g. mean final distance)
     expert_metric: float
     expert_metric_name: str = "final distance"
-    package_version: str = Field(default_factory=_package_version)
-    created_at: str = Field(default_factory=_utc_now)  # ISO-8601, UTC
+    package_version: str = Field(default_factory=package_version)
+    created_at: str = Field(default_factory=utc_now)  # ISO-8601, UTC
     num_episodes: int  # checked against the episodes (at least one)
     obs_dim: int = Field(ge=1)
     act_dim: int = Field(ge=1)
@@ -172,14 +161,6 @@ class DemoSet:
             "rewards": cat("rewards"),
             "terminals": cat("terminals"),
         }
-
-
-def sha256_file(path: Path | str) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def _episode_name(i: int) -> str:

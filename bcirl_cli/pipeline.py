@@ -8,7 +8,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import torch
 
@@ -18,12 +18,14 @@ from bcirl_cli.presets import preset
 from bcirl_cli.demos import DemoSet, Episode, read_demos, write_demos
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.registry import Registry
+from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.ppo import Agent, train_ppo
+from bcirl_cli.rl.seeds import Seeds
 
-OnUpdate = Callable[[int, int, dict[str, float]], None]
-
+if TYPE_CHECKING:
+    from bcirl_cli.methods import MethodSpec
 
 def set_determinism(threads: int = 1) -> None:
     """One intra-op thread: the small matrices here gain nothing from more, and results repeat."""
@@ -34,7 +36,7 @@ def set_determinism(threads: int = 1) -> None:
 # -- experts and demos ----------------------------------------------------------------------------
 def train_expert(
     env_id: str, *, seed: int, cfg: TrainConfig | None = None, cache_dir: Path | None = None,
-    on_update: OnUpdate | None = None, backend: str = "torch",
+    progress: Progress | None = None, backend: str = "torch",
 ) -> tuple[Agent, dict[str, Any]]:
     """PPO on the env's hand-engineered dense reward; cached by (env, backend, seed, config) when asked."""
     cfg = cfg or preset(env_id, "expert")  # type: ignore[assignment]
@@ -44,14 +46,16 @@ def train_expert(
     tag = env_id if backend == "torch" else f"{env_id}-{backend}"  # torch keys unchanged
     key = f"{tag}-s{seed}-{config_hash(cfg)[:12]}.pt"
     cached = cache_dir / key if cache_dir is not None else None
-    agent = Agent.create(obs_dim=env_class(env_id).obs_dim, act_dim=env_class(env_id).act_dim, cfg=cfg.ppo, seed=seed)
+    seeds = Seeds(seed)
+    agent = Agent.create(obs_dim=env_class(env_id).obs_dim, act_dim=env_class(env_id).act_dim, cfg=cfg.ppo,
+                         seed=seeds.policy_init)
     if cached is not None and cached.is_file():
         agent.load_state(torch.load(cached, weights_only=True))
         return agent, {"cached": str(cached), "config": cfg.model_dump(mode="json"), "backend": backend}
-    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seed, backend=backend)
-    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seed + 1, backend=backend)
+    env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seeds.train_env, backend=backend)
+    eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seeds.curve_env, backend=backend)
     result = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg.ppo, total_steps=cfg.total_steps,
-                       seed=seed, eval_every=cfg.eval_every, agent=agent, on_update=on_update)
+                       seeds=seeds, eval_every=cfg.eval_every, agent=agent, progress=progress)
     if cached is not None:
         cached.parent.mkdir(parents=True, exist_ok=True)
         tmp = cached.with_suffix(".tmp")
@@ -89,21 +93,47 @@ def record_episodes(
     return episodes, step.info["distance"]
 
 
-def collect_demos(
-    env_id: str, *, num: int, seed: int, out: Path, cache_dir: Path | None = None, on_update: OnUpdate | None = None,
-    backend: str = "torch",
-) -> DemoSet:
-    """Train (or reuse) the expert, record ``num`` deterministic train-distribution episodes, write HDF5."""
-    if num < 1:
-        raise BcirlError(f"--num must be at least 1, got {num}")
-    env_class(env_id)  # unknown env -> clear error before any training
+@dataclass(frozen=True)
+class CollectPlan:
+    """A checked demo-collection request (no expert trained yet)."""
+
+    env_id: str
+    num: int
+    seed: int
+    out: Path
+    cache_dir: Path | None
+    backend: str
+    expert: TrainConfig
+
+    @property
+    def iterations(self) -> int:
+        from bcirl_cli.rl.loop import iterations_for
+
+        return iterations_for(self.expert.total_steps, self.expert.ppo.batch_size)
+
+
+def prepare_collect(env_id: str, *, num: int, seed: int, out: Path | None = None, cache_dir: Path | None = None,
+                    backend: str = "torch") -> CollectPlan:
     from bcirl_cli.artefacts import check_writable
 
+    if num < 1:
+        raise BcirlError(f"must be at least 1, got {num}", field="num")
     check_seed(seed)
-    for folder, what in ((Path(out).parent, "--out"), *(((cache_dir, "expert cache"),) if cache_dir else ())):
+    check_backend(env_id, backend)  # and the env: clear errors before any training
+    out = Path(out) if out is not None else default_demos(env_id)
+    for folder, what in ((out.parent, "out"), *(((cache_dir, "expert cache"),) if cache_dir else ())):
         check_writable(folder, what)
-    agent, expert_info = train_expert(env_id, seed=seed, cache_dir=cache_dir, on_update=on_update, backend=backend)
-    episodes, final = record_episodes(env_id, agent, num=num, seed=seed + 7, backend=backend)
+    expert = preset(env_id, "expert")
+    assert isinstance(expert, TrainConfig)
+    return CollectPlan(env_id=env_id, num=num, seed=seed, out=out, cache_dir=cache_dir, backend=backend, expert=expert)
+
+
+def collect_demos(plan: CollectPlan, *, progress: Progress | None = None) -> DemoSet:
+    """Train (or reuse) the expert, record ``num`` deterministic train-distribution episodes, write HDF5."""
+    env_id, seed, backend, out = plan.env_id, plan.seed, plan.backend, plan.out
+    agent, expert_info = train_expert(env_id, seed=seed, cfg=plan.expert, cache_dir=plan.cache_dir, progress=progress,
+                                      backend=backend)
+    episodes, final = record_episodes(env_id, agent, num=plan.num, seed=Seeds(seed).demo_record, backend=backend)
     cls = env_class(env_id)
     # the metric named by the env: mean final distance, or the success rate (Fetch)
     metric = (final < cls.success_threshold).float().mean() if cls.metric_name == "success rate" else final.mean()
@@ -133,102 +163,122 @@ class LearnOutcome:
     resumed_from: int | None = None  # the iteration a killed run's checkpoint continued from
 
 
-def method_config(env_id: str, method: str, *, steps: int | None = None, cfg: Any = None,
-                  inner_updates: int | None = None, overrides: Sequence[str] = ()) -> Any:
-    """The config a run uses: ``cfg`` or the preset, with the KEY=VALUE ``overrides`` (``--set``),
-    then BC-IRL's K (``inner_updates``) and ``steps`` as its env-step budget, all checked."""
-    from bcirl_cli.config import BCIRLConfig, env_steps_per_iteration, with_overrides
+@dataclass(frozen=True)
+class LearnPlan:
+    """A checked learning run: everything ``learn_reward`` needs, validated once (no work done yet)."""
+
+    env_id: str
+    method: MethodSpec
+    cfg: Any  # the method's config, as it will be recorded
+    seed: int
+    backend: str
+    demos_path: Path
+    demo_set: DemoSet
+    demos: Demos
+
+    @property
+    def iterations(self) -> int:
+        return self.method.iterations(self.cfg)
+
+    @property
+    def key(self) -> str:
+        """Names this run's checkpoint folder: equal runs share it, others never do."""
+        from bcirl_cli.artefacts import config_hash
+        from bcirl_cli.checkpoints import run_key
+
+        return run_key(env=self.env_id, backend=self.backend, method=self.method.name, seed=self.seed,
+                       config_hash=config_hash(self.cfg), demos_sha256=self.demo_set.sha256)
+
+
+def prepare_learn(
+    *, env_id: str, method: str, demos_path: Path | None = None, steps: int | None = None, seed: int = 0,
+    cfg: Any = None, inner_updates: int | None = None, overrides: Sequence[str] = (), backend: str = "torch",
+) -> LearnPlan:
+    """Check a learning request and build its config: ``cfg`` or the preset, with the KEY=VALUE
+    ``overrides``, then K (``inner_updates``) and ``steps`` as the env-step budget; the demos are
+    read and checked against the env. BcirlError naming the field when anything is wrong."""
+    from bcirl_cli.config import with_overrides
     from bcirl_cli.methods import method_spec
     from bcirl_cli.rl.reward_inputs import check_reward_input
 
     spec = method_spec(method)
-    if method == "maxent":  # say why it cannot run rather than "no preset"
-        from bcirl_cli.methods.maxent import grid_box
-
-        grid_box(env_id, env_class(env_id).obs_dim)
+    cls = env_class(env_id)
+    check_seed(seed)
+    check_backend(env_id, backend)
+    spec.check_env(env_id, cls.obs_dim)
     cfg = cfg or preset(env_id, method)
     if not isinstance(cfg, spec.config):
-        raise BcirlError(f"method {method!r} needs a {spec.config.__name__}, got {type(cfg).__name__}")
+        raise BcirlError(f"method {method!r} needs a {spec.config.__name__}, got {type(cfg).__name__}", field="cfg")
     cfg = with_overrides(cfg, overrides)
+    fields = spec.config.model_fields
     if inner_updates is not None:
-        if not isinstance(cfg, BCIRLConfig):
-            raise BcirlError(f"--inner-updates applies to --method bcirl only, not {method!r}")
+        if "inner_updates" not in fields:
+            raise BcirlError(f"applies to methods with differentiable inner updates (bcirl), not {method!r}",
+                             field="inner_updates")
         if inner_updates < 1:
-            raise BcirlError(f"--inner-updates must be at least 1, got {inner_updates}")
+            raise BcirlError(f"must be at least 1, got {inner_updates}", field="inner_updates")
         cfg = cfg.model_copy(update={"inner_updates": inner_updates})
-    inputs = getattr(cfg, "reward_inputs", "obs")
-    try:
-        check_reward_input(inputs, env_id=env_id, obs_dim=env_class(env_id).obs_dim)
-    except ValueError as e:
-        raise BcirlError(f"reward_inputs: {e}") from None
-    per_iteration = env_steps_per_iteration(cfg)
+    if "reward_inputs" in fields:
+        try:
+            check_reward_input(cfg.reward_inputs, env_id=env_id, obs_dim=cls.obs_dim)
+        except ValueError as e:
+            raise BcirlError(str(e), field="reward_inputs") from None
     if steps is not None:
+        per_iteration = spec.steps_per_iteration(cfg)
         if per_iteration == 0:
-            raise BcirlError(f"--steps: method {method!r} takes no env steps while learning (its budget is "
-                             f"{cfg.iterations} gradient iterations)")
+            raise BcirlError(f"method {method!r} takes no env steps while learning (its budget is "
+                             f"{cfg.iterations} gradient iterations)", field="steps")
         if steps < per_iteration:
-            raise BcirlError(f"--steps {steps} is less than one iteration ({per_iteration} env steps)")
+            raise BcirlError(f"{steps} is less than one iteration ({per_iteration} env steps)", field="steps")
         cfg = cfg.model_copy(update={"total_steps": steps})
-    return cfg
+    demos_path = Path(demos_path) if demos_path is not None else default_demos(env_id)
+    demo_set, demos = load_demos(demos_path, env_id)
+    return LearnPlan(env_id=env_id, method=spec, cfg=cfg, seed=seed, backend=backend, demos_path=demos_path,
+                     demo_set=demo_set, demos=demos)
 
 
 def learn_reward(
+    plan: LearnPlan,
     *,
-    env_id: str,
-    method: str,
     registry: Registry,
-    demos_path: Path | None = None,
-    steps: int | None = None,
-    seed: int = 0,
-    cfg: Any = None,
-    backend: str = "torch",
     progress: Progress | None = None,
     resume: bool = False,
     checkpoint_every: int | None = None,
 ) -> LearnOutcome:
-    """Learn with ``method`` and register what it produces: a reward ``r<N>`` (with the policy
-    trained alongside it as ``policy.pt``, if any) or, for pure imitation, a policy ``p<N>``.
+    """Run ``plan`` and register what it produces: a reward ``r<N>`` (with the policy trained
+    alongside it as ``policy.pt``, if any) or, for pure imitation, a policy ``p<N>``.
 
     Snapshots go to a folder of this run alone every ``checkpoint_every`` iterations (default: the
     config's ``checkpoint_every``, else its ``eval_every``); with ``resume`` the run continues from
-    the last snapshot a killed run with the same key left, and ends with the same bytes."""
-    from bcirl_cli.artefacts import config_hash
-    from bcirl_cli.checkpoints import RunCheckpoints, run_key
-    from bcirl_cli.methods import method_spec
+    the last snapshot a killed run of the same plan left, and ends with the same bytes."""
+    from bcirl_cli.checkpoints import RunCheckpoints
 
-    spec = method_spec(method)
-    env_class(env_id)
-    check_seed(seed)
-    demos_path = demos_path or default_demos(env_id)
-    demo_set, demos = load_demos(demos_path, env_id)
-    cfg = method_config(env_id, method, steps=steps, cfg=cfg)
+    spec, cfg, seeds = plan.method, plan.cfg, Seeds(plan.seed)
     ckpt_base = registry.root / "checkpoints"
     registry.preflight(also_writable=[ckpt_base])  # before any training: a bad index costs nothing
-    ppo = getattr(cfg, "ppo", None)
-    env = make_env(env_id, num_envs=ppo.num_envs if ppo is not None else 1, dist="train", seed=seed, backend=backend)
-    eval_env = make_env(env_id, num_envs=getattr(cfg, "eval_episodes", 100), dist="train", seed=seed + 1,
-                        backend=backend)
-    key = run_key(env=env_id, backend=backend, method=method, seed=seed, config_hash=config_hash(cfg),
-                  demos_sha256=demo_set.sha256)
-    store, state = RunCheckpoints.open(ckpt_base, key, resume=resume)
+    num_envs = cfg.ppo.num_envs if "ppo" in spec.config.model_fields else 1
+    eval_episodes = cfg.eval_episodes if "eval_episodes" in spec.config.model_fields else 100  # unused then
+    env = make_env(plan.env_id, num_envs=num_envs, dist="train", seed=seeds.train_env, backend=plan.backend)
+    eval_env = make_env(plan.env_id, num_envs=eval_episodes, dist="train", seed=seeds.curve_env,
+                        backend=plan.backend)
+    store, state = RunCheckpoints.open(ckpt_base, plan.key, resume=resume)
     every = checkpoint_every or getattr(cfg, "checkpoint_every", None) or cfg.eval_every
     checkpoint = store.checkpoint(every, state)
 
     start = time.perf_counter()
     try:
-        result = spec.learn()(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress,
-                              checkpoint=checkpoint)
+        result = spec.learn(env=env, eval_env=eval_env, demos=plan.demos, cfg=cfg, seeds=seeds, progress=progress,
+                            checkpoint=checkpoint)
     except BaseException:
         store.release()  # the snapshots stay for --resume
         raise
     files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
     # wall time is lineage, not config: it depends on the machine and what else was running
-    info: dict[str, Any] = {"env_steps": result.env_steps, "backend": backend, "method_label": spec.label,
-                            "wall_seconds": round(time.perf_counter() - start, 1)}
-    if method == "gail":
-        info["pseudo_reward"] = True  # the discriminator logit: GAIL is judged by its policy
-    common = dict(env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,
-                  demos=str(demos_path), demos_sha256=demo_set.sha256, files=files, info=info)
+    info: dict[str, Any] = {"env_steps": result.env_steps, "backend": plan.backend, "method_label": spec.label,
+                            "wall_seconds": round(time.perf_counter() - start, 1), **spec.info}
+    common = dict(env=plan.env_id, method=spec.name, config=cfg, seed=plan.seed, metrics=result.metrics,
+                  curve=result.curve, demos=str(plan.demos_path), demos_sha256=plan.demo_set.sha256, files=files,
+                  info=info)
     if spec.produces == "policy":
         assert result.agent is not None and result.reward is None
         meta = registry.register("policy", **common)
@@ -239,24 +289,25 @@ def learn_reward(
     return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
 
 
-def pending_checkpoint(registry: Registry, *, env_id: str, method: str, seed: int, cfg: Any, backend: str,
-                       demos_path: Path) -> int | None:
-    """The iteration a killed run of exactly this run left a checkpoint at (for a --resume hint)."""
-    from bcirl_cli.artefacts import config_hash
-    from bcirl_cli.checkpoints import RunCheckpoints, run_key
+def pending_checkpoint(registry: Registry, plan: LearnPlan) -> int | None:
+    """The iteration a killed run of exactly this plan left a checkpoint at (for a --resume hint)."""
+    from bcirl_cli.checkpoints import RunCheckpoints
 
-    from bcirl_cli.demos import sha256_file
-
-    key = run_key(env=env_id, backend=backend, method=method, seed=seed, config_hash=config_hash(cfg),
-                  demos_sha256=sha256_file(demos_path))
-    return RunCheckpoints.pending(registry.root / "checkpoints", key)
+    return RunCheckpoints.pending(registry.root / "checkpoints", plan.key)
 
 
 #: seeds are stored as SQLite INTEGERs and seed torch generators: 0 <= seed < 2^63
 SEED_LIMIT = 2**63
 
 
-def check_seed(seed: int, what: str = "--seed") -> int:
+def check_seed(seed: int, field: str = "seed") -> int:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
-        raise BcirlError(f"{what} must be an integer with 0 <= seed < 2^63, got {seed!r}")
+        raise BcirlError(f"must be an integer with 0 <= seed < 2^63, got {seed!r}", field=field)
     return seed
+
+
+def check_backend(env_id: str, backend: str, field: str = "backend") -> None:
+    cls = env_class(env_id)
+    if backend not in cls.backends:
+        raise BcirlError(f"env {env_id!r} has no backend {backend!r}; choose one of {', '.join(cls.backends)}",
+                         field=field)

@@ -341,15 +341,18 @@ class Registry:
 
     def path(self, artefact_id: str, name: str, *, verify: bool = True) -> Path:
         """Path of one file of an artefact, after checking its sha256 (unless ``verify=False``)."""
-        meta = self.get(artefact_id)
+        return self.file(self.get(artefact_id), name, verify=verify)
+
+    def file(self, meta: ArtefactMeta, name: str, *, verify: bool = True) -> Path:
+        """``path`` for an artefact whose metadata was already read (and checked) by ``get``."""
         if name not in meta.files:
             have = ", ".join(sorted(meta.files)) or "none"
-            raise BcirlError(f"artefact {artefact_id} has no file {name!r} (has: {have})")
-        p = self.root / artefact_id / name
+            raise BcirlError(f"artefact {meta.id} has no file {name!r} (has: {have})")
+        p = self.root / meta.id / name
         if not p.is_file():
-            raise BcirlError(f"artefact {artefact_id}: file {name} is missing")
+            raise BcirlError(f"artefact {meta.id}: file {name} is missing")
         if verify and sha256_file(p) != meta.files[name]:
-            raise BcirlError(f"artefact {artefact_id}: file {name} is damaged (sha256 mismatch)")
+            raise BcirlError(f"artefact {meta.id}: file {name} is damaged (sha256 mismatch)")
         return p
 
     @_sqlite_errors
@@ -419,7 +422,7 @@ class Registry:
         meta = self.get(artefact_id)
         if meta.kind != "reward":
             raise BcirlError(f"artefact {artefact_id} is a {meta.kind}, not a reward")
-        spec_path, weights_path = self.path(artefact_id, REWARD_SPEC), self.path(artefact_id, REWARD_WEIGHTS)
+        spec_path, weights_path = self.file(meta, REWARD_SPEC), self.file(meta, REWARD_WEIGHTS)
         try:
             net = RewardNet(RewardSpec.model_validate_json(spec_path.read_bytes()))
         except ValidationError as e:

@@ -20,13 +20,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from bcirl_cli.config import TrainConfig, env_steps_per_iteration
-from bcirl_cli.presets import PRESETS, preset
+from bcirl_cli.config import TrainConfig
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
+from bcirl_cli.presets import PRESETS, preset
 from bcirl_cli.registry import Registry
-from bcirl_cli.report.table_defs import variant_config
-from bcirl_cli.report.tables import PaperTable, build_table, table_def
+from bcirl_cli.rl.loop import iterations_for
+from bcirl_cli.studies import table_def, variant_config
 from bcirl_cli.transfer import find_transfer, prepare_transfer, transfer
 
 
@@ -79,7 +79,10 @@ class ReproduceEvent:
 
 @dataclass
 class ReproduceOutcome:
-    table: PaperTable
+    """The runs of a table (``report.tables.build_table`` assembles it from these ids)."""
+
+    table: str
+    methods: list[str]
     #: (method, seed) -> r<N>; (method, seed, variant) in a study's grid
     rewards: dict[tuple, str] = field(default_factory=dict)
     #: (method, seed, dist, mode, eval_backend) -> t<N>
@@ -88,23 +91,22 @@ class ReproduceOutcome:
     reused: list[str] = field(default_factory=list)
 
 
-def scaled(cfg: Any, scale: float, minimum: int) -> Any:
-    """``cfg`` with its budget scaled (at least ``minimum``); unchanged at scale 1. The budget is
-    ``total_steps`` (env steps), or ``iterations`` for methods that never touch the env."""
+def scaled(cfg: Any, scale: float, minimum: int, field: str = "total_steps") -> Any:
+    """``cfg`` with its budget ``field`` scaled (at least ``minimum``); unchanged at scale 1."""
     if scale == 1.0:
         return cfg
-    field = "total_steps" if hasattr(cfg, "total_steps") else "iterations"
     return cfg.model_copy(update={field: max(minimum, int(round(getattr(cfg, field) * scale)))})
 
 
-def _reward_iteration(cfg: Any) -> int:
-    """Env steps of one iteration (1 for env-free methods, so the scaled budget stays >= 1)."""
-    return env_steps_per_iteration(cfg) or 1
+def _scaled_method_config(method: str, cfg: Any, scale: float) -> Any:
+    """A learning run's config at ``scale`` of its budget: at least one iteration (or step)."""
+    spec = METHODS[method]
+    return scaled(cfg, scale, spec.steps_per_iteration(cfg) or 1, spec.budget_field)
 
 
-def _reward_run_steps(cfg: Any) -> int:
-    per = env_steps_per_iteration(cfg)
-    return max(1, cfg.total_steps // per) * per if per else 0
+def _reward_run_steps(method: str, cfg: Any) -> int:
+    spec = METHODS[method]
+    return spec.iterations(cfg) * spec.steps_per_iteration(cfg)
 
 
 def reproduce(
@@ -123,9 +125,9 @@ def reproduce(
 
     tdef = table_def(table)
     if seeds < 1:
-        raise BcirlError(f"--seeds must be at least 1, got {seeds}")
+        raise BcirlError(f"must be at least 1, got {seeds}", field="seeds")
     if not steps_scale > 0:
-        raise BcirlError(f"--steps-scale must be positive, got {steps_scale}")
+        raise BcirlError(f"must be positive, got {steps_scale}", field="steps_scale")
     env = tdef.env
     if tdef.columns is not None:  # a fixed table: its columns' methods
         known = set(tdef.methods)
@@ -136,21 +138,21 @@ def reproduce(
     methods = list(dict.fromkeys(methods)) if methods is not None else default
     unknown = [m for m in methods if m not in known]
     if unknown or not methods:
-        raise BcirlError(f"--methods: unknown method(s) {', '.join(unknown) or '(none given)'}; "
-                         f"choose from {', '.join(sorted(known))}")
+        raise BcirlError(f"unknown method(s) {', '.join(unknown) or '(none given)'}; "
+                         f"choose from {', '.join(sorted(known))}", field="methods")
 
     def emit(ev: ReproduceEvent) -> None:
         if progress is not None:
             progress(ev)
 
-    outcome = ReproduceOutcome(table=None)  # type: ignore[arg-type]
+    outcome = ReproduceOutcome(table=table, methods=methods)
 
     # -- the plan: configs first, so the total is known before anything runs
     plan: list[tuple[Run, Any]] = []
     tcfg = preset(env, "transfer")
     assert isinstance(tcfg, TrainConfig)
     transfer_steps = scaled(tcfg, steps_scale, tcfg.ppo.batch_size).total_steps
-    transfer_run_steps = max(1, transfer_steps // tcfg.ppo.batch_size) * tcfg.ppo.batch_size
+    transfer_run_steps = iterations_for(transfer_steps, tcfg.ppo.batch_size) * tcfg.ppo.batch_size
     transfer_steps_of = {"reward": transfer_run_steps, "policy+reward": transfer_run_steps, "policy": 0}
     for method in methods:
         # the learning runs this method's cells come from: its preset, or one per grid variant
@@ -160,7 +162,7 @@ def reproduce(
                 variant = ",".join((*row.overrides, *col.overrides))
                 if variant not in learners:
                     cfg = variant_config(env, method, row, col) if variant else preset(env, method)
-                    learners[variant] = (scaled(cfg, steps_scale, _reward_iteration(cfg)), [])
+                    learners[variant] = (_scaled_method_config(method, cfg, steps_scale), [])
                 wanted = learners[variant][1]  # (dist, mode, eval_backend), each once
                 if row.learning and not col.train_by_transfer:
                     continue
@@ -168,7 +170,7 @@ def reproduce(
                     wanted.append((row.dist, col.mode, col.eval_backend))
         for seed in range(seeds):
             for variant, (cfg, wanted) in learners.items():
-                plan.append((Run("reward", method, seed, _reward_run_steps(cfg), variant=variant), cfg))
+                plan.append((Run("reward", method, seed, _reward_run_steps(method, cfg), variant=variant), cfg))
                 for dist, mode, backend in wanted:
                     plan.append((Run("transfer", method, seed, transfer_steps_of[mode], dist, mode, backend,
                                      variant=variant), None))
@@ -179,8 +181,8 @@ def reproduce(
     if plan and not demos_path.is_file():
         emit(ReproduceEvent("demos", message=f"no demos at {demos_path}: training an expert and recording them"))
         demos_path.parent.mkdir(parents=True, exist_ok=True)
-        pipeline.collect_demos(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
-                               cache_dir=registry.root / "experts")
+        pipeline.collect_demos(pipeline.prepare_collect(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
+                                                        cache_dir=registry.root / "experts"))
     demo_sha = pipeline.load_demos(demos_path, env)[0].sha256 if plan else None
 
     done = 0
@@ -192,10 +194,10 @@ def reproduce(
             existing = hits[-1] if hits else None
         else:
             rid = outcome.rewards[run.learner]
-            # the config transfer() would register, so reuse follows transfer's own rules
-            tconf = prepare_transfer(registry=registry, reward_id=rid, dist=run.dist or "", mode=run.mode,
-                                     steps=transfer_steps, episodes=episodes, eval_backend=run.eval_backend).config
-            existing = find_transfer(registry, reward_id=rid, env_id=env, config=tconf, seed=run.seed)
+            # the plan transfer() runs, so reuse follows transfer's own rules
+            tplan = prepare_transfer(registry=registry, reward_id=rid, dist=run.dist or "", mode=run.mode,
+                                     steps=transfer_steps, episodes=episodes, eval_backend=run.eval_backend)
+            existing = find_transfer(registry, reward_id=rid, env_id=env, config=tplan.config, seed=run.seed)
         if existing is not None:
             done += run.steps
             outcome.reused.append(existing.id)
@@ -209,15 +211,12 @@ def reproduce(
                 emit(ReproduceEvent("progress", steps_done=start + steps, stats=dict(stats), **base))
 
             if run.kind == "reward":
-                learned = pipeline.learn_reward(env_id=env, method=run.method, registry=registry,
-                                                demos_path=demos_path, seed=run.seed, cfg=cfg, progress=on_progress,
-                                                resume=True)  # a killed run continues from its checkpoint
-                aid = learned.meta.id
+                lplan = pipeline.prepare_learn(env_id=env, method=run.method, demos_path=demos_path, seed=run.seed,
+                                               cfg=cfg)
+                # a killed run continues from its checkpoint
+                aid = pipeline.learn_reward(lplan, registry=registry, progress=on_progress, resume=True).meta.id
             else:
-                aid = transfer(registry=registry, reward_id=outcome.rewards[run.learner],
-                               dist=run.dist or "", mode=run.mode, steps=transfer_steps, seed=run.seed,
-                               episodes=episodes, eval_backend=run.eval_backend, progress=on_progress,
-                               resume=True).meta.id
+                aid = transfer(tplan, registry=registry, seed=run.seed, progress=on_progress, resume=True).meta.id
             done = start + run.steps
             outcome.created.append(aid)
             reused = False
@@ -227,6 +226,4 @@ def reproduce(
             outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)] = aid
         emit(ReproduceEvent("done", steps_done=done, artefact_id=aid, reused=reused, **base))
 
-    outcome.table = build_table(registry, table, methods=methods, reward_ids=outcome.rewards.values(),
-                                transfer_ids=outcome.transfers.values())
     return outcome

@@ -13,33 +13,30 @@ Each run is registered as a transfer artefact ``t<N>`` whose parent is the rewar
 rewards). Its config holds everything that determines the result (the PPO ``TrainConfig``, mode,
 distribution, evaluation episodes, backends), so ``reproduce`` can find it again by config hash.
 Training modes store the final policy as ``policy.pt`` (``Agent.state_dict()``); the architecture
-it needs is ``info["agent_ppo"]`` (see :func:`load_policy`).
+it needs is ``info["agent_ppo"]`` (see ``policy_store.load_policy``).
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
 
 import torch
 
 from bcirl_cli.artefacts import ArtefactMeta
 from bcirl_cli.config import PPOConfig, TrainConfig
-from bcirl_cli.presets import preset
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.policy_store import POLICY_FILE, load_policy
+from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
-from bcirl_cli.rl.ppo import Agent, evaluate, train_ppo
+from bcirl_cli.rl.loop import Progress, iterations_for
+from bcirl_cli.rl.ppo import Agent, RewardFn, evaluate, train_ppo
+from bcirl_cli.rl.seeds import Seeds
 
 MODES = ("reward", "policy", "policy+reward")
 GT_REWARDS = ("gt-dense", "gt-sparse")
-POLICY_FILE = "policy.pt"
-#: offset of the seed of the final evaluation (train_ppo uses +10_000 and +20_000 for its own)
-FINAL_EVAL_SEED = 30_000
-
-#: progress(update, total_updates, env_steps, stats) after every PPO update
-TransferProgress = Callable[[int, int, int, dict[str, float]], None]
 
 
 @dataclass
@@ -50,91 +47,79 @@ class TransferOutcome:
     agent: Agent
 
 
+def train_config(env_id: str, *, reward: str = "learned", steps: int | None = None,
+                 ppo: PPOConfig | None = None) -> TrainConfig:
+    """The env's transfer preset with the run's reward, budget and (a method's) policy settings."""
+    cfg = preset(env_id, "transfer")
+    assert isinstance(cfg, TrainConfig)
+    update: dict[str, Any] = {"reward": reward}
+    if steps is not None:
+        update["total_steps"] = steps
+    if ppo is not None:
+        update["ppo"] = ppo
+    return cfg.model_copy(update=update)
+
+
+def registered_config(*, mode: str, dist: str, reward: str, train: TrainConfig | None, episodes: int,
+                      backend: str, eval_backend: str) -> dict[str, Any]:
+    """The config a transfer run is registered with (its hash identifies equal runs);
+    ``train`` is None in zero-shot ``policy`` mode."""
+    return {"mode": mode, "dist": dist, "reward": reward,
+            "train": None if train is None else train.model_dump(mode="json"), "episodes": episodes,
+            "backend": backend, "eval_backend": eval_backend}
+
+
 def transfer_config(
     env_id: str, *, mode: str, dist: str, reward: str = "learned", steps: int | None = None,
     episodes: int = 100, backend: str = "torch", eval_backend: str | None = None, ppo: PPOConfig | None = None,
 ) -> dict[str, Any]:
-    """The config a transfer run is registered with (its hash identifies equal runs).
-
-    ``reward`` is ``"learned"`` or a gt reward name; ``train`` is None in zero-shot ``policy`` mode.
-    ``ppo`` replaces the env's transfer preset's policy settings: a learned reward is transferred
-    with the PPO settings of the method that learned it (see :func:`method_ppo`).
-    """
-    train: dict[str, Any] | None = None
-    if mode != "policy":
-        cfg = preset(env_id, "transfer")
-        assert isinstance(cfg, TrainConfig)
-        update: dict[str, Any] = {"reward": reward}
-        if steps is not None:
-            update["total_steps"] = steps
-        if ppo is not None:
-            update["ppo"] = ppo
-        train = cfg.model_copy(update=update).model_dump(mode="json")
-    return {"mode": mode, "dist": dist, "reward": reward, "train": train, "episodes": episodes,
-            "backend": backend, "eval_backend": eval_backend or backend}
+    """``registered_config`` from the env's preset (for code that registers transfers itself)."""
+    train = None if mode == "policy" else train_config(env_id, reward=reward, steps=steps, ppo=ppo)
+    return registered_config(mode=mode, dist=dist, reward=reward, train=train, episodes=episodes, backend=backend,
+                             eval_backend=eval_backend or backend)
 
 
-def method_ppo(method_config: dict[str, Any]) -> PPOConfig | None:
+def method_ppo(method: str, method_config: dict[str, Any]) -> PPOConfig | None:
     """The policy settings a reward is transferred with: those of the method that learned it.
 
     The paper uses each method's policy hyperparameters "both in the training and reward transfer
-    settings" (appendix tables), and a reward is shaped for the policy it was learned with: from
-    scratch on the train starts, the three seeds' BC-IRL point-mass rewards train a tanh-mean
-    policy to 0.006-0.012 and an unsquashed one to 0.13-0.15 (5M steps each). Methods that train
-    no PPO policy (maxent, bcirl-mpc) and the gt rewards use the env's transfer preset (None).
+    settings" (appendix tables), and a reward is shaped for the policy it was learned with.
+    Methods that train no PPO policy (maxent, bcirl-mpc) use the env's transfer preset (None).
     """
-    raw = method_config.get("ppo")
-    return None if raw is None else PPOConfig.model_validate(raw)
+    from bcirl_cli.methods import method_spec
+
+    if not method_spec(method).trains_policy:
+        return None
+    return PPOConfig.model_validate(method_config["ppo"])
 
 
-def _agent_from_state(state: dict[str, dict[str, torch.Tensor]], obs_dim: int, act_dim: int,
-                      ppo: PPOConfig, seed: int, where: str) -> Agent:
-    agent = Agent.create(obs_dim=obs_dim, act_dim=act_dim, cfg=ppo, seed=seed)
-    try:
-        agent.load_state(state)
-    except (KeyError, RuntimeError, TypeError) as e:
-        raise BcirlError(f"{where}: {POLICY_FILE} does not fit the policy architecture: {e}") from None
-    return agent
-
-
-def load_policy(registry: Registry, artefact_id: str) -> Agent:
-    """The policy stored with a reward artefact (trained during reward learning) or a transfer run.
-
-    A zero-shot (``policy`` mode) transfer stores no policy of its own: its parent's is returned.
-    """
-    meta = registry.get(artefact_id)
-    if meta.kind == "transfer" and POLICY_FILE not in meta.files and meta.parent and meta.info.get("mode") == "policy":
-        return load_policy(registry, meta.parent)
-    if POLICY_FILE not in meta.files:
-        raise BcirlError(f"artefact {artefact_id} has no policy ({POLICY_FILE}); "
-                         f"it was registered without the policy trained with it")
-    ppo_raw = meta.config.get("ppo") if meta.kind in ("reward", "policy") else meta.info.get("agent_ppo")
-    if ppo_raw is None:
-        raise BcirlError(f"artefact {artefact_id}: no PPO config to rebuild its policy from")
-    ppo = PPOConfig.model_validate(ppo_raw)
-    cls = env_class(meta.env)
-    path = registry.path(artefact_id, POLICY_FILE)
-    try:
-        state = torch.load(path, weights_only=True)
-    except Exception as e:  # noqa: BLE001 - any unreadable pickle
-        raise BcirlError(f"artefact {artefact_id}: {POLICY_FILE} cannot be loaded: {e}") from None
-    return _agent_from_state(state, cls.obs_dim, cls.act_dim, ppo, meta.seed or 0, f"artefact {artefact_id}")
-
-
-@dataclass
+@dataclass(frozen=True)
 class TransferPlan:
     """A checked transfer request: what ``transfer`` will run (no training has happened yet)."""
 
     env_id: str
-    method: str
-    parent: ArtefactMeta | None  # the reward artefact (None for a gt reward)
-    gt: str | None
-    config: dict[str, Any]
+    method: str  # of the parent, or the gt reward's name
+    reward_id: str
+    parent: ArtefactMeta | None  # the reward or policy artefact (None for a gt reward)
+    mode: str
+    dist: str
+    episodes: int
+    backend: str
+    eval_backend: str
     cfg: TrainConfig | None  # None in zero-shot policy mode
 
     @property
+    def gt(self) -> str | None:
+        return self.reward_id if self.parent is None else None
+
+    @property
+    def config(self) -> dict[str, Any]:
+        return registered_config(mode=self.mode, dist=self.dist, reward=self.gt or "learned", train=self.cfg,
+                                 episodes=self.episodes, backend=self.backend, eval_backend=self.eval_backend)
+
+    @property
     def total_updates(self) -> int:
-        return 1 if self.cfg is None else max(1, self.cfg.total_steps // self.cfg.ppo.batch_size)
+        return 1 if self.cfg is None else iterations_for(self.cfg.total_steps, self.cfg.ppo.batch_size)
 
 
 def prepare_transfer(
@@ -143,75 +128,92 @@ def prepare_transfer(
 ) -> TransferPlan:
     """Check a transfer request (ids, mode, distribution, backends, budget); BcirlError when bad."""
     if mode not in MODES:
-        raise BcirlError(f"--mode: unknown mode {mode!r}; choose one of {', '.join(MODES)}")
+        raise BcirlError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}", field="mode")
     if episodes < 1:
-        raise BcirlError(f"--episodes must be at least 1, got {episodes}")
+        raise BcirlError(f"must be at least 1, got {episodes}", field="episodes")
     if steps is not None and steps < 1:
-        raise BcirlError(f"--steps must be a positive number of env steps, got {steps}")
-    gt = reward_id if reward_id in GT_REWARDS else None
+        raise BcirlError(f"must be a positive number of env steps, got {steps}", field="steps")
     parent: ArtefactMeta | None = None
-    if gt is not None:
+    if reward_id in GT_REWARDS:
         if env is None:
-            raise BcirlError(f"--reward {gt} is the env's own reward: give --env too")
+            raise BcirlError(f"{reward_id} is the env's own reward: name the env too", field="env")
         if mode != "reward":
-            raise BcirlError(f"--mode {mode} needs a learned policy; --reward {gt} has none (use --mode reward)")
-        env_id = env
+            raise BcirlError(f"{mode!r} needs a learned policy; reward {reward_id} has none (use mode 'reward')",
+                             field="mode")
+        env_id, method = env, reward_id
         env_class(env_id)
-        method = gt
     else:
         parent = registry.get(reward_id)  # BcirlError for a malformed or unknown id
         if parent.kind == "policy":
             if mode != "policy":
                 raise BcirlError(f"artefact {reward_id} is a {parent.method} policy with no reward: "
-                                 f"only --mode policy (zero-shot) applies, not {mode!r}")
+                                 f"only zero-shot transfer (mode 'policy') applies, not {mode!r}", field="mode")
         elif parent.kind != "reward":
-            raise BcirlError(f"artefact {reward_id} is a {parent.kind}, not a reward or a policy")
+            raise BcirlError(f"artefact {reward_id} is a {parent.kind}, not a reward or a policy", field="reward")
         if env is not None and env != parent.env:
-            raise BcirlError(f"reward {reward_id} was learned on {parent.env!r}, not --env {env!r}")
+            raise BcirlError(f"reward {reward_id} was learned on {parent.env!r}, not {env!r}", field="env")
         if mode != "reward" and POLICY_FILE not in parent.files:
-            raise BcirlError(f"--mode {mode} needs the policy trained during reward learning, "
-                             f"but {parent.method} reward {reward_id} has no {POLICY_FILE}")
+            raise BcirlError(f"{mode} needs the policy trained during reward learning, "
+                             f"but {parent.method} reward {reward_id} has no {POLICY_FILE}", field="mode")
         env_id, method = parent.env, parent.method
 
-    ppo = method_ppo(parent.config) if parent is not None and parent.kind == "reward" else None
-    config = transfer_config(env_id, mode=mode, dist=dist, reward=gt or "learned", steps=steps, episodes=episodes,
-                             backend=backend, eval_backend=eval_backend, ppo=ppo)
-    cfg = TrainConfig.model_validate(config["train"]) if config["train"] is not None else None
-    if cfg is not None and cfg.total_steps < cfg.ppo.batch_size:
-        raise BcirlError(f"--steps {cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)")
     cls = env_class(env_id)
     if dist not in cls.distributions:
-        raise BcirlError(f"--dist: unknown distribution {dist!r} for env {env_id!r}; "
-                         f"choose one of {', '.join(cls.distributions)}")
-    for opt, b in (("--backend", backend), ("--eval-backend", config["eval_backend"])):
+        raise BcirlError(f"unknown distribution {dist!r} for env {env_id!r}; "
+                         f"choose one of {', '.join(cls.distributions)}", field="dist")
+    eval_backend = eval_backend or backend
+    for name, b in (("backend", backend), ("eval_backend", eval_backend)):
         if b not in cls.backends:
-            raise BcirlError(f"{opt}: env {env_id!r} has no backend {b!r}; choose one of {', '.join(cls.backends)}")
-    if cfg is not None and cfg.ppo.num_steps != cls.horizon:
-        raise BcirlError(f"transfer preset for {env_id} rolls out {cfg.ppo.num_steps} steps, "
-                         f"the env's horizon is {cls.horizon}")
-    return TransferPlan(env_id=env_id, method=method, parent=parent, gt=gt, config=config, cfg=cfg)
+            raise BcirlError(f"env {env_id!r} has no backend {b!r}; choose one of {', '.join(cls.backends)}",
+                             field=name)
+    cfg = None
+    if mode != "policy":
+        ppo = method_ppo(parent.method, parent.config) if parent is not None else None
+        cfg = train_config(env_id, reward="learned" if parent is not None else reward_id, steps=steps, ppo=ppo)
+        if cfg.total_steps < cfg.ppo.batch_size:
+            raise BcirlError(f"{cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)",
+                             field="steps")
+        if cfg.ppo.num_steps != cls.horizon:
+            raise BcirlError(f"the transfer preset for {env_id} rolls out {cfg.ppo.num_steps} steps, "
+                             f"the env's horizon is {cls.horizon}", field="env")
+    return TransferPlan(env_id=env_id, method=method, reward_id=reward_id, parent=parent, mode=mode, dist=dist,
+                        episodes=episodes, backend=backend, eval_backend=eval_backend, cfg=cfg)
+
+
+def _reward_and_policy(plan: TransferPlan, registry: Registry,
+                       final_env: Any) -> tuple[RewardFn | None, Agent | None, PPOConfig | None]:
+    """What the run trains with and starts from: (reward, starting policy, the policy's settings)."""
+    cfg, parent = plan.cfg, plan.parent
+    if parent is None:  # a gt reward: the metric is env-independent
+        kind = plan.reward_id.removeprefix("gt-")
+        return (lambda o: final_env.task_reward(o, kind)), None, cfg.ppo if cfg is not None else None
+    if parent.kind == "policy":  # zero-shot only (checked by the plan)
+        return None, load_policy(registry, plan.reward_id), PPOConfig.model_validate(parent.config["ppo"])
+    net = registry.load_reward(plan.reward_id).requires_grad_(False)
+    if net.spec.obs_dim != env_class(plan.env_id).obs_dim:
+        raise BcirlError(f"reward {plan.reward_id} takes {net.spec.obs_dim}-D states; {plan.env_id} has "
+                         f"{env_class(plan.env_id).obs_dim}-D observations")
+
+    def reward_fn(o: torch.Tensor) -> torch.Tensor:
+        with torch.no_grad():
+            return net(o)
+
+    if plan.mode == "reward":
+        return reward_fn, None, cfg.ppo if cfg is not None else None
+    return reward_fn, load_policy(registry, plan.reward_id), PPOConfig.model_validate(parent.config["ppo"])
 
 
 def transfer(
+    plan: TransferPlan,
     *,
     registry: Registry,
-    reward_id: str,
-    dist: str,
-    mode: str = "reward",
-    steps: int | None = None,
     seed: int = 0,
-    episodes: int = 100,
-    backend: str = "torch",
-    eval_backend: str | None = None,
-    env: str | None = None,
-    progress: TransferProgress | None = None,
+    progress: Progress | None = None,
     resume: bool = False,
     checkpoint_every: int | None = None,
 ) -> TransferOutcome:
     """Run one transfer (see the module docstring), evaluate it and register it as ``t<N>``.
 
-    ``env`` is needed (and only used) with a gt reward; for a learned reward it may be given to
-    check the reward was learned on that env. ``steps`` overrides the preset's ``total_steps``.
     PPO is checkpointed every ``checkpoint_every`` updates (default: at every curve point) into a
     folder of this run (``checkpoints.py``); with ``resume`` a killed run of the same transfer
     continues from its last checkpoint (the same bytes as an uninterrupted run).
@@ -219,41 +221,11 @@ def transfer(
     from bcirl_cli.artefacts import config_hash
     from bcirl_cli.checkpoints import RunCheckpoints, run_key
 
-    plan = prepare_transfer(registry=registry, reward_id=reward_id, dist=dist, mode=mode, steps=steps,
-                            episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
-    env_id, method, parent, gt, config, cfg = plan.env_id, plan.method, plan.parent, plan.gt, plan.config, plan.cfg
+    env_id, cfg, config, seeds = plan.env_id, plan.cfg, plan.config, Seeds(seed)
     registry.preflight(also_writable=[registry.root / "checkpoints"])
-    ev_backend = config["eval_backend"]
-    final_env = make_env(env_id, num_envs=episodes, dist=dist, seed=seed + 2, backend=ev_backend)
-    if cfg is not None:
-        train_env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist=dist, seed=seed, backend=backend)
-        curve_env = make_env(env_id, num_envs=cfg.eval_episodes, dist=dist, seed=seed + 1, backend=ev_backend)
-
-    if gt is not None:
-        kind = gt.removeprefix("gt-")
-        reward_fn = lambda o: final_env.task_reward(o, kind)  # noqa: E731 - the metric is env-independent
-        agent_ppo = cfg.ppo if cfg is not None else None
-        agent = None
-    elif parent is not None and parent.kind == "policy":  # zero-shot only (checked above)
-        reward_fn = None
-        agent = load_policy(registry, reward_id)
-        agent_ppo = PPOConfig.model_validate(parent.config["ppo"])
-    else:
-        assert parent is not None
-        net = registry.load_reward(reward_id).requires_grad_(False)
-        if net.spec.obs_dim != env_class(env_id).obs_dim:
-            raise BcirlError(f"reward {reward_id} takes {net.spec.obs_dim}-D states; {env_id} has "
-                             f"{env_class(env_id).obs_dim}-D observations")
-
-        def reward_fn(o: torch.Tensor) -> torch.Tensor:
-            with torch.no_grad():
-                return net(o)
-
-        if mode == "reward":
-            agent, agent_ppo = None, cfg.ppo if cfg is not None else None
-        else:
-            agent = load_policy(registry, reward_id)
-            agent_ppo = PPOConfig.model_validate(parent.config["ppo"])
+    final_env = make_env(env_id, num_envs=plan.episodes, dist=plan.dist, seed=seeds.final_env,
+                         backend=plan.eval_backend)
+    reward_fn, agent, agent_ppo = _reward_and_policy(plan, registry, final_env)
 
     curve: list[dict[str, Any]] = []
     env_steps = 0
@@ -262,9 +234,9 @@ def transfer(
     # evaluates elsewhere (train on torch, evaluate on pybullet) reuses the policy of the run
     # already registered with the same config evaluated on the training backend.
     trained = store = None
-    if cfg is not None and mode == "reward" and ev_backend != backend:
-        twin = find_transfer(registry, reward_id=reward_id, env_id=env_id,
-                             config={**config, "eval_backend": backend}, seed=seed)
+    if cfg is not None and plan.mode == "reward" and plan.eval_backend != plan.backend:
+        twin = find_transfer(registry, reward_id=plan.reward_id, env_id=env_id,
+                             config={**config, "eval_backend": plan.backend}, seed=seed)
         if twin is not None and POLICY_FILE in twin.files:
             trained = twin
     if trained is not None:
@@ -273,21 +245,22 @@ def transfer(
         if progress is not None:
             progress(0, 1, env_steps, {})
     elif cfg is not None:
-        if mode == "policy+reward":
+        train_env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist=plan.dist, seed=seeds.train_env,
+                             backend=plan.backend)
+        curve_env = make_env(env_id, num_envs=cfg.eval_episodes, dist=plan.dist, seed=seeds.curve_env,
+                             backend=plan.eval_backend)
+        if plan.mode == "policy+reward":
             assert agent is not None
-            ev0 = evaluate(curve_env, agent, seed=seed + 10_000)
+            ev0 = evaluate(curve_env, agent, seed=seeds.curve_eval)
             curve.append({"step": 0, "distance": ev0.mean, "success": ev0.success_rate})
-        total_updates = max(1, cfg.total_steps // cfg.ppo.batch_size)
-        on_update = None
-        if progress is not None:
-            on_update = lambda u, s, st: progress(u, total_updates, s, st)  # noqa: E731
-        key = run_key(env=env_id, backend=backend, method=f"transfer-{method}", seed=seed,
-                      config_hash=config_hash(config), demos_sha256=reward_id)
+        key = run_key(env=env_id, backend=plan.backend, method=f"transfer-{plan.method}", seed=seed,
+                      config_hash=config_hash(config), demos_sha256=plan.reward_id)
         store, state = RunCheckpoints.open(registry.root / "checkpoints", key, resume=resume)
         try:
             result = train_ppo(env=train_env, eval_env=curve_env, reward_fn=reward_fn, cfg=cfg.ppo,
-                               total_steps=cfg.total_steps, seed=seed, eval_every=cfg.eval_every, agent=agent,
-                               on_update=on_update, checkpoint=store.checkpoint(checkpoint_every or cfg.eval_every, state))
+                               total_steps=cfg.total_steps, seeds=seeds, eval_every=cfg.eval_every, agent=agent,
+                               progress=progress,
+                               checkpoint=store.checkpoint(checkpoint_every or cfg.eval_every, state))
         except BaseException:
             store.release()  # the snapshots stay for a resume
             raise
@@ -297,25 +270,27 @@ def transfer(
         progress(0, 1, 0, {})
     assert agent is not None and agent_ppo is not None
 
-    final = evaluate(final_env, agent, seed=seed + FINAL_EVAL_SEED)
+    final = evaluate(final_env, agent, seed=seeds.transfer_eval)
     metrics = {"distance": final.mean, "distance_se": final.stderr, "success_rate": final.success_rate,
-               "episodes": float(episodes), "env_steps": float(env_steps)}
-    info = {"mode": mode, "dist": dist, "reward": reward_id, "agent_ppo": agent_ppo.model_dump(mode="json"),
-            "metric_name": env_class(env_id).metric_name, "env_steps": env_steps,
-            "wall_seconds": round(time.perf_counter() - start, 1)}
-    if gt is not None:
-        info["gt_reward"] = gt
+               "episodes": float(plan.episodes), "env_steps": float(env_steps)}
+    info = {"mode": plan.mode, "dist": plan.dist, "reward": plan.reward_id,
+            "agent_ppo": agent_ppo.model_dump(mode="json"), "metric_name": env_class(env_id).metric_name,
+            "env_steps": env_steps, "wall_seconds": round(time.perf_counter() - start, 1)}
+    if plan.gt is not None:
+        info["gt_reward"] = plan.gt
     if trained is not None:
         info["policy_from"] = trained.id  # trained there; only the final evaluation ran here
     files = {POLICY_FILE: agent.to_bytes()} if cfg is not None else {}
-    meta = registry.register("transfer", env=env_id, method=method, config=config, seed=seed, metrics=metrics,
-                             curve=curve, parent=None if parent is None else parent.id, info=info, files=files)
+    meta = registry.register("transfer", env=env_id, method=plan.method, config=config, seed=seed, metrics=metrics,
+                             curve=curve, parent=None if plan.parent is None else plan.parent.id, info=info,
+                             files=files)
     if store is not None:  # registered: the run's snapshots are no longer needed
         store.finish()
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
 
 
-def find_transfer(registry: Registry, *, reward_id: str, env_id: str, config: dict[str, Any], seed: int) -> ArtefactMeta | None:
+def find_transfer(registry: Registry, *, reward_id: str, env_id: str, config: dict[str, Any],
+                  seed: int) -> ArtefactMeta | None:
     """The latest registered transfer of ``reward_id`` (or gt name) with this config and seed, if any."""
     parent = None if reward_id in GT_REWARDS else reward_id
     hits = [m for m in registry.find("transfer", env=env_id, config=config, seed=seed) if m.parent == parent]

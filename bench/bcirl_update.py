@@ -33,6 +33,7 @@ def run_one(epochs: int, iterations: int, threads: int) -> dict:
         return run_trifinger(iterations, threads)
     import torch
 
+
     from bcirl_cli.presets import preset
     from bcirl_cli.envs import make_env
     from bcirl_cli.methods.base import Demos
@@ -56,11 +57,12 @@ def run_one(epochs: int, iterations: int, threads: int) -> dict:
 def _timed_bcirl(env, eval_env, demos, cfg, *, warmup_iterations: int):
     """A warm-up run, then the timed ``learn_bcirl`` run: (result, seconds, peak RSS in MB)."""
     from bcirl_cli.methods.bcirl import learn_bcirl
+    from bcirl_cli.rl.seeds import Seeds
 
     warm = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * warmup_iterations})
-    learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=warm, seed=0)
+    learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=warm, seeds=Seeds(0))
     start = time.perf_counter()
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
     elapsed = time.perf_counter() - start
     return res, elapsed, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 

@@ -25,6 +25,8 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
+
+    from bcirl_cli.rl.seeds import Seeds
     from rich.console import Console
     from rich.table import Table
 
@@ -37,7 +39,7 @@ def main() -> None:
     env = make_env("pointmass", num_envs=cfg.num_envs, seed=args.seed)
     eval_env = make_env("pointmass", num_envs=100, seed=args.seed + 1)
     start = time.perf_counter()
-    res = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg, total_steps=args.steps, seed=args.seed,
+    res = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg, total_steps=args.steps, seeds=Seeds(args.seed),
                     eval_every=10**9)
     elapsed = time.perf_counter() - start
     row = {"steps": res.steps, "seconds": elapsed, "env_steps_per_s": res.steps / elapsed,

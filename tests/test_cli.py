@@ -164,5 +164,5 @@ def test_bc_registers_a_policy_that_transfers_zero_shot_only(tmp_path):
     assert zero.returncode == 0, zero.stderr
     assert abs(json.loads(zero.stdout)["metrics"]["distance"] - out["metrics"]["train_distance"]) < 0.05
     bad = bcirl("transfer", "--reward", "p1", "--dist", "train", registry=registry)
-    assert bad.returncode == 2 and "only --mode policy" in bad.stderr
+    assert bad.returncode == 2 and "--mode: artefact p1 is a bc policy with no reward: only zero-shot" in bad.stderr
     assert not (registry / "t2").exists()

@@ -13,7 +13,13 @@ from typer.testing import CliRunner
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
-from bcirl_cli.reproduce import ReproduceEvent, reproduce
+from bcirl_cli.report.tables import PaperTable, build_table
+from bcirl_cli.reproduce import ReproduceEvent, ReproduceOutcome, reproduce
+
+
+def _table(reg: Registry, out: ReproduceOutcome) -> PaperTable:
+    return build_table(reg, out.table, methods=out.methods, reward_ids=out.rewards.values(),
+                       transfer_ids=out.transfers.values())
 
 SCALE = 5e-4  # 5M env steps -> 2,500: one BC-IRL iteration and one PPO update per run
 
@@ -73,10 +79,10 @@ def test_rerun_reuses_the_first_run_and_does_the_rest(interrupted):
 
 
 def test_the_table_is_built_from_the_runs(interrupted):
-    t = interrupted["outcome"].table
-    assert t.methods == ["bcirl", "maxent"]
     with Registry(interrupted["root"]) as reg:
+        t = _table(reg, interrupted["outcome"])
         r1, t1, t2 = reg.get("r1"), reg.get("t1"), reg.get("t2")
+    assert t.methods == ["bcirl", "maxent"]
     assert t.cell("Train", "bcirl").values == [r1.metrics["train_distance"]]
     assert t.cell("Eval (Train)", "bcirl").ids == ["t1"] and t1.config["dist"] == "train" and t1.parent == "r1"
     assert t.cell("Eval (Test)", "bcirl").values == [t2.metrics["distance"]] and t2.config["dist"] == "test"
@@ -122,8 +128,8 @@ def test_cli_reproduce_prints_the_table(interrupted):
 
 @pytest.mark.parametrize("kwargs, needle", [
     ({"table": "fetch"}, "unknown table"),
-    ({"seeds": 0}, "--seeds"),
-    ({"steps_scale": 0.0}, "--steps-scale"),
+    ({"seeds": 0}, "^seeds: must be at least 1"),
+    ({"steps_scale": 0.0}, "^steps_scale: must be positive"),
     ({"methods": ["bcril"]}, "unknown method"),
     ({"methods": ["bc"]}, "unknown method"),  # a policy, no reward: not a column of these tables
 ])
@@ -147,7 +153,7 @@ def test_reach_table_runs_the_policy_columns_and_reuses_them(tmp_path):
         assert out.rewards[("bc", 0)].startswith("p") and out.rewards[("gail", 0)].startswith("r")
         modes = {(k[0], k[3], k[4]) for k in out.transfers}
         assert modes == {("bc", "policy", "torch"), ("gail", "policy", "torch")} and len(out.transfers) == 12
-        t = out.table
+        t = _table(reg, out)
         assert t.methods == ["bc-policy", "gail-policy"]
         assert all(t.cell(row, col).n == 1 for row in t.rows for col in t.methods)
         assert t.cell("Train", "bc-policy").ids == [out.rewards[("bc", 0)]]

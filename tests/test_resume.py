@@ -12,9 +12,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli import pipeline
 from bcirl_cli.checkpoints import RunCheckpoints
 from bcirl_cli.registry import Registry
+from run_helpers import run_learn, run_transfer
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "demos" / "pointmass.h5"
@@ -43,9 +43,8 @@ def _result_bytes(reg: Registry, aid: str) -> dict[str, torch.Tensor] | bytes:
 
 def _learn(reg: Registry, method: str, **kw):
     overrides, steps = SETTINGS[method]
-    cfg = pipeline.method_config("pointmass", method, steps=steps, overrides=overrides)
-    return pipeline.learn_reward(env_id="pointmass", method=method, registry=reg, demos_path=SHIPPED, seed=3,
-                                 cfg=cfg, checkpoint_every=1, **kw)
+    return run_learn(reg, env_id="pointmass", method=method, steps=steps, overrides=overrides, demos_path=SHIPPED,
+                     seed=3, checkpoint_every=1, **kw)
 
 
 @pytest.mark.parametrize("method", list(SETTINGS))
@@ -86,8 +85,7 @@ def test_sigkilled_cli_run_resumes_byte_identical(method: str, tmp_path: Path) -
                                *args, *extra], capture_output=True, text=True, env=env, timeout=600, cwd=ROOT)
 
     with Registry(tmp_path / "a") as reg:  # the uninterrupted run, in this process (the same config)
-        cfg = pipeline.method_config("pointmass", method, steps=240, overrides=TINY)
-        pipeline.learn_reward(env_id="pointmass", method=method, registry=reg, demos_path=SHIPPED, seed=1, cfg=cfg)
+        run_learn(reg, env_id="pointmass", method=method, steps=240, overrides=TINY, demos_path=SHIPPED, seed=1)
     killed = run(tmp_path / "b", fault="checkpoint-written:2")
     assert killed.returncode == -signal.SIGKILL
     again = run(tmp_path / "b", "--resume")
@@ -112,11 +110,9 @@ def test_concurrent_runs_never_share_a_checkpoint(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("mode", ["reward", "policy+reward"])
 def test_killed_transfer_resumes_to_the_same_bytes(mode: str, tmp_path: Path, monkeypatch) -> None:
-    from bcirl_cli.transfer import transfer
-
     def run(reg: Registry, reward_id: str, **kw):
-        return transfer(registry=reg, reward_id=reward_id, dist="test", mode=mode, steps=3 * 1280, seed=2,
-                        episodes=4, checkpoint_every=1, **kw)
+        return run_transfer(reg, reward_id=reward_id, dist="test", mode=mode, steps=3 * 1280, seed=2,
+                            episodes=4, checkpoint_every=1, **kw)
 
     original = RunCheckpoints.write
 

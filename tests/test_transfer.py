@@ -17,7 +17,10 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Agent, evaluate
-from bcirl_cli.transfer import FINAL_EVAL_SEED, find_transfer, load_policy, method_ppo, transfer, transfer_config
+from bcirl_cli.policy_store import load_policy
+from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.transfer import find_transfer, method_ppo, transfer_config
+from run_helpers import run_transfer
 
 UPDATE = 1280  # env steps of one point-mass PPO update (256 envs x 5 steps)
 
@@ -56,8 +59,8 @@ def trained(tmp_path_factory) -> dict:
     with Registry(root) as reg:
         r1 = register_reward(reg)
         before = reg.load_reward(r1).state_dict()
-        gt = transfer(registry=reg, reward_id="gt-dense", env="pointmass", dist="test", steps=20 * UPDATE, seed=0)
-        learned = transfer(registry=reg, reward_id=r1, dist="test", steps=20 * UPDATE, seed=0)
+        gt = run_transfer(reg, reward_id="gt-dense", env="pointmass", dist="test", steps=20 * UPDATE, seed=0)
+        learned = run_transfer(reg, reward_id=r1, dist="test", steps=20 * UPDATE, seed=0)
         r2 = register_reward(reg, policy=reg.path(gt.meta.id, "policy.pt").read_bytes(), seed=0, ppo_from="transfer")
         after = reg.load_reward(r1).state_dict()
     return {"root": root, "r1": r1, "r2": r2, "gt": gt, "learned": learned, "before": before, "after": after}
@@ -91,8 +94,8 @@ def test_a_learned_reward_is_transferred_with_its_methods_policy_settings(traine
     assert learned.config["train"]["ppo"] == bcirl_ppo.model_dump(mode="json")
     assert learned.info["agent_ppo"]["squash_mean"] is True
     assert gt.config["train"]["ppo"] == env_ppo.model_dump(mode="json")
-    assert method_ppo(preset("pointmass", "maxent").model_dump(mode="json")) is None
-    assert method_ppo(preset("pointmass", "airl").model_dump(mode="json")) == preset("pointmass", "airl").ppo
+    assert method_ppo("maxent", preset("pointmass", "maxent").model_dump(mode="json")) is None
+    assert method_ppo("airl", preset("pointmass", "airl").model_dump(mode="json")) == preset("pointmass", "airl").ppo
 
 
 def test_stored_policy_reproduces_the_registered_metric(trained):
@@ -100,7 +103,7 @@ def test_stored_policy_reproduces_the_registered_metric(trained):
     with Registry(trained["root"]) as reg:
         agent = load_policy(reg, trained["learned"].meta.id)
     env = make_env("pointmass", num_envs=100, dist="test", seed=0 + 2)
-    ev = evaluate(env, agent, seed=0 + FINAL_EVAL_SEED)
+    ev = evaluate(env, agent, seed=Seeds(0).transfer_eval)
     assert ev.mean == pytest.approx(trained["learned"].metrics["distance"], abs=1e-6)
 
 
@@ -117,7 +120,7 @@ def test_gt_reward_runs_have_no_parent_and_name_the_reward(trained):
 
 def test_policy_mode_runs_the_reward_learning_policy_zero_shot(trained):
     with Registry(trained["root"]) as reg:
-        out = transfer(registry=reg, reward_id=trained["r2"], dist="test", mode="policy", seed=0)
+        out = run_transfer(reg, reward_id=trained["r2"], dist="test", mode="policy", seed=0)
         assert out.meta.parent == trained["r2"] and out.meta.config["train"] is None
         assert "policy.pt" not in out.meta.files and out.metrics["env_steps"] == 0
         # the same policy, the same evaluation episodes: exactly the trained run's result
@@ -129,9 +132,9 @@ def test_policy_mode_runs_the_reward_learning_policy_zero_shot(trained):
 
 def test_policy_plus_reward_fine_tunes_from_the_stored_policy(trained):
     with Registry(trained["root"]) as reg:
-        tuned = transfer(registry=reg, reward_id=trained["r2"], dist="test", mode="policy+reward",
+        tuned = run_transfer(reg, reward_id=trained["r2"], dist="test", mode="policy+reward",
                          steps=2 * UPDATE, seed=0)
-        scratch = transfer(registry=reg, reward_id=trained["r2"], dist="test", mode="reward", steps=2 * UPDATE, seed=0)
+        scratch = run_transfer(reg, reward_id=trained["r2"], dist="test", mode="reward", steps=2 * UPDATE, seed=0)
         assert tuned.meta.config["mode"] == "policy+reward" and "policy.pt" in tuned.meta.files
         # starts from the trained policy (step-0 point of the curve), so it is far ahead of a
         # from-scratch policy given the same two updates
@@ -155,19 +158,19 @@ def error_root(tmp_path_factory) -> Path:
     ({"reward_id": "r99", "dist": "test"}, "no artefact r99"),
     ({"reward_id": "banana", "dist": "test"}, "not an artefact id"),
     ({"reward_id": "r1", "dist": "moon"}, "unknown distribution 'moon'"),
-    ({"reward_id": "r1", "dist": "test", "mode": "sideways"}, "--mode"),
+    ({"reward_id": "r1", "dist": "test", "mode": "sideways"}, "^mode: unknown mode"),
     ({"reward_id": "r1", "dist": "test", "steps": 100}, "less than one PPO update"),
     ({"reward_id": "r1", "dist": "test", "env": "pointmass-obstacle"}, "was learned on 'pointmass'"),
     ({"reward_id": "r2", "dist": "test", "mode": "policy"}, "has no policy.pt"),
     ({"reward_id": "r2", "dist": "test", "mode": "policy+reward"}, "has no policy.pt"),
-    ({"reward_id": "gt-dense", "dist": "test"}, "give --env"),
+    ({"reward_id": "gt-dense", "dist": "test"}, "^env: gt-dense is the env's own reward"),
     ({"reward_id": "gt-sparse", "dist": "test", "env": "pointmass", "mode": "policy"}, "needs a learned policy"),
     ({"reward_id": "r1", "dist": "test", "backend": "pybullet"}, "no backend 'pybullet'"),
 ])
 def test_bad_requests_are_clear_errors_and_register_nothing(error_root, kwargs, needle):
     with Registry(error_root) as reg:
         with pytest.raises(BcirlError, match=needle.replace("(", r"\(")):
-            transfer(registry=reg, **kwargs)
+            run_transfer(reg, **kwargs)
         assert reg.find("transfer") == []
 
 
@@ -208,7 +211,7 @@ def test_cli_bad_distribution_is_one_line_exit_2(tmp_path, monkeypatch, capsys):
 def test_gt_dense_transfer_solves_the_test_distribution(tmp_path):
     """The transfer preset's PPO, on the hand-engineered reward, reaches the goal from test starts."""
     with Registry(tmp_path / "reg") as reg:
-        out = transfer(registry=reg, reward_id="gt-dense", env="pointmass", dist="test", steps=300 * UPDATE)
+        out = run_transfer(reg, reward_id="gt-dense", env="pointmass", dist="test", steps=300 * UPDATE)
     assert out.metrics["distance"] < 0.1, out.metrics
 
 
@@ -219,8 +222,8 @@ def test_zero_shot_on_pybullet_matches_the_torch_model(tmp_path):
     with Registry(tmp_path / "reg") as reg:
         rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
                            reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()}).id
-        on_torch = transfer(registry=reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0)
-        on_bullet = transfer(registry=reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0,
+        on_torch = run_transfer(reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0)
+        on_bullet = run_transfer(reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0,
                              backend="torch", eval_backend="pybullet")
     assert on_bullet.meta.config["eval_backend"] == "pybullet"
     assert on_torch.metrics["distance"] == pytest.approx(on_bullet.metrics["distance"], abs=0.02)
@@ -234,8 +237,8 @@ def test_a_reward_run_evaluated_elsewhere_reuses_the_policy_trained_on_torch(tmp
     with Registry(tmp_path / "reg") as reg:
         rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
                            reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()}).id
-        first = transfer(registry=reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0)
-        second = transfer(registry=reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0,
+        first = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0)
+        second = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0,
                           eval_backend="pybullet")
         assert second.meta.info["policy_from"] == first.meta.id and "policy_from" not in first.meta.info
         assert reg.path(second.meta.id, "policy.pt").read_bytes() == reg.path(first.meta.id, "policy.pt").read_bytes()

@@ -2,30 +2,24 @@
 
 from __future__ import annotations
 
-import gymnasium as gym
+from typing import Any
 
 from bcirl_cli.envs.base import BatchedEnv, SingleEnv, StepResult
+from bcirl_cli.envs.fetch import FetchReachEnv
 from bcirl_cli.envs.pointmass import PointMassEnv, PointMassObstacleEnv
+from bcirl_cli.envs.trifinger import TriFingerReachEnv
 from bcirl_cli.errors import BcirlError
 
 ENVS: dict[str, type[BatchedEnv]] = {
-    PointMassEnv.env_id: PointMassEnv,
-    PointMassObstacleEnv.env_id: PointMassObstacleEnv,
+    cls.env_id: cls for cls in (PointMassEnv, PointMassObstacleEnv, FetchReachEnv, TriFingerReachEnv)
 }
-
-
-def register_env(cls: type[BatchedEnv]) -> None:
-    """Add an env class to the CLI registry and to gymnasium (as ``cls.gym_id``)."""
-    ENVS[cls.env_id] = cls
-    if cls.gym_id not in gym.registry:
-        gym.register(id=cls.gym_id, entry_point=_single_entry(cls), vector_entry_point=_vector_entry(cls))
 
 
 def env_class(name: str) -> type[BatchedEnv]:
     try:
         return ENVS[name]
     except KeyError:
-        raise BcirlError(f"--env: unknown env {name!r}; choose one of {', '.join(sorted(ENVS))}") from None
+        raise BcirlError(f"unknown env {name!r}; choose one of {', '.join(sorted(ENVS))}", field="env") from None
 
 
 def make_env(
@@ -34,28 +28,16 @@ def make_env(
     return env_class(name)(num_envs=num_envs, dist=dist, seed=seed, backend=backend)
 
 
-def _single_entry(cls: type[BatchedEnv]):
-    def make(dist: str = "train", backend: str = "torch", seed: int | None = None, **_: object) -> SingleEnv:
-        return SingleEnv(cls(num_envs=1, dist=dist, seed=seed, backend=backend))
-
-    return make
-
-
-def _vector_entry(cls: type[BatchedEnv]):
-    def make(num_envs: int = 1, dist: str = "train", backend: str = "torch", seed: int | None = None, **_: object):
-        return cls(num_envs=num_envs, dist=dist, seed=seed, backend=backend)
-
-    return make
+def make_single(env: str, dist: str = "train", backend: str = "torch", seed: int | None = None,
+                **_: Any) -> SingleEnv:
+    """gymnasium's entry point for ``bcirl/...`` ids (``bcirl_cli.GYM_IDS``)."""
+    return SingleEnv(env_class(env)(num_envs=1, dist=dist, seed=seed, backend=backend))
 
 
-for _cls in list(ENVS.values()):
-    register_env(_cls)
+def make_vector(env: str, num_envs: int = 1, dist: str = "train", backend: str = "torch", seed: int | None = None,
+                **_: Any) -> BatchedEnv:
+    """gymnasium's vector entry point: the batched env itself is a ``VectorEnv``."""
+    return env_class(env)(num_envs=num_envs, dist=dist, seed=seed, backend=backend)
 
-__all__ = ["ENVS", "BatchedEnv", "SingleEnv", "StepResult", "env_class", "make_env", "register_env"]
 
-# Fetch and TriFinger reach (torch kinematic models + pybullet backends)
-from bcirl_cli.envs.fetch import FetchReachEnv  # noqa: E402
-from bcirl_cli.envs.trifinger import TriFingerReachEnv  # noqa: E402
-
-register_env(FetchReachEnv)
-register_env(TriFingerReachEnv)
+__all__ = ["ENVS", "BatchedEnv", "SingleEnv", "StepResult", "env_class", "make_env", "make_single", "make_vector"]

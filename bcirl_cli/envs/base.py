@@ -57,15 +57,11 @@ class BatchedEnv(gym.vector.VectorEnv):
         backend: str = "torch",
     ) -> None:
         if dist not in self.distributions:
-            raise BcirlError(
-                f"--dist: unknown distribution {dist!r} for env {self.env_id!r}; "
-                f"choose one of {', '.join(self.distributions)}"
-            )
+            raise BcirlError(f"unknown distribution {dist!r} for env {self.env_id!r}; "
+                             f"choose one of {', '.join(self.distributions)}", field="dist")
         if backend not in self.backends:
-            raise BcirlError(
-                f"--backend: env {self.env_id!r} has no backend {backend!r}; "
-                f"choose one of {', '.join(self.backends)}"
-            )
+            raise BcirlError(f"env {self.env_id!r} has no backend {backend!r}; "
+                             f"choose one of {', '.join(self.backends)}", field="backend")
         if num_envs < 1:
             raise BcirlError(f"num_envs must be at least 1, got {num_envs}")
         self.num_envs = num_envs

@@ -7,16 +7,17 @@ and returns the learned reward and/or policy with its metrics. The pipeline does
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable, Protocol
+from typing import Protocol
 
 import torch
 
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.nets import RewardNet
+from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.resume import Checkpoint
+from bcirl_cli.rl.seeds import Seeds
 
-#: called as progress(iteration, total_iterations, env_steps, stats) after every outer iteration
-Progress = Callable[[int, int, int, dict[str, float]], None]
 
 
 @dataclass(frozen=True)
@@ -63,6 +64,7 @@ class Method(Protocol):
         eval_env: BatchedEnv,
         demos: Demos,
         cfg: object,
-        seed: int,
+        seeds: Seeds,
         progress: Progress | None = None,
+        checkpoint: Checkpoint | None = None,
     ) -> MethodResult: ...

@@ -11,10 +11,12 @@ import torch
 
 from bcirl_cli.config import BCConfig
 from bcirl_cli.envs.base import BatchedEnv
-from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.methods.bcirl import bc_loss
 from bcirl_cli.rl.ppo import Agent, evaluate
-from bcirl_cli.rl.resume import Checkpoint, resume, save
+from bcirl_cli.rl.loop import Progress, run_loop
+from bcirl_cli.rl.resume import Checkpoint
+from bcirl_cli.rl.seeds import Seeds
 
 
 def learn_bc(
@@ -23,7 +25,7 @@ def learn_bc(
     eval_env: BatchedEnv,
     demos: Demos,
     cfg: BCConfig,
-    seed: int,
+    seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
@@ -33,34 +35,29 @@ def learn_bc(
     parameter whose gradient is always zero where it is).
     """
     demos.check_env(env)
-    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg.ppo, seed=seed)
+    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg.ppo, seed=seeds.policy_init)
     params = agent.actor_params  # a leaf: torch's Adam updates it in place, it stays a leaf
     opt = torch.optim.Adam([params], lr=cfg.lr)
-    gen = torch.Generator().manual_seed(seed)
+    gen = seeds.generator()
 
-    curve: list[dict[str, float]] = []
-    parts = dict(agent=agent, opt=opt, generator=gen, eval_env=eval_env, curve=curve)
-    start, _ = resume(checkpoint, parts, steps=0)
-    for it in range(start, cfg.iterations):
+    def iteration(it: int) -> dict[str, float]:
         idx = torch.randperm(len(demos), generator=gen)[: cfg.batch]  # all of them if fewer
         loss = bc_loss(agent, params, demos.obs[idx], demos.actions[idx], clip_aware=cfg.clip_aware)
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
-        stats = {"bc_loss": float(loss.detach())}
-        if (it + 1) % cfg.eval_every == 0 or it + 1 == cfg.iterations:
-            ev = evaluate(eval_env, agent, seed=seed + 10_000)
-            curve.append({"step": it + 1, "distance": ev.mean, "success": ev.success_rate, "bc_loss": stats["bc_loss"]})
-            stats["eval_distance"] = ev.mean
-        if progress is not None:
-            progress(it, cfg.iterations, 0, stats)
-        save(checkpoint, parts, it + 1, cfg.iterations, steps=0)
+        return {"bc_loss": float(loss.detach())}
 
+    loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(agent=agent, opt=opt, generator=gen,
+                    eval_env=eval_env), seeds=seeds, eval_every=cfg.eval_every,
+                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), curve_stats=("bc_loss",),
+                    progress=progress, checkpoint=checkpoint)
+
+    final = loop.final
     params.grad = None
     agent.actor_params = params.detach().requires_grad_(True)  # no optimiser state hangs off it
-    final = evaluate(eval_env, agent, seed=seed + 20_000)
     with torch.no_grad():
         final_bc = float(bc_loss(agent, agent.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware))
     metrics: dict[str, float | None] = {"train_distance": final.mean, "train_distance_se": final.stderr,
                                         "train_success": final.success_rate, "bc_loss": final_bc}
-    return MethodResult(reward=None, agent=agent, curve=curve, metrics=metrics, env_steps=0)
+    return MethodResult(reward=None, agent=agent, curve=loop.curve, metrics=metrics, env_steps=0)

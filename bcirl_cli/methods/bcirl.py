@@ -13,11 +13,13 @@ import torch
 
 from bcirl_cli.config import BCIRLConfig, PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
-from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.rl.nets import Params, RewardNet, RewardSpec
 from bcirl_cli.rl.optim import AdamState
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
-from bcirl_cli.rl.resume import Checkpoint, resume, save
+from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
+from bcirl_cli.rl.resume import Checkpoint
+from bcirl_cli.rl.seeds import Seeds
 
 
 def bc_loss(
@@ -69,30 +71,27 @@ def learn_bcirl(
     eval_env: BatchedEnv,
     demos: Demos,
     cfg: BCIRLConfig,
-    seed: int,
+    seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
     """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from."""
     demos.check_env(env)
     ppo = cfg.ppo
-    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seed)
-    torch.manual_seed(seed + 1)
+    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seeds.policy_init)
+    seeds.seed_reward_init()
     spec = RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs)
     reward = RewardNet(spec, out_gain=cfg.reward_init_gain, in_gain=cfg.reward_feature_gain)
     reward_opt = torch.optim.Adam(reward.parameters(), lr=cfg.reward_lr)
     psi = list(reward.parameters())
-    gen = torch.Generator().manual_seed(seed)
-    env.reset_torch(seed)
+    gen = seeds.generator()
+    env.reset_torch(seeds.train_env)
 
     steps_per_iter = ppo.batch_size * cfg.inner_updates
-    iterations = max(1, cfg.total_steps // steps_per_iter)
+    iterations = iterations_for(cfg.total_steps, steps_per_iter)
     total_updates = iterations * cfg.inner_updates
-    curve: list[dict[str, float]] = []
-    parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env,
-                 curve=curve)
-    start, steps = resume(checkpoint, parts, steps=0)
-    for it in range(start, iterations):
+
+    def iteration(it: int) -> dict[str, float]:
         if cfg.inner_adam == "fresh":
             agent.actor_opt = AdamState.zeros_like(agent.actor_params)
         train_distance = 0.0
@@ -101,7 +100,6 @@ def learn_bcirl(
             lr = learning_rate(ppo.lr, decay=ppo.lr_decay, update=it * cfg.inner_updates + k, total_updates=total_updates)
             stats = differentiable_inner_update(agent, reward, ro, ppo, lr=lr, generator=gen)
             train_distance = float(ro.final_distance.mean())
-            steps += ppo.batch_size
 
         idx = torch.randperm(len(demos), generator=gen)[: cfg.reward_batch]
         loss = bc_loss(agent, agent.actor_params, demos.obs[idx], demos.actions[idx], clip_aware=cfg.clip_aware_bc)
@@ -113,19 +111,16 @@ def learn_bcirl(
                 group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=it, total_updates=iterations)
         reward_opt.step()
         agent.detach_()
+        return {**stats, "bc_loss": float(loss.detach()), "train_distance": train_distance}
 
-        stats.update(bc_loss=float(loss.detach()), train_distance=train_distance)
-        if (it + 1) % cfg.eval_every == 0 or it + 1 == iterations:
-            ev = evaluate(eval_env, agent, seed=seed + 10_000)
-            curve.append({"step": steps, "distance": ev.mean, "success": ev.success_rate, "bc_loss": float(loss.detach())})
-            stats["eval_distance"] = ev.mean
-        if progress is not None:
-            progress(it, iterations, steps, stats)
-        save(checkpoint, parts, it + 1, iterations, steps=steps)
+    parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env)
+    loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds, eval_every=cfg.eval_every,
+                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=steps_per_iter,
+                    curve_stats=("bc_loss",), progress=progress, checkpoint=checkpoint)
 
-    final = evaluate(eval_env, agent, seed=seed + 20_000)
+    final = loop.final
     with torch.no_grad():
         final_bc = float(bc_loss(agent, agent.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware_bc))
     metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,
                "train_success": final.success_rate, "bc_loss": final_bc}
-    return MethodResult(reward=reward, agent=agent, curve=curve, metrics=metrics, env_steps=steps)
+    return MethodResult(reward=reward, agent=agent, curve=loop.curve, metrics=metrics, env_steps=loop.steps)

@@ -18,11 +18,13 @@ import torch
 from bcirl_cli.config import BCIRLMPCConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.methods.bcirl import action_loss
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Evaluation, evaluate_controller
-from bcirl_cli.rl.resume import Checkpoint, resume, save
+from bcirl_cli.rl.loop import Progress, run_loop
+from bcirl_cli.rl.resume import Checkpoint
+from bcirl_cli.rl.seeds import Seeds
 
 #: envs whose ``dynamics`` is torch, known to the learner and differentiable in the action.
 #: (The obstacle's rejected steps have zero action gradient, which is why the method fails there.)
@@ -31,10 +33,8 @@ SUPPORTED = ("pointmass", "pointmass-obstacle")
 
 def check_env(env: BatchedEnv) -> None:
     if env.env_id not in SUPPORTED:
-        raise BcirlError(
-            f"bcirl-mpc plans through the env's known differentiable dynamics, which env {env.env_id!r} "
-            f"does not offer; use one of {', '.join(SUPPORTED)}"
-        )
+        raise BcirlError(f"bcirl-mpc plans through the env's known differentiable dynamics, which env "
+                         f"{env.env_id!r} does not offer; it runs on {', '.join(SUPPORTED)}", field="method")
 
 
 def plan(
@@ -105,7 +105,7 @@ def learn_bcirl_mpc(
     eval_env: BatchedEnv,
     demos: Demos,
     cfg: BCIRLMPCConfig,
-    seed: int,
+    seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
@@ -113,16 +113,13 @@ def learn_bcirl_mpc(
     check_env(env)
     check_env(eval_env)
     demos.check_env(env)
-    torch.manual_seed(seed + 1)
+    seeds.seed_reward_init()
     reward = RewardNet(RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden))
     psi = list(reward.parameters())
     opt = torch.optim.Adam(psi, lr=cfg.reward_lr)
-    gen = torch.Generator().manual_seed(seed)
+    gen = seeds.generator()
 
-    curve: list[dict[str, float]] = []
-    parts = dict(reward=reward, opt=opt, generator=gen, eval_env=eval_env, curve=curve)
-    start, _ = resume(checkpoint, parts, steps=0)
-    for it in range(start, cfg.iterations):
+    def iteration(it: int) -> dict[str, float]:
         idx = torch.randperm(len(demos), generator=gen)[: cfg.reward_batch]
         loss = demo_bc_loss(reward, env, demos, idx, cfg)
         # the output bias shifts r everywhere, so no plan (and no BC loss) depends on it
@@ -130,19 +127,14 @@ def learn_bcirl_mpc(
         for p, g in zip(psi, grads):
             p.grad = g
         opt.step()
+        return {"bc_loss": float(loss.detach())}
 
-        stats = {"bc_loss": float(loss.detach())}
-        if (it + 1) % cfg.eval_every == 0 or it + 1 == cfg.iterations:
-            ev = evaluate_planner(reward, eval_env, cfg, seed=seed + 10_000)
-            curve.append({"step": it + 1, "distance": ev.mean, "success": ev.success_rate,
-                          "bc_loss": stats["bc_loss"]})
-            stats["eval_distance"] = ev.mean
-        if progress is not None:
-            progress(it, cfg.iterations, 0, stats)
-        save(checkpoint, parts, it + 1, cfg.iterations, steps=0)
-
-    final = evaluate_planner(reward, eval_env, cfg, seed=seed + 20_000)
+    loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(reward=reward, opt=opt, generator=gen,
+                    eval_env=eval_env), seeds=seeds, eval_every=cfg.eval_every,
+                    evaluate=lambda seed: evaluate_planner(reward, eval_env, cfg, seed=seed), curve_stats=("bc_loss",),
+                    progress=progress, checkpoint=checkpoint)
+    final = loop.final
     final_bc = float(demo_bc_loss(reward, env, demos, torch.arange(len(demos)), cfg, create_graph=False))
     metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,
                "train_success": final.success_rate, "bc_loss": final_bc}
-    return MethodResult(reward=reward, agent=None, curve=curve, metrics=metrics, env_steps=0)
+    return MethodResult(reward=reward, agent=None, curve=loop.curve, metrics=metrics, env_steps=0)

@@ -15,10 +15,12 @@ import torch.nn.functional as F
 
 from bcirl_cli.config import IRLConfig
 from bcirl_cli.envs.base import BatchedEnv
-from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.rl.nets import RewardNet
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
-from bcirl_cli.rl.resume import Checkpoint, resume, save
+from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
+from bcirl_cli.rl.resume import Checkpoint
+from bcirl_cli.rl.seeds import Seeds
 
 
 class Objective(Protocol):
@@ -81,13 +83,13 @@ def irl_learner(make_objective: Callable[[BatchedEnv, Demos, IRLConfig], Objecti
     """A method's learn function from its objective's factory (which checks env and demos)."""
 
     def learn(
-        *, env: BatchedEnv, eval_env: BatchedEnv, demos: Demos, cfg: IRLConfig, seed: int,
+        *, env: BatchedEnv, eval_env: BatchedEnv, demos: Demos, cfg: IRLConfig, seeds: Seeds,
         progress: Progress | None = None, checkpoint: Checkpoint | None = None,
     ) -> MethodResult:
-        torch.manual_seed(seed + 1)  # the nets the objective builds
+        seeds.seed_reward_init()  # the nets the objective builds
         objective = make_objective(env, demos, cfg)
-        return learn_with_objective(env=env, eval_env=eval_env, demos=demos, cfg=cfg, objective=objective, seed=seed,
-                                    progress=progress, checkpoint=checkpoint)
+        return learn_with_objective(env=env, eval_env=eval_env, demos=demos, cfg=cfg, objective=objective,
+                                    seeds=seeds, progress=progress, checkpoint=checkpoint)
 
     return learn
 
@@ -99,20 +101,18 @@ def learn_with_objective(
     demos: Demos,
     cfg: IRLConfig,
     objective: Objective,
-    seed: int,
+    seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
     demos.check_env(env)
     ppo = cfg.ppo
-    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seed)
-    gen = torch.Generator().manual_seed(seed)
-    env.reset_torch(seed)
-    iterations = max(1, cfg.total_steps // ppo.batch_size)
-    curve: list[dict[str, float]] = []
-    parts = dict(agent=agent, objective=objective, generator=gen, env=env, eval_env=eval_env, curve=curve)
-    start, steps = resume(checkpoint, parts, steps=0)
-    for it in range(start, iterations):
+    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seeds.policy_init)
+    gen = seeds.generator()
+    env.reset_torch(seeds.train_env)
+    iterations = iterations_for(cfg.total_steps, ppo.batch_size)
+
+    def iteration(it: int) -> dict[str, float]:
         ro = rollout(env, agent, generator=gen)
         stats: dict[str, float] = {}
         for _ in range(cfg.reward_updates):
@@ -122,18 +122,14 @@ def learn_with_objective(
         batch = Batch.from_rollout(ro, rewards, ppo)
         lr = learning_rate(ppo.lr, decay=ppo.lr_decay, update=it, total_updates=iterations)
         stats.update(ppo_update(agent, batch, ppo, lr=lr, generator=gen))
-        steps += ppo.batch_size
         stats["train_distance"] = float(ro.final_distance.mean())
-        if (it + 1) % cfg.eval_every == 0 or it + 1 == iterations:
-            ev = evaluate(eval_env, agent, seed=seed + 10_000)
-            curve.append({"step": steps, "distance": ev.mean, "success": ev.success_rate,
-                          "loss": stats.get("loss", float("nan"))})
-            stats["eval_distance"] = ev.mean
-        if progress is not None:
-            progress(it, iterations, steps, stats)
-        save(checkpoint, parts, it + 1, iterations, steps=steps)
+        return stats
 
-    final = evaluate(eval_env, agent, seed=seed + 20_000)
+    parts = dict(agent=agent, objective=objective, generator=gen, env=env, eval_env=eval_env)
+    loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds, eval_every=cfg.eval_every,
+                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=ppo.batch_size,
+                    curve_stats=("loss",), progress=progress, checkpoint=checkpoint)
+    final = loop.final
     metrics = {"train_distance": final.mean, "train_distance_se": final.stderr, "train_success": final.success_rate,
-               "loss": stats.get("loss")}
-    return MethodResult(reward=objective.reward, agent=agent, curve=curve, metrics=metrics, env_steps=steps)
+               "loss": loop.stats.get("loss")}
+    return MethodResult(reward=objective.reward, agent=agent, curve=loop.curve, metrics=metrics, env_steps=loop.steps)

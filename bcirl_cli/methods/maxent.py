@@ -17,9 +17,11 @@ from bcirl_cli.config import MaxEntConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.envs.pointmass import ARENA, inside_obstacle
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.methods.base import Demos, MethodResult, Progress
+from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.resume import Checkpoint, resume, save
+from bcirl_cli.rl.loop import Progress, run_loop
+from bcirl_cli.rl.resume import Checkpoint
+from bcirl_cli.rl.seeds import Seeds
 
 Box = tuple[tuple[float, float], ...]  # (low, high) per state dimension
 
@@ -34,16 +36,22 @@ GRID_BOXES: dict[str, Box] = {
 _UNREACHABLE: dict[str, Callable[[torch.Tensor], torch.Tensor]] = {"pointmass-obstacle": inside_obstacle}
 
 
-def grid_box(env_id: str, obs_dim: int | None = None) -> Box:
+def grid_unsupported(env_id: str, obs_dim: int | None = None) -> str | None:
+    """Why exact MaxEnt cannot grid ``env_id``'s state space, or None when it can."""
     box = GRID_BOXES.get(env_id)
-    if box is None or (obs_dim is not None and obs_dim != len(box)):
-        dims = f"{obs_dim}-D observations" if obs_dim is not None else "no grid box"
-        raise BcirlError(
-            f"--method maxent needs a state space it can grid: env {env_id!r} has {dims}, and exact "
-            f"MaxEnt sums its partition function over a 2-D grid; it works on {', '.join(GRID_BOXES)} "
-            f"(use gcl for the sampled MaxEnt variant)"
-        )
-    return box
+    if box is not None and (obs_dim is None or obs_dim == len(box)):
+        return None
+    dims = f"{obs_dim}-D observations" if obs_dim is not None else "no grid box"
+    return (f"maxent needs a state space it can grid: env {env_id!r} has {dims}, and exact MaxEnt sums its "
+            f"partition function over a 2-D grid; it works on {', '.join(GRID_BOXES)} (use gcl for the sampled "
+            f"MaxEnt variant)")
+
+
+def grid_box(env_id: str, obs_dim: int | None = None) -> Box:
+    reason = grid_unsupported(env_id, obs_dim)
+    if reason is not None:
+        raise BcirlError(reason, field="method")
+    return GRID_BOXES[env_id]
 
 
 def grid_states(env_id: str, n: int) -> tuple[torch.Tensor, float]:
@@ -111,7 +119,7 @@ def learn_maxent(
     eval_env: BatchedEnv,
     demos: Demos,
     cfg: MaxEntConfig,
-    seed: int,
+    seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
@@ -124,24 +132,20 @@ def learn_maxent(
     demos.check_env(env)
     grid, area = grid_states(env.env_id, cfg.grid)  # built once: the same tensor every step
     log_area = math.log(area)
-    torch.manual_seed(seed + 1)
+    seeds.seed_reward_init()
     reward = RewardNet(RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden))
     opt = torch.optim.Adam(reward.parameters(), lr=cfg.reward_lr)
-    gen = torch.Generator().manual_seed(seed)
+    gen = seeds.generator()
     states = demos.next_obs
 
-    curve: list[dict[str, float]] = []
-    parts = dict(reward=reward, opt=opt, generator=gen, curve=curve)
-    start, _ = resume(checkpoint, parts, steps=0)
-    for it in range(start, cfg.iterations):
+    def iteration(it: int) -> dict[str, float]:
         idx = torch.randperm(len(demos), generator=gen)[: cfg.reward_batch]
         loss, log_z = _step(reward, opt, states[idx], grid, log_area)
-        stats = {"loss": loss, "log_partition": log_z}
-        if (it + 1) % cfg.eval_every == 0 or it + 1 == cfg.iterations:
-            curve.append({"step": it + 1, **stats})
-        if progress is not None:
-            progress(it, cfg.iterations, 0, stats)
-        save(checkpoint, parts, it + 1, cfg.iterations, steps=0)
+        return {"loss": loss, "log_partition": log_z}
+
+    loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(reward=reward, opt=opt, generator=gen),
+                    seeds=seeds, eval_every=cfg.eval_every, curve_stats=("loss", "log_partition"), progress=progress,
+                    checkpoint=checkpoint)
 
     with torch.no_grad():
         # The loss cannot see a constant offset of r, and Adam's normalised steps on its ~0
@@ -152,4 +156,4 @@ def learn_maxent(
         loss = log_partition(reward, grid, log_area)[0] - reward(states).mean()  # on every demo state
     metrics: dict[str, float | None] = {"train_distance": None, "loss": float(loss),
                                         "log_partition": float(log_z)}  # the offset removed
-    return MethodResult(reward=reward, agent=None, curve=curve, metrics=metrics, env_steps=0)
+    return MethodResult(reward=reward, agent=None, curve=loop.curve, metrics=metrics, env_steps=0)

@@ -121,7 +121,7 @@ def _heatmap(ax: Any, fig: Figure, registry: Registry, meta: ArtefactMeta, *, al
 def reward_figure(registry: Registry, reward_id: str, out_dir: Path) -> list[Path]:
     meta = registry.get(reward_id)
     if meta.kind != "reward":
-        raise BcirlError(f"--reward {reward_id} is a {meta.kind}, not a reward")
+        raise BcirlError(f"{reward_id} is a {meta.kind}, not a reward", field="reward")
     _require_pointmass(meta, "reward")
     fig = Figure(figsize=(5.6, 5))
     ax = fig.add_subplot()
@@ -166,12 +166,12 @@ def _cmap(name: str) -> Callable[[float], Any]:
 
 def rollouts_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
                     episodes: int = 24, seed: int = 0) -> list[Path]:
-    from bcirl_cli.transfer import load_policy
+    from bcirl_cli.policy_store import load_policy
 
     if transfer_id is not None:
         t = registry.get(transfer_id)
         if t.kind != "transfer":
-            raise BcirlError(f"--transfer {transfer_id} is a {t.kind}, not a transfer run")
+            raise BcirlError(f"{transfer_id} is a {t.kind}, not a transfer run", field="transfer")
         _require_pointmass(t, "rollouts")
         agent = load_policy(registry, transfer_id)
         panels = [(t.info.get("dist") or t.config.get("dist") or "train", f"{t.id} ({t.info.get('mode', '?')} mode)")]
@@ -179,10 +179,10 @@ def rollouts_figure(registry: Registry, reward_id: str | None, out_dir: Path, *,
         stem = f"rollouts-{t.id}"
     else:
         if reward_id is None:
-            raise BcirlError("--figure rollouts needs --reward ID or --transfer ID")
+            raise BcirlError("rollouts needs a reward id or a transfer id", field="figure")
         meta = registry.get(reward_id)
         if meta.kind != "reward":
-            raise BcirlError(f"--reward {reward_id} is a {meta.kind}, not a reward")
+            raise BcirlError(f"{reward_id} is a {meta.kind}, not a reward", field="reward")
         _require_pointmass(meta, "rollouts")
         agent = load_policy(registry, reward_id)
         panels = [(d, f"{meta.id}'s policy") for d in env_class(meta.env).distributions]
@@ -231,17 +231,17 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
     if transfer_id is not None:
         chosen = registry.get(transfer_id)
         if chosen.kind != "transfer":
-            raise BcirlError(f"--transfer {transfer_id} is a {chosen.kind}, not a transfer run")
+            raise BcirlError(f"{transfer_id} is a {chosen.kind}, not a transfer run", field="transfer")
         reward_id = reward_id or chosen.parent
     if reward_id is None:
         if chosen is None:
-            raise BcirlError("--figure curves needs --reward ID or --transfer ID")
+            raise BcirlError("curves needs a reward id or a transfer id", field="figure")
         siblings: list[ArtefactMeta] = []
         meta = chosen
     else:
         meta = registry.get(reward_id)
         if meta.kind != "reward":
-            raise BcirlError(f"--reward {reward_id} is a {meta.kind}, not a reward")
+            raise BcirlError(f"{reward_id} is a {meta.kind}, not a reward", field="reward")
         siblings = registry.find("reward", env=meta.env, method=meta.method, config_hash=meta.config_hash)
     ids = {s.id for s in siblings}
     transfers = [t for t in registry.find("transfer", env=meta.env) if t.parent in ids]
@@ -280,15 +280,15 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
 def frames_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
                   dist: str = "train", count: int = 5, seed: int = 0) -> list[Path]:
     """``count`` frames, evenly spaced over one episode, rendered by pybullet's camera."""
-    from bcirl_cli.transfer import load_policy
+    from bcirl_cli.policy_store import load_policy
 
     source = transfer_id or reward_id
     if source is None:
-        raise BcirlError("--figure frames needs --reward ID or --transfer ID")
+        raise BcirlError("frames needs a reward id or a transfer id", field="figure")
     meta = registry.get(source)
     cls = env_class(meta.env)
     if "pybullet" not in cls.backends:
-        raise BcirlError(f"--figure frames: env {meta.env!r} has no pybullet camera (reach tasks only)")
+        raise BcirlError(f"frames: env {meta.env!r} has no pybullet camera (reach tasks only)", field="figure")
     agent = load_policy(registry, source)
     dist = meta.info.get("dist") or dist
     env = make_env(meta.env, num_envs=1, dist=dist, seed=seed, backend="pybullet")
@@ -320,7 +320,7 @@ def make_figure(name: str, *, registry: Registry, reward_id: str | None, transfe
     if name == "reward":
         if reward_id is None:
             if transfer_id is None:
-                raise BcirlError("--figure reward needs --reward ID")
+                raise BcirlError("reward needs a reward id", field="figure")
             reward_id = registry.get(transfer_id).parent
             if reward_id is None:
                 raise BcirlError(f"transfer {transfer_id} used a hand-engineered reward; there is nothing to draw")
@@ -331,4 +331,4 @@ def make_figure(name: str, *, registry: Registry, reward_id: str | None, transfe
         return curves_figure(registry, reward_id, out_dir, transfer_id=transfer_id)
     if name == "frames":
         return frames_figure(registry, reward_id, out_dir, transfer_id=transfer_id)
-    raise BcirlError(f"--figure: unknown figure {name!r}; choose one of {', '.join(FIGURES)}")
+    raise BcirlError(f"unknown figure {name!r}; choose one of {', '.join(FIGURES)}", field="figure")

@@ -1,4 +1,4 @@
-"""The paper's tables, from the registry (their rows and columns: ``report/table_defs.py``).
+"""The paper's tables, from the registry (their rows and columns: ``studies.py``).
 
 * a ``Train`` row: the policy trained during reward learning, on the train distribution (the
   reward artefact's own metric), unless the column says its Train cell is a transfer too;
@@ -30,7 +30,7 @@ from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.registry import Registry
-from bcirl_cli.report.table_defs import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, variant_config
+from bcirl_cli.studies import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, table_def, variant_config
 
 FORMATS = ("rich", "markdown", "latex", "csv", "json")
 #: the point-mass tables' rows, and the transfer distribution of each evaluation row
@@ -144,13 +144,6 @@ def order_methods(methods: Iterable[str]) -> list[str]:
     """The paper's column order; methods it does not have go last, alphabetically."""
     ms = set(methods)
     return [m for m in PAPER_ORDER if m in ms] + sorted(ms - set(PAPER_ORDER))
-
-
-def table_def(table: str) -> TableDef:
-    try:
-        return TABLE_DEFS[table]
-    except KeyError:
-        raise BcirlError(f"--table: unknown table {table!r}; choose one of {', '.join(TABLE_DEFS)}") from None
 
 
 def _learning_runs(registry: Registry, env: str) -> list[ArtefactMeta]:
@@ -349,7 +342,7 @@ def render(t: PaperTable, fmt: str = "markdown", *, width: int = 160) -> str:
         return _csv(t)
     if fmt == "json":
         return json.dumps(t.as_dict(), indent=2) + "\n"
-    raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+    raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
 
 
 __all__ = ["FORMATS", "PAPER", "PAPER_ORDER", "ROWS", "TABLES", "Cell", "Column", "PaperTable", "Row", "TableDef",

@@ -23,7 +23,9 @@ from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.nets import Actor, Critic, Functional, Params
 from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
-from bcirl_cli.rl.resume import Checkpoint, resume, save
+from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
+from bcirl_cli.rl.resume import Checkpoint
+from bcirl_cli.rl.seeds import Seeds
 
 RewardFn = Callable[[torch.Tensor], torch.Tensor]  # next_obs (..., obs_dim) -> reward (...)
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
@@ -336,44 +338,38 @@ def train_ppo(
     reward_fn: RewardFn | None,
     cfg: PPOConfig,
     total_steps: int,
-    seed: int,
+    seeds: Seeds,
     eval_every: int = 100,
     agent: Agent | None = None,
-    on_update: Callable[[int, int, dict[str, float]], None] | None = None,
+    progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
 ) -> TrainResult:
     """Plain PPO on a fixed reward (``None`` = the env's hand-engineered dense reward).
 
     ``agent`` warm-starts from an existing policy (fine-tuning); otherwise a fresh one is built.
-    ``on_update(update, steps, stats)`` is called after every update (progress bars);
-    ``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from.
+    ``progress`` and ``checkpoint`` are the outer loop's (``rl.loop``, ``rl.resume``).
     """
     if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
         raise ValueError(f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
                          f"{env.num_envs} x horizon {env.horizon}")
-    gen = torch.Generator().manual_seed(seed)
-    env.reset_torch(seed)
+    gen = seeds.generator()
+    env.reset_torch(seeds.train_env)
     if agent is None:
-        agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg, seed=seed)
-    total_updates = max(1, total_steps // cfg.batch_size)
-    curve: list[dict[str, float]] = []
-    parts = dict(agent=agent, generator=gen, env=env, eval_env=eval_env, curve=curve)
-    start, steps = resume(checkpoint, parts, steps=0)
-    for update in range(start, total_updates):
+        agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg, seed=seeds.policy_init)
+    total_updates = iterations_for(total_steps, cfg.batch_size)
+
+    def update(it: int) -> dict[str, float]:
         ro = rollout(env, agent, generator=gen)
         with torch.no_grad():
             rewards = ro.task_rewards if reward_fn is None else reward_fn(ro.next_obs)
         batch = Batch.from_rollout(ro, rewards, cfg)
-        lr = learning_rate(cfg.lr, decay=cfg.lr_decay, update=update, total_updates=total_updates)
+        lr = learning_rate(cfg.lr, decay=cfg.lr_decay, update=it, total_updates=total_updates)
         stats = ppo_update(agent, batch, cfg, lr=lr, generator=gen)
-        steps += cfg.batch_size
         stats["train_distance"] = float(ro.final_distance.mean())
-        if (update + 1) % eval_every == 0 or update + 1 == total_updates:
-            ev = evaluate(eval_env, agent, seed=seed + 10_000)
-            curve.append({"step": steps, "distance": ev.mean, "success": ev.success_rate})
-            stats["eval_distance"] = ev.mean
-        if on_update is not None:
-            on_update(update, steps, stats)
-        save(checkpoint, parts, update + 1, total_updates, steps=steps)
-    final = evaluate(eval_env, agent, seed=seed + 20_000)
-    return TrainResult(agent=agent, curve=curve, final=final, steps=steps)
+        return stats
+
+    loop = run_loop(iterations=total_updates, step=update, parts=dict(agent=agent, generator=gen, env=env,
+                    eval_env=eval_env), seeds=seeds, eval_every=eval_every,
+                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=cfg.batch_size,
+                    progress=progress, checkpoint=checkpoint)
+    return TrainResult(agent=agent, curve=loop.curve, final=loop.final, steps=loop.steps)

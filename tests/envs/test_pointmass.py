@@ -109,11 +109,10 @@ def test_same_seed_same_starts():
     assert torch.equal(a, b) and not torch.equal(a, c)
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    ({"dist": "sideways"}, "--dist"), ({"backend": "mujoco"}, "--backend"),
-])
-def test_bad_names_are_clear_errors(kwargs, needle):
-    with pytest.raises(BcirlError, match=needle):
+@pytest.mark.parametrize("kwargs, field", [({"dist": "sideways"}, "dist"), ({"backend": "mujoco"}, "backend")])
+def test_bad_names_are_clear_errors_naming_the_field(kwargs, field):
+    with pytest.raises(BcirlError, match=f"^{field}: ") as e:
         make_env("pointmass", num_envs=1, **kwargs)
-    with pytest.raises(BcirlError, match="--env"):
+    assert e.value.field == field and kwargs[field] in e.value.message
+    with pytest.raises(BcirlError, match="^env: unknown env 'pointmas'"):
         make_env("pointmas", num_envs=1)

@@ -14,6 +14,7 @@ from bcirl_cli.methods.bc import learn_bc
 from bcirl_cli.methods.bcirl import bc_loss
 from bcirl_cli.pipeline import load_demos
 from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.seeds import Seeds
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 
@@ -26,7 +27,7 @@ def _run(cfg, seed=0, progress=None):
     _, demos = load_demos(DEMOS, "pointmass")
     env = make_env("pointmass", num_envs=4, seed=0)
     eval_env = make_env("pointmass", num_envs=cfg.eval_episodes, dist="train", seed=1)
-    return demos, env, learn_bc(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed, progress=progress)
+    return demos, env, learn_bc(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(seed), progress=progress)
 
 
 # cached, not module-scoped: a module fixture would run before conftest's one-thread fixture

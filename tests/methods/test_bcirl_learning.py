@@ -12,6 +12,7 @@ from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl
 from bcirl_cli.pipeline import load_demos
+from bcirl_cli.rl.seeds import Seeds
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 
@@ -24,7 +25,7 @@ def test_reward_increases_toward_goal_along_rays_from_test_starts(seed):
     _, demos = load_demos(DEMOS, "pointmass")
     env = make_env("pointmass", num_envs=cfg.ppo.num_envs, seed=seed)
     eval_env = make_env("pointmass", num_envs=100, seed=seed + 1)
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(seed))
     assert res.metrics["train_distance"] < 0.25  # the inner policy got most of the way (1.0 at start)
     radii = torch.tensor([1.0, 0.5, 0.1])
     with torch.no_grad():
@@ -49,7 +50,7 @@ def test_obstacle_policy_goes_around_the_obstacle():
     _, demos = load_demos(OBSTACLE_DEMOS, "pointmass-obstacle")
     env = make_env("pointmass-obstacle", num_envs=cfg.ppo.num_envs, seed=0)
     eval_env = make_env("pointmass-obstacle", num_envs=100, seed=1)
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
     assert res.metrics["train_distance"] < 0.3, (res.metrics, STUCK_AT_OBSTACLE)
     assert res.metrics["bc_loss"] < 1.0, res.metrics  # 13.6 when stuck at the obstacle
 
@@ -70,7 +71,7 @@ def test_fetch_bcirl_improves_on_the_policy_it_started_from():
     env = make_env("fetch", num_envs=cfg.ppo.num_envs, seed=0)
     eval_env = make_env("fetch", num_envs=200, seed=1)
     start = evaluate(eval_env, Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg.ppo, seed=0), seed=2)
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
     end = evaluate(eval_env, res.agent, seed=2)
     assert end.success_rate >= start.success_rate + 0.15, (start, end)
     assert end.mean < start.mean, (start, end)

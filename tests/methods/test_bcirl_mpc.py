@@ -13,6 +13,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.bcirl_mpc import demo_bc_loss, evaluate_planner, learn_bcirl_mpc, plan
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
+from bcirl_cli.rl.seeds import Seeds
 
 
 
@@ -25,7 +26,7 @@ def _cfg(**kw: object) -> BCIRLMPCConfig:
 def _learn(demos: Demos, cfg: BCIRLMPCConfig, seed: int = 0):
     env = make_env("pointmass", num_envs=1, seed=seed)
     eval_env = make_env("pointmass", num_envs=cfg.eval_episodes, dist="train", seed=seed + 1)
-    return learn_bcirl_mpc(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=seed)
+    return learn_bcirl_mpc(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(seed))
 
 
 def test_reward_gradient_matches_finite_differences(float64, demos, check_gradient):
@@ -84,4 +85,4 @@ def test_deterministic_for_a_seed(demos):
 def test_env_without_known_dynamics_is_refused(demos):
     env = make_env("fetch", num_envs=1, seed=0)
     with pytest.raises(BcirlError, match="fetch.*pointmass"):
-        learn_bcirl_mpc(env=env, eval_env=env, demos=demos, cfg=_cfg(), seed=0)
+        learn_bcirl_mpc(env=env, eval_env=env, demos=demos, cfg=_cfg(), seeds=Seeds(0))

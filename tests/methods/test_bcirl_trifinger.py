@@ -12,6 +12,7 @@ from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import bc_loss, learn_bcirl
 from bcirl_cli.pipeline import load_demos
 from bcirl_cli.rl.ppo import Agent, evaluate
+from bcirl_cli.rl.seeds import Seeds
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "trifinger.h5"
 STEPS = 40_000  # 1,000 outer iterations of 40 env steps; about a minute on one core
@@ -29,7 +30,7 @@ def test_short_bcirl_run_improves_on_its_initial_policy():
     before = evaluate(eval_env, start, seed=20_000).mean  # the fingers barely move: 0.086 m
     with torch.no_grad():
         bc_before = float(bc_loss(start, start.actor_params, demos.obs, demos.actions))
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
     # measured: 0.086 m -> 0.047 m, BC loss 2.85 -> 1.71 (the old preset: 0.13-0.20 m, BC 7-15)
     assert res.metrics["train_distance"] < 0.7 * before, (before, res.metrics)
     assert res.metrics["bc_loss"] < bc_before, (bc_before, res.metrics)

@@ -15,6 +15,7 @@ from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.gcl import DemoDensity, GCLObjective, demo_trajectories, learn_gcl, trajectory_logq
 from bcirl_cli.pipeline import load_demos
 from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
+from bcirl_cli.rl.seeds import Seeds
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 
@@ -85,7 +86,7 @@ def test_learn_gcl_brings_the_policy_near_the_goal_and_keeps_it_there():
     cfg = _cfg(total_steps=2_000_000, eval_episodes=100, eval_every=100)
     env = make_env("pointmass", num_envs=cfg.ppo.num_envs, dist="train", seed=0)
     eval_env = make_env("pointmass", num_envs=cfg.eval_episodes, dist="train", seed=1)
-    res = learn_gcl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    res = learn_gcl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
     assert res.metrics["train_distance"] < 0.25, res.curve
     assert max(c["distance"] for c in res.curve[-4:]) < 0.25, res.curve  # settled, not passing through
     assert max(c["loss"] for c in res.curve) < 20  # the partition estimate never degenerates

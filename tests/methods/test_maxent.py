@@ -16,6 +16,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.maxent import grid_states, learn_maxent, log_partition
 from bcirl_cli.pipeline import load_demos
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
+from bcirl_cli.rl.seeds import Seeds
 
 DEMO_DIR = Path(__file__).resolve().parents[2] / "demos"
 CORNERS = torch.tensor([[ARENA, ARENA], [-ARENA, ARENA], [ARENA, -ARENA], [-ARENA, -ARENA]])
@@ -38,7 +39,7 @@ def _pointmass_run():
     _, demos = load_demos(DEMO_DIR / "pointmass.h5", "pointmass")
     env = make_env("pointmass", num_envs=4, seed=0)
     calls: list[tuple] = []
-    res = learn_maxent(env=env, eval_env=env, demos=demos, cfg=_small_cfg(), seed=0,
+    res = learn_maxent(env=env, eval_env=env, demos=demos, cfg=_small_cfg(), seeds=Seeds(0),
                        progress=lambda *a: calls.append(a))
     return demos, res, calls
 
@@ -92,7 +93,7 @@ def test_same_seed_same_reward():
     _, demos = load_demos(DEMO_DIR / "pointmass.h5", "pointmass")
     env = make_env("pointmass", num_envs=4, seed=0)
     cfg = _small_cfg(grid=20, iterations=30)
-    a, b = (learn_maxent(env=env, eval_env=env, demos=demos, cfg=cfg, seed=3) for _ in range(2))
+    a, b = (learn_maxent(env=env, eval_env=env, demos=demos, cfg=cfg, seeds=Seeds(3)) for _ in range(2))
     for pa, pb in zip(a.reward.parameters(), b.reward.parameters()):
         assert torch.equal(pa, pb)
 
@@ -116,7 +117,7 @@ def test_learns_on_the_obstacle_env():
     _, demos = load_demos(DEMO_DIR / "pointmass-obstacle.h5", "pointmass-obstacle")
     env = make_env("pointmass-obstacle", num_envs=1, seed=0)
     cfg = preset("pointmass-obstacle", "maxent").model_copy(update=dict(grid=40, iterations=100, reward_lr=1e-2))
-    res = learn_maxent(env=env, eval_env=env, demos=demos, cfg=cfg, seed=0)
+    res = learn_maxent(env=env, eval_env=env, demos=demos, cfg=cfg, seeds=Seeds(0))
     with torch.no_grad():
         assert res.reward(demos.next_obs).mean() > res.reward(CORNERS).max()
 
@@ -125,7 +126,7 @@ def test_envs_without_a_grid_get_a_clear_error():
     _, demos = load_demos(DEMO_DIR / "pointmass.h5", "pointmass")
     env = make_env("fetch", num_envs=1, seed=0)
     with pytest.raises(BcirlError, match=r"maxent needs a state space it can grid: env 'fetch' has 16-D") as e:
-        learn_maxent(env=env, eval_env=env, demos=demos, cfg=_small_cfg(), seed=0)
+        learn_maxent(env=env, eval_env=env, demos=demos, cfg=_small_cfg(), seeds=Seeds(0))
     assert "pointmass" in str(e.value) and "\n" not in str(e.value)
     with pytest.raises(BcirlError, match="trifinger"):
         grid_states("trifinger", 10)

@@ -20,7 +20,8 @@ from bcirl_cli.registry import Registry
 from bcirl_cli.report.figures import make_figure, obstacle_corners, reward_grid
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Agent
-from bcirl_cli.transfer import transfer, transfer_config
+from bcirl_cli.transfer import transfer_config
+from run_helpers import run_transfer
 
 
 def bump_reward() -> RewardNet:
@@ -53,7 +54,7 @@ def root(tmp_path_factory) -> Path:
                          curve=[{"step": 1280 * k, "distance": 1.0 - 0.1 * k - 0.05 * seed} for k in range(1, 6)])
         reg.register("reward", env="pointmass-obstacle", method="bcirl", config=preset("pointmass-obstacle", "bcirl"),
                      seed=0, reward=bump_reward(), demos=str(base / "gone.h5"), demos_sha256="0" * 64)
-        transfer(registry=reg, reward_id="r1", dist="test", steps=1280, episodes=10)
+        run_transfer(reg, reward_id="r1", dist="test", steps=1280, episodes=10)
         for seed, parent in enumerate(["r1", "r2", "r3"]):
             reg.register("transfer", env="pointmass", method="bcirl", parent=parent, seed=seed,
                          config=transfer_config("pointmass", mode="reward", dist="train", steps=6400),
@@ -134,7 +135,7 @@ def test_figure_errors(root, tmp_path):
             make_figure("violin", registry=reg, reward_id="r1", out_dir=tmp_path)
         with pytest.raises(BcirlError, match="not a reward"):
             make_figure("reward", registry=reg, reward_id="t1", out_dir=tmp_path)
-        with pytest.raises(BcirlError, match="needs --reward"):
+        with pytest.raises(BcirlError, match="needs a reward id"):
             make_figure("rollouts", registry=reg, reward_id=None, out_dir=tmp_path)
 
 

@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 
 from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
-from bcirl_cli.report.table_defs import TABLE_DEFS
+from bcirl_cli.studies import TABLE_DEFS
 from bcirl_cli.report.tables import FORMATS, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.transfer import transfer_config
@@ -138,7 +138,7 @@ def test_cli_report_reach(root):
 
 
 def test_reach_lr_cells_come_from_runs_of_exactly_that_variant(tmp_path):
-    from bcirl_cli.report.table_defs import TABLE_DEFS, variant_config
+    from bcirl_cli.studies import TABLE_DEFS, variant_config
 
     tdef = TABLE_DEFS["reach-lr"]
     row, col = tdef.rows[1], tdef.columns[2]  # policy lr 1e-3, reward lr 1e-2

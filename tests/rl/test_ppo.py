@@ -9,6 +9,7 @@ from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs import make_env
 from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
 from bcirl_cli.rl.ppo import Agent, gae, train_ppo
+from bcirl_cli.rl.seeds import Seeds
 
 
 def test_gae_matches_hand_computation():
@@ -51,7 +52,7 @@ def _short_run(seed: int) -> torch.Tensor:
     cfg = PPOConfig(num_envs=32, lr=3e-4)
     env = make_env("pointmass", num_envs=32, seed=seed)
     ev = make_env("pointmass", num_envs=8, seed=seed + 1)
-    res = train_ppo(env=env, eval_env=ev, reward_fn=None, cfg=cfg, total_steps=32 * 5 * 10, seed=seed)
+    res = train_ppo(env=env, eval_env=ev, reward_fn=None, cfg=cfg, total_steps=32 * 5 * 10, seeds=Seeds(seed))
     return res.agent.actor_params.detach()
 
 
@@ -65,7 +66,7 @@ def test_ppo_improves_on_the_hand_engineered_reward():
     cfg = PPOConfig(num_envs=256, lr=1e-3, lr_decay=False)
     env = make_env("pointmass", num_envs=256, seed=0)
     ev = make_env("pointmass", num_envs=100, seed=1)
-    res = train_ppo(env=env, eval_env=ev, reward_fn=None, cfg=cfg, total_steps=1280 * 60, seed=0)
+    res = train_ppo(env=env, eval_env=ev, reward_fn=None, cfg=cfg, total_steps=1280 * 60, seeds=Seeds(0))
     assert res.final.mean < 0.5  # starts at 1.0 (the unit circle)
 
 
@@ -74,5 +75,5 @@ def test_ppo_reaches_the_goal_within_5m_steps():
     cfg = PPOConfig(num_envs=256, lr=3e-4, lr_decay=True)
     env = make_env("pointmass", num_envs=256, seed=0)
     ev = make_env("pointmass", num_envs=100, seed=1)
-    res = train_ppo(env=env, eval_env=ev, reward_fn=None, cfg=cfg, total_steps=2_000_000, seed=0)
+    res = train_ppo(env=env, eval_env=ev, reward_fn=None, cfg=cfg, total_steps=2_000_000, seeds=Seeds(0))
     assert res.final.mean < 0.05

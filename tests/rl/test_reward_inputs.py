@@ -9,7 +9,7 @@ import torch
 from bcirl_cli.config import AIRLConfig, BCIRLConfig, with_overrides
 from bcirl_cli.envs.fetch import HOME, JOINT_STEP, FetchReachEnv
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.pipeline import method_config
+from bcirl_cli.pipeline import prepare_learn
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.reward_inputs import JOINT_RANGE, OFFSET_SCALE, check_reward_input, reward_input
 
@@ -90,7 +90,7 @@ def test_configs_validate_the_name_and_pipeline_checks_the_env():
         with_overrides(BCIRLConfig(), ["reward_inputs=x"])
     assert with_overrides(AIRLConfig(), ["reward_inputs=fetch-offset"]).reward_inputs == "fetch-offset"
     with pytest.raises(BcirlError, match="reward_inputs: reward input 'fetch-relative' reads fetch's"):
-        method_config("pointmass", "bcirl", overrides=["reward_inputs=fetch-relative"])
+        prepare_learn(env_id="pointmass", method="bcirl", overrides=["reward_inputs=fetch-relative"])
 
 
 def test_trifinger_centred_is_the_joint_offset_from_the_demo_start_in_tenths_of_a_radian():

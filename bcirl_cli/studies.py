@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 
 
@@ -180,3 +181,10 @@ REACH_LR = TableDef(
 
 TABLE_DEFS: dict[str, TableDef] = {
     t.name: t for t in (POINTMASS, POINTMASS_OBSTACLE, REACH, REACH_ADAPT, REACH_LR, TRIFINGER)}
+
+
+def table_def(table: str) -> TableDef:
+    try:
+        return TABLE_DEFS[table]
+    except KeyError:
+        raise BcirlError(f"unknown table {table!r}; choose one of {', '.join(TABLE_DEFS)}", field="table") from None

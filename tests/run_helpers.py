@@ -1,0 +1,23 @@
+"""Plan-and-run in one call, for tests that run many small transfers and learning runs."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bcirl_cli import pipeline
+from bcirl_cli.registry import Registry
+from bcirl_cli.transfer import TransferOutcome, prepare_transfer, transfer
+
+
+def run_transfer(reg: Registry, *, seed: int = 0, progress: Any = None, resume: bool = False,
+                 checkpoint_every: int | None = None, **request: Any) -> TransferOutcome:
+    plan = prepare_transfer(registry=reg, **request)
+    return transfer(plan, registry=reg, seed=seed, progress=progress, resume=resume,
+                    checkpoint_every=checkpoint_every)
+
+
+def run_learn(reg: Registry, *, progress: Any = None, resume: bool = False, checkpoint_every: int | None = None,
+              **request: Any) -> pipeline.LearnOutcome:
+    plan = pipeline.prepare_learn(**request)
+    return pipeline.learn_reward(plan, registry=reg, progress=progress, resume=resume,
+                                 checkpoint_every=checkpoint_every)
