@@ -58,7 +58,8 @@ def variant(method: str, name: str) -> Variant:
 
 def variant_config(env: str, method: str, name: str) -> Any:
     """The preset of ``method`` on ``env`` with the variant's settings."""
-    from bcirl_cli.config import preset, with_overrides
+    from bcirl_cli.config import with_overrides
+    from bcirl_cli.presets import preset
 
     return with_overrides(preset(env, method), variant(method, name).settings, option=f"--variant {name}")
 
@@ -68,7 +69,8 @@ BUDGET_KEYS = frozenset({"total_steps", "iterations"})
 
 
 def _changes(env: str, method: str, config: Any) -> dict[str, Any] | None:
-    from bcirl_cli.config import config_changes, preset
+    from bcirl_cli.config import config_changes
+    from bcirl_cli.presets import preset
 
     try:
         base = preset(env, method).model_dump(mode="json")
@@ -94,7 +96,8 @@ def identify(env: str, method: str, config: Any) -> str | None:
 
 def describe(env: str, method: str, name: str) -> str:
     """``executed-logprob: logprob=executed (preset: logprob=raw)`` for a report's notes."""
-    from bcirl_cli.config import config_changes, preset
+    from bcirl_cli.config import config_changes
+    from bcirl_cli.presets import preset
 
     base = preset(env, method)
     changes = config_changes(base.model_dump(mode="json"), variant_config(env, method, name).model_dump(mode="json"))

@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.layers import SHIPPED, open_layered, shipped_roots
 from bcirl_cli.registry import Registry

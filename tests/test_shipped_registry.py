@@ -9,7 +9,7 @@ import pytest
 
 from bcirl_cli import pipeline
 from bcirl_cli.artefacts import config_hash
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.demos import sha256_file
 from bcirl_cli.layers import SHIPPED, ReadOnlyRegistry
 from bcirl_cli.registry import Registry
@@ -38,8 +38,8 @@ def test_a_rerun_from_scratch_gives_the_shipped_reward_bytes(tmp_path, layer, en
     assert sha256_file(demos) == want.demos_sha256  # the shipped demos are the ones it learned from
     pipeline.set_determinism()
     with Registry(tmp_path / "reg") as reg:
-        got = pipeline.learn_reward(env_id=env, method=method, registry=reg, demos_path=demos, seed=0,
-                                    cfg=preset(env, method)).meta
+        plan = pipeline.prepare_learn(env_id=env, method=method, demos_path=demos, seed=0)
+        got = pipeline.learn_reward(plan, registry=reg).meta
     assert got.config_hash == want.config_hash
     assert got.files["reward.safetensors"] == want.files["reward.safetensors"]
     assert got.metrics == want.metrics

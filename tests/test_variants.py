@@ -8,9 +8,10 @@ import json
 import pytest
 
 from bcirl_cli.artefacts import config_hash
-from bcirl_cli.config import preset, with_overrides
+from bcirl_cli.config import with_overrides
+from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.report.table_defs import TABLE_DEFS
+from bcirl_cli.studies import TABLE_DEFS
 from bcirl_cli.variants import VARIANTS, describe, identify, variant, variant_config
 
 from tests.test_cli import bcirl

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import preset
+from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.claims import (FAILS, HOLDS, TOO_FEW, check_claims, load_claims, render_claims, t_quantile,
                                      welch_interval)
