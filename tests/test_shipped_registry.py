@@ -26,9 +26,14 @@ def test_every_shipped_artefact_verifies(root):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("layer, env, method", [("reach", "fetch", "airl")])
+@pytest.mark.parametrize("layer, env, method", [
+    ("reach", "fetch", "airl"),  # ~1-2 min
+    ("pointmass", "pointmass", "airl"),  # ~35-55 min on 2 busy cores (the paper's 5M steps)
+])
 def test_a_rerun_from_scratch_gives_the_shipped_reward_bytes(tmp_path, layer, env, method):
-    """~2-4 min: seed 0 of the method at its preset and budget, from an empty registry."""
+    """Seed 0 of the method at its preset and budget, from an empty registry."""
+    if not (SHIPPED / layer / "registry.db").is_file():
+        pytest.skip(f"no shipped registry {layer}")
     with ReadOnlyRegistry(SHIPPED / layer) as shipped:
         runs = [m for m in shipped.find("reward", env=env, method=method, seed=0)
                 if m.config_hash == config_hash(preset(env, method))]
