@@ -235,7 +235,7 @@ def report_cmd(
     table: Optional[str] = typer.Option(
         None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
-    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves"),
+    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves | frames | table (with --table)"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
     out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),
@@ -246,8 +246,10 @@ def report_cmd(
 
     if claims and figure is not None:
         raise BcirlError("report: --claims and --figure do not go together")
-    if not claims and (table is None) == (figure is None):
+    if not claims and figure != "table" and (table is None) == (figure is None):
         raise BcirlError("report: give exactly one of --table NAME, --figure NAME or --claims")
+    if figure == "table" and table is None:
+        raise BcirlError("report: --figure table draws the table named by --table NAME")
     from bcirl_cli.layers import open_layered
 
     with open_layered(_registry_root(ctx), create=False) as registry:
@@ -265,7 +267,7 @@ def report_cmd(
             else:
                 sys.stdout.write(text)
             return
-        if table is not None:
+        if table is not None and figure is None:
             from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
 
             if fmt not in FORMATS:
@@ -279,6 +281,14 @@ def report_cmd(
                 out.print(rich_table(assembled))
             else:
                 sys.stdout.write(render(assembled, fmt))
+            return
+        if figure == "table":  # the table as a bar chart
+            from bcirl_cli.report.table_figure import table_figure
+            from bcirl_cli.report.tables import build_table
+
+            assert table is not None
+            for p in table_figure(build_table(registry, table), out_path or Path("figures")):
+                sys.stdout.write(f"{p}\n")
             return
         from bcirl_cli.report.figures import make_figure
 

@@ -112,3 +112,12 @@ def test_cli_claims_and_bad_table(root):
     assert len(lines) == 8  # 5 claims; those against AIRL and GCL also against their variant
     bad = bcirl("report", "--claims", "--table", "reach-lr", registry=root)
     assert bad.returncode == 2 and "no claims about table 'reach-lr'" in bad.stderr
+
+
+def test_figure_table_draws_the_table_as_bars(root, tmp_path):
+    res = bcirl("report", "--figure", "table", "--table", "pointmass", "--out", str(tmp_path / "fig"), registry=root)
+    assert res.returncode == 0, res.stderr
+    png = tmp_path / "fig" / "table-pointmass.png"
+    assert res.stdout.split()[0] == str(png) and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    bad = bcirl("report", "--figure", "table", registry=root)
+    assert bad.returncode == 2 and "--table" in bad.stderr
