@@ -83,6 +83,8 @@ def test_the_shipped_layer_refuses_writes(shipped):
 
 
 def test_the_repository_ships_its_registries():
+    if not (SHIPPED.parents[1] / ".git").exists():
+        pytest.skip("not a git checkout (the Docker image copies no rewards/)")
     assert (SHIPPED / "reach" / "registry.db").is_file()
     total = sum(p.stat().st_size for p in SHIPPED.rglob("*") if p.is_file())
     assert total <= 50 * 2**20, total
