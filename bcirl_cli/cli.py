@@ -150,7 +150,8 @@ def learn_reward_cmd(
     _check_backend(env, backend)
     cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates, overrides=overrides or ())
     demos_path = demos or pipeline.default_demos(env)
-    pipeline.load_demos(demos_path, env)  # fail on bad demos before opening the registry
+    # fail on bad demos (or a subset larger than the file) before opening the registry
+    pipeline.load_demos(demos_path, env, num_demos=getattr(cfg, "num_demos", None))
     per_iteration = env_steps_per_iteration(cfg)
     iterations = max(1, cfg.total_steps // per_iteration) if per_iteration else cfg.iterations
     shown = {"bc_loss": "bc", "loss": "loss", "train_distance": "dist"}
@@ -220,7 +221,7 @@ def transfer_cmd(
 def report_cmd(
     ctx: typer.Context,
     table: Optional[str] = typer.Option(
-        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
+        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
@@ -261,7 +262,7 @@ def report_cmd(
 def reproduce_cmd(
     ctx: typer.Context,
     table: str = typer.Option("pointmass", "--table",
-                              help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
+                              help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
     methods: Optional[str] = typer.Option(
         None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
     seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),

@@ -9,7 +9,7 @@ import json
 import math
 from typing import Any, Literal, Sequence
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
 
 from bcirl_cli.errors import BcirlError
 
@@ -70,7 +70,23 @@ class TrainConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
 
 
-class BCIRLConfig(_Config):
+class _LearnConfig(_Config):
+    """Settings every reward learner from demos shares."""
+
+    # Learn from the first N episodes of the demo file only (None: all of them); the appendix
+    # study of the number of demos (`report --table reach-demos`). Checked against the file.
+    num_demos: int | None = Field(None, ge=1, strict=True)
+
+    @model_serializer(mode="wrap")
+    def _omit_all_demos(self, handler: Any) -> dict[str, Any]:
+        """Left out while unset, so the configs (and hashes) of runs made before it stay the same."""
+        data = handler(self)
+        if data.get("num_demos") is None:
+            data.pop("num_demos", None)
+        return data
+
+
+class BCIRLConfig(_LearnConfig):
     """BC-IRL-PPO (Algorithm 2): the reward is stepped through K differentiable PPO updates."""
 
     ppo: PPOConfig = PPOConfig()
@@ -98,7 +114,7 @@ class BCIRLConfig(_Config):
     _inputs = field_validator("reward_inputs")(_known_reward_input)
 
 
-class IRLConfig(_Config):
+class IRLConfig(_LearnConfig):
     """The MaxEnt-family loop (AIRL, GAIL, GCL, f-IRL): each iteration rolls out the policy, takes
     ``reward_updates`` reward steps on that rollout against demos, relabels it with the updated
     reward and runs one plain PPO update (methods/irl_loop.py)."""

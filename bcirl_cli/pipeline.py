@@ -117,10 +117,25 @@ def default_demos(env_id: str) -> Path:
     return Path("demos") / f"{env_id}.h5"
 
 
-def load_demos(path: Path, env_id: str) -> tuple[DemoSet, Demos]:
+def load_demos(path: Path, env_id: str, *, num_demos: int | None = None) -> tuple[DemoSet, Demos]:
+    """The demo file and its transitions; with ``num_demos``, those of its first N episodes only
+    (the file, its sha256 and N are the run's lineage, so the subset is named by them)."""
     ds = read_demos(path, env=env_id)
-    t = ds.transitions()
+    t = select_episodes(ds, num_demos, path=path).transitions()
     return ds, Demos(obs=t["obs"], actions=t["actions"], next_obs=t["next_obs"])
+
+
+def select_episodes(ds: DemoSet, num_demos: int | None, *, path: Path) -> DemoSet:
+    """The first ``num_demos`` episodes of ``ds`` (all of them for None); a clear error past the end."""
+    if num_demos is None:
+        return ds
+    have = len(ds.episodes)
+    if num_demos > have:
+        raise BcirlError(f"num_demos: {num_demos} is more than the {have} episode(s) in {path}")
+    if num_demos == have:
+        return ds
+    return DemoSet(episodes=ds.episodes[:num_demos], attrs=ds.attrs.model_copy(update={"num_episodes": num_demos}),
+                   path=ds.path, sha256=ds.sha256)
 
 
 # -- reward learning --------------------------------------------------------------------------------
@@ -199,8 +214,8 @@ def learn_reward(
     env_class(env_id)
     check_seed(seed)
     demos_path = demos_path or default_demos(env_id)
-    demo_set, demos = load_demos(demos_path, env_id)
     cfg = method_config(env_id, method, steps=steps, cfg=cfg)
+    demo_set, demos = load_demos(demos_path, env_id, num_demos=getattr(cfg, "num_demos", None))
     ckpt_base = registry.root / "checkpoints"
     registry.preflight(also_writable=[ckpt_base])  # before any training: a bad index costs nothing
     ppo = getattr(cfg, "ppo", None)
@@ -223,7 +238,8 @@ def learn_reward(
     files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
     # wall time is lineage, not config: it depends on the machine and what else was running
     info: dict[str, Any] = {"env_steps": result.env_steps, "backend": backend, "method_label": spec.label,
-                            "wall_seconds": round(time.perf_counter() - start, 1)}
+                            "wall_seconds": round(time.perf_counter() - start, 1),
+                            "demo_transitions": len(demos)}
     if method == "gail":
         info["pseudo_reward"] = True  # the discriminator logit: GAIL is judged by its policy
     common = dict(env=env_id, method=method, config=cfg, seed=seed, metrics=result.metrics, curve=result.curve,

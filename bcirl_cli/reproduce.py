@@ -181,6 +181,8 @@ def reproduce(
         pipeline.collect_demos(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
                                cache_dir=registry.root / "experts")
     demo_sha = pipeline.load_demos(demos_path, env)[0].sha256 if plan else None
+    for n in sorted({getattr(cfg, "num_demos", None) or 0 for _, cfg in plan} - {0}):
+        pipeline.load_demos(demos_path, env, num_demos=n)  # a subset past the file's end fails before any run
 
     done = 0
     for index, (run, cfg) in enumerate(plan):

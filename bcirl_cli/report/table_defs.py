@@ -177,5 +177,22 @@ REACH_LR = TableDef(
            "other setting the BC-IRL preset's; one seed per cell is enough for this study (n per cell shown)",),
 )
 
+# appendix: BC-IRL learning from the first N episodes of the demo file (the paper's rows are these
+# columns); 100 = the whole shipped file, i.e. the preset runs of the reach table
+_NUM_DEMOS = (100, 50, 25, 5)
+REACH_DEMOS = TableDef(
+    name="reach-demos", env="fetch", title="Fetch reach, BC-IRL with fewer demos", metric=_SUCCESS,
+    learn_metric="train_success", transfer_metric="success_rate",
+    rows=(Row("Train", "train", learning=True), Row("Start Hard", "hard")),
+    columns=tuple(Column(f"demos-{n}", "bcirl", f"{n} demos", mode="reward",
+                         overrides=() if n == 100 else (f"num_demos={n}",)) for n in _NUM_DEMOS),
+    # the paper's demo table, BC-IRL (Train) and (g_max = 0.55) columns
+    paper=_grid(("Train", "Start Hard"), tuple(f"demos-{n}" for n in _NUM_DEMOS), {
+        "Train": (1.00, 0.96, 0.99, 0.99), "Start Hard": (0.76, 0.70, 0.56, 0.69)}),
+    notes=("each column: BC-IRL at its preset learning from the first N episodes of the demo file "
+           "(`num_demos`; 100 = all of it); Train: the reward-learning policy; Start Hard: a new policy trained "
+           "from scratch on the frozen reward",),
+)
+
 TABLE_DEFS: dict[str, TableDef] = {
-    t.name: t for t in (POINTMASS, POINTMASS_OBSTACLE, REACH, REACH_ADAPT, REACH_LR, TRIFINGER)}
+    t.name: t for t in (POINTMASS, POINTMASS_OBSTACLE, REACH, REACH_ADAPT, REACH_LR, REACH_DEMOS, TRIFINGER)}

@@ -215,7 +215,7 @@ def build_table(
         for col in (c for c in cols if c.method == method):
             for row in tdef.rows:
                 runs_here = kept
-                if row.overrides or col.overrides:  # a grid cell: only runs of exactly that variant
+                if tdef.variants:  # a study's cell: only runs of exactly its variant (the preset's, if none)
                     want = config_hash(variant_config(env, method, row, col))
                     runs_here = _latest_per_seed(m for m in learned if m.method == method
                                                  and m.config_hash == want)[0]
