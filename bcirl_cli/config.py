@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Literal, Sequence
+from typing import Any, ClassVar, Literal, Sequence
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
 
@@ -73,16 +73,20 @@ class TrainConfig(_Config):
 class _LearnConfig(_Config):
     """Settings every reward learner from demos shares."""
 
+    #: settings added after runs were registered: left out of the dump (so of the config's hash)
+    #: while at these defaults, so those runs keep their hashes and are still found and reused
+    _LATER: ClassVar[dict[str, Any]] = {"num_demos": None}
+
     # Learn from the first N episodes of the demo file only (None: all of them); the appendix
     # study of the number of demos (`report --table reach-demos`). Checked against the file.
     num_demos: int | None = Field(None, ge=1, strict=True)
 
     @model_serializer(mode="wrap")
-    def _omit_all_demos(self, handler: Any) -> dict[str, Any]:
-        """Left out while unset, so the configs (and hashes) of runs made before it stay the same."""
+    def _omit_later_defaults(self, handler: Any) -> dict[str, Any]:
         data = handler(self)
-        if data.get("num_demos") is None:
-            data.pop("num_demos", None)
+        for key, default in self._LATER.items():
+            if key in data and data[key] == default:
+                del data[key]
         return data
 
 
@@ -94,6 +98,9 @@ class BCIRLConfig(_LearnConfig):
     inner_updates: int = Field(1, ge=1, description="K: differentiable PPO updates per reward step")
     reward_lr: float = Field(1e-4, gt=0)
     reward_lr_decay: bool = True
+    # With the decay: the fraction of the run over which the reward lr falls to 0 (1 = the whole
+    # run). Below 1 the reward is then frozen and the policy keeps training on it to the end.
+    reward_lr_decay_fraction: float = Field(1.0, gt=0, le=1)
     reward_batch: int = Field(20, ge=1, description="demo transitions per BC loss")
     reward_hidden: tuple[int, ...] = (128,)  # paper: 1 hidden layer of 128 tanh units
     # The fixed map from observation to the reward net's input (rl/reward_inputs.py); obs = as is.
@@ -111,6 +118,7 @@ class BCIRLConfig(_LearnConfig):
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1, description="outer iterations between checkpoints")
 
+    _LATER: ClassVar[dict[str, Any]] = {**_LearnConfig._LATER, "reward_lr_decay_fraction": 1.0}
     _inputs = field_validator("reward_inputs")(_known_reward_input)
 
 

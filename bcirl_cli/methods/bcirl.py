@@ -108,9 +108,10 @@ def learn_bcirl(
         grads = torch.autograd.grad(loss, psi)
         for p, g in zip(psi, grads):
             p.grad = g
-        if cfg.reward_lr_decay:
+        if cfg.reward_lr_decay:  # to 0 at reward_lr_decay_fraction of the run; frozen after it
+            decay_its = max(1, round(iterations * cfg.reward_lr_decay_fraction))
             for group in reward_opt.param_groups:
-                group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=it, total_updates=iterations)
+                group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=min(it, decay_its), total_updates=decay_its)
         reward_opt.step()
         agent.detach_()
 
