@@ -81,8 +81,8 @@ class ReproduceOutcome:
     table: PaperTable
     #: (method, seed) -> r<N>; (method, seed, variant) in a study's grid
     rewards: dict[tuple, str] = field(default_factory=dict)
-    #: (method, seed, dist, mode, eval_backend) -> t<N>
-    transfers: dict[tuple[str, int, str, str, str], str] = field(default_factory=dict)
+    #: (method, seed, dist, mode, eval_backend) -> t<N>; plus the variant in a study's grid
+    transfers: dict[tuple, str] = field(default_factory=dict)
     created: list[str] = field(default_factory=list)
     reused: list[str] = field(default_factory=list)
 
@@ -225,7 +225,9 @@ def reproduce(
         if run.kind == "reward":
             outcome.rewards[run.learner] = aid
         else:
-            outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)] = aid
+            # a study's variants each have their own transfers: the variant is part of the key
+            outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)
+                              + ((run.variant,) if run.variant else ())] = aid
         emit(ReproduceEvent("done", steps_done=done, artefact_id=aid, reused=reused, **base))
 
     outcome.table = build_table(registry, table, methods=methods, reward_ids=outcome.rewards.values(),

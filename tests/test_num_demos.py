@@ -87,3 +87,24 @@ def test_reproduce_checks_every_subset_before_any_run(tmp_path):
         with pytest.raises(BcirlError, match=r"num_demos: 50 is more than the 30 episode\(s\) in .*fetch-30.h5"):
             reproduce(registry=reg, table="reach-demos", seeds=1, steps_scale=1e-6, demos_path=small)
         assert reg.find("reward") == [] and reg.find("transfer") == []
+
+
+def test_reproduce_reach_demos_fills_every_cell_and_reuses_them(tmp_path):
+    """One learning run per demo subset (the 100-demo one is the preset's) and its Start Hard
+    transfer; every cell is filled from the runs of its own column; a rerun makes nothing new."""
+    set_determinism()
+    with Registry(tmp_path / "reg") as reg:
+        out = reproduce(registry=reg, table="reach-demos", seeds=1, steps_scale=1e-3, demos_path=FETCH)
+        assert sorted(out.rewards) == [("bcirl", 0), ("bcirl", 0, "num_demos=25"), ("bcirl", 0, "num_demos=5"),
+                                       ("bcirl", 0, "num_demos=50")]
+        assert len(out.transfers) == 4 and len(out.created) == 8
+        subsets = {reg.get(out.rewards[k]).config.get("num_demos") for k in out.rewards}
+        assert subsets == {None, 50, 25, 5}
+        t = out.table
+        for col, key in zip(t.methods, [("bcirl", 0), ("bcirl", 0, "num_demos=50"), ("bcirl", 0, "num_demos=25"),
+                                        ("bcirl", 0, "num_demos=5")]):
+            assert t.cell("Train", col).ids == [out.rewards[key]]
+            hard = t.cell("Start Hard", col)
+            assert hard.n == 1 and reg.get(hard.ids[0]).parent == out.rewards[key]
+        again = reproduce(registry=reg, table="reach-demos", seeds=1, steps_scale=1e-3, demos_path=FETCH)
+        assert again.created == [] and len(again.reused) == 8

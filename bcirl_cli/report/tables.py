@@ -135,6 +135,14 @@ def _preset_changes(env: str, method: str, runs: list[ArtefactMeta], limit: int 
     return shown + ([f"and {len(changed) - limit} more"] if len(changed) > limit else [])
 
 
+#: a study's cell counts a run of its variant whatever its budget (a scaled reproduction); said in a note
+_BUDGETS = frozenset({"total_steps", "iterations"})
+
+
+def _is_variant(config: dict[str, Any], want: dict[str, Any]) -> bool:
+    return not set(config_changes(want, config)) - _BUDGETS
+
+
 def _num(id_: str) -> int:
     return int("".join(c for c in id_ if c.isdigit()) or 0)
 
@@ -198,6 +206,7 @@ def build_table(
 
     cells: dict[tuple[str, str], Cell] = {}
     notes: list[str] = list(tdef.notes)
+    study_budgets: set[tuple[int | None, int | None]] = set()  # (a counted run's budget, its variant's)
     episodes: set[int] = set()
     for method in dict.fromkeys(c.method for c in cols):
         label = METHOD_LABELS.get(method, method)
@@ -215,10 +224,11 @@ def build_table(
         for col in (c for c in cols if c.method == method):
             for row in tdef.rows:
                 runs_here = kept
-                if tdef.variants:  # a study's cell: only runs of exactly its variant (the preset's, if none)
-                    want = config_hash(variant_config(env, method, row, col))
+                if tdef.variants:  # a study's cell: only runs of its variant (the preset's, if none)
+                    want = variant_config(env, method, row, col).model_dump(mode="json")
                     runs_here = _latest_per_seed(m for m in learned if m.method == method
-                                                 and m.config_hash == want)[0]
+                                                 and _is_variant(m.config, want))[0]
+                    study_budgets.update((r.config.get("total_steps"), want.get("total_steps")) for r in runs_here)
                 from_learning = row.learning and not col.train_by_transfer
                 paper = tdef.paper.get((row.label, col.key), _NOT_GIVEN)
                 cell = Cell(row=row.label, method=col.key, paper=None if paper is _NOT_GIVEN else paper,  # type: ignore[arg-type]
@@ -241,6 +251,10 @@ def build_table(
                     cell.seeds.append(r.seed)
                     cell.ids.append(source.id)
                 cells[(row.label, col.key)] = cell
+    off_budget = sorted({b for b, want in study_budgets if b != want and b is not None})
+    if off_budget:
+        notes.append("reward-learning budgets other than the preset's: " + ", ".join(f"{b:,}" for b in off_budget)
+                     + " env steps")
     if episodes:
         notes.append("evaluation episodes per transfer run: " + ", ".join(str(e) for e in sorted(episodes)))
     return PaperTable(table=table, env=env, methods=[c.key for c in cols], cells=cells,
