@@ -12,7 +12,8 @@ import pytest
 import torch
 
 from bcirl_cli.artefacts import config_hash
-from bcirl_cli.config import preset, with_overrides
+from bcirl_cli.config import with_overrides
+from bcirl_cli.presets import preset
 from bcirl_cli.demos import DemoSet, read_demos, write_demos
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.pipeline import learn_reward, load_demos, set_determinism

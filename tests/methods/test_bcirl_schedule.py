@@ -6,7 +6,8 @@ from __future__ import annotations
 import pytest
 import torch
 
-from bcirl_cli.config import preset, with_overrides
+from bcirl_cli.config import with_overrides
+from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl
 from bcirl_cli.pipeline import set_determinism

@@ -11,7 +11,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.config import preset, with_overrides
+from bcirl_cli.config import with_overrides
+from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.tables import FORMATS, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
