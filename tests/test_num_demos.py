@@ -16,8 +16,9 @@ from bcirl_cli.config import with_overrides
 from bcirl_cli.presets import preset
 from bcirl_cli.demos import DemoSet, read_demos, write_demos
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.pipeline import learn_reward, load_demos, set_determinism
+from bcirl_cli.pipeline import learn_reward, load_demos, prepare_learn, set_determinism
 from bcirl_cli.registry import Registry
+from bcirl_cli.report.tables import build_table
 from bcirl_cli.reproduce import reproduce
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -63,7 +64,8 @@ def test_a_run_records_its_subset(tmp_path):
     set_determinism()
     cfg = with_overrides(preset("pointmass", "bcirl"), ["num_demos=2", "total_steps=1280"])
     with Registry(tmp_path / "reg") as reg:
-        meta = learn_reward(env_id="pointmass", method="bcirl", registry=reg, demos_path=POINTMASS, seed=0, cfg=cfg).meta
+        plan = prepare_learn(env_id="pointmass", method="bcirl", demos_path=POINTMASS, seed=0, cfg=cfg)
+        meta = learn_reward(plan, registry=reg).meta
         again = reg.get(meta.id)
     assert again.config["num_demos"] == 2 and again.config_hash == config_hash(cfg)
     assert again.info["demo_transitions"] == 2 * 5 and again.demos_sha256 == read_demos(POINTMASS).sha256
@@ -101,7 +103,8 @@ def test_reproduce_reach_demos_fills_every_cell_and_reuses_them(tmp_path):
         assert len(out.transfers) == 4 and len(out.created) == 8
         subsets = {reg.get(out.rewards[k]).config.get("num_demos") for k in out.rewards}
         assert subsets == {None, 50, 25, 5}
-        t = out.table
+        t = build_table(reg, out.table, methods=out.methods, reward_ids=out.rewards.values(),
+                        transfer_ids=out.transfers.values())
         for col, key in zip(t.methods, [("bcirl", 0), ("bcirl", 0, "num_demos=50"), ("bcirl", 0, "num_demos=25"),
                                         ("bcirl", 0, "num_demos=5")]):
             assert t.cell("Train", col).ids == [out.rewards[key]]

@@ -11,6 +11,7 @@ from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl
 from bcirl_cli.pipeline import set_determinism
+from bcirl_cli.rl.seeds import Seeds
 
 
 def _run(demos, iterations: int, fraction: float):
@@ -20,7 +21,7 @@ def _run(demos, iterations: int, fraction: float):
         "reward_lr=1e-2"])
     env = make_env("pointmass", num_envs=cfg.ppo.num_envs, dist="train", seed=0)
     eval_env = make_env("pointmass", num_envs=10, dist="train", seed=1)
-    return learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seed=0)
+    return learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
 
 
 def test_reward_is_frozen_after_the_decay_fraction(demos):
