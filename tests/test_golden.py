@@ -91,9 +91,10 @@ GOLDEN: dict[str, dict[str, str]] = {
         "policy.pt": "21963521c712039472f776b6b835a8a765d762d42e2ed1f1ac7064b8c047b6a3",
         "reward.safetensors": "2d2ba876ece746041e3e05500b1069d38376e25dfd1e5b16abc45673e7c0254f"
     },
+    # the TriFinger AIRL preset's reward_feature_gain 1 -> 4 (issue 14, docs/trifinger.md)
     "trifinger-airl": {
-        "policy.pt": "d4fd66fec3ee68f7e69c8bdae978fef1769564a365b1f16c1844db032f767760",
-        "reward.safetensors": "d82a27902844345d999a122d424f197be55bf643daf5ebd414ffc1254905d5a3"
+        "policy.pt": "eff4cb01c15b6cd553ae24a4e04734a785d9f3cd2ee626936affc44217f23d53",
+        "reward.safetensors": "e5c9e7c1c09895ac6d7d0b1de7960b9e666de826ec817ec379f164aaaed4cca5"
     },
     "bcirl-preset": {"policy.pt": "8c9ace51eab2af26fc75ac5f02926e2dc1d4a984a120c5b4f4d53c2f128b4b13",
                      "reward.safetensors": "779608fdaaf69cf48ad99e7a969f096145e3c0f110a02e4d155077c04957922b"},

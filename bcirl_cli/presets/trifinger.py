@@ -24,7 +24,10 @@ PRESETS: dict[str, _Config] = {
     "expert": TrainConfig(ppo=EXPERT_PPO, total_steps=200_000),
     "transfer": TrainConfig(ppo=EXPERT_PPO, total_steps=100_000, reward="learned"),
     # AIRL: the paper's reward lr 1e-3, reward batch 6, policy lr 1e-3, on the raw observation
-    # (the centred input did worse for AIRL: docs/trifinger.md).
-    "airl": AIRLConfig(ppo=PPO.model_copy(update={"lr": 1e-3}), total_steps=500_000, reward_lr=1e-3, reward_batch=6),
+    # (the centred input did worse for AIRL: docs/trifinger.md). First reward layer x 4
+    # (reward_feature_gain): on raw angles the units bend over the whole reachable set, so the
+    # reward cannot peak sharply at the goal; x 4 was nearer on each of seeds 0-2 at 500k steps.
+    "airl": AIRLConfig(ppo=PPO.model_copy(update={"lr": 1e-3}), total_steps=500_000, reward_lr=1e-3, reward_batch=6,
+                       reward_feature_gain=4.0),
     "bc": BCConfig(ppo=PPO, lr=1e-3, batch=5),
 }
