@@ -152,7 +152,7 @@ def clean_metrics(metrics: Mapping[str, Any]) -> dict[str, float | None]:
 def write_reward(reward: Any, folder: Path) -> None:
     """reward.safetensors + spec.json + reward.pt2 (torch.export with a dynamic batch dimension)."""
     import torch
-    from safetensors.torch import save_file
+    from safetensors.torch import save
     from torch.export import Dim
 
     from bcirl_cli.rl.nets import RewardNet
@@ -160,7 +160,8 @@ def write_reward(reward: Any, folder: Path) -> None:
     if not isinstance(reward, RewardNet):
         raise BcirlError(f"reward must be a bcirl_cli.rl.nets.RewardNet, got {type(reward).__name__}")
     net = copy.deepcopy(reward).to("cpu", torch.float32).eval()
-    save_file({k: v.detach().contiguous() for k, v in net.state_dict().items()}, str(folder / REWARD_WEIGHTS))
+    # bytes written here, not safetensors' save_file, which creates the file 0600 whatever the umask
+    (folder / REWARD_WEIGHTS).write_bytes(save({k: v.detach().contiguous() for k, v in net.state_dict().items()}))
     (folder / REWARD_SPEC).write_text(net.spec.model_dump_json(indent=2) + "\n")
     # An example batch of 2 keeps the exporter from specialising the batch size to 1.
     example = torch.zeros(2, net.spec.obs_dim)

@@ -34,7 +34,7 @@ err = Console(stderr=True)
 
 EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger")
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
-JsonOpt = typer.Option(False, "--json", help="print one JSON object on stdout")
+JsonOpt = typer.Option(False, "--json", metavar="", help="print one JSON object on stdout")
 
 
 def _registry_root(ctx: typer.Context) -> Path:
@@ -151,7 +151,7 @@ def learn_reward_cmd(
     backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     overrides: Optional[list[str]] = typer.Option(
         None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"),
-    resume: bool = typer.Option(False, "--resume", help="continue the last checkpoint a killed run of this same run left"),
+    resume: bool = typer.Option(False, "--resume", metavar="", help="continue the last checkpoint a killed run of this same run left"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
@@ -227,7 +227,7 @@ def report_cmd(
     table: Optional[str] = typer.Option(
         None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
-    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves"),
+    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves | frames"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
     out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),

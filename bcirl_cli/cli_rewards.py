@@ -14,22 +14,33 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from bcirl_cli.artefacts import ArtefactMeta
-from bcirl_cli.registry import Registry, default_root
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # the registry (and torch behind it) loads when a command runs, not for --help
+    from bcirl_cli.artefacts import ArtefactMeta
+    from bcirl_cli.registry import Registry
 
 rewards_app = typer.Typer(
     name="rewards", help="Inspect and manage the artefact registry (rewards, transfer runs, policies).",
     no_args_is_help=True, add_completion=False,
 )
 
-JsonOpt = typer.Option(False, "--json", help="Print one JSON object on stdout.")
+JsonOpt = typer.Option(False, "--json", metavar="", help="Print one JSON object on stdout.")
 out = Console(highlight=False)
 err = Console(stderr=True, highlight=False, soft_wrap=True)  # a message stays one line
 
 
+def _default_root() -> Path:
+    from bcirl_cli.registry import default_root
+
+    return default_root()
+
+
 def _registry(ctx: typer.Context) -> Registry:
+    from bcirl_cli.registry import Registry
+
     root = ctx.obj.get("registry") if isinstance(ctx.obj, dict) else None  # set by the main app
-    return Registry(Path(root) if root is not None else default_root(), create=False)
+    return Registry(Path(root) if root is not None else _default_root(), create=False)
 
 
 def _emit(data: dict[str, Any]) -> None:
@@ -128,7 +139,7 @@ def export_cmd(
 def rm_cmd(
     ctx: typer.Context,
     artefact_id: str = typer.Argument(..., metavar="ID"),
-    force: bool = typer.Option(False, "--force", help="remove it even if other artefacts derive from it"),
+    force: bool = typer.Option(False, "--force", metavar="", help="remove it even if other artefacts derive from it"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Remove an artefact (refused when it has children, unless --force)."""
@@ -149,7 +160,7 @@ def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
     from bcirl_cli.reindex import reindex
 
     root = ctx.obj.get("registry") if isinstance(ctx.obj, dict) else None
-    result = reindex(Path(root) if root is not None else default_root())
+    result = reindex(Path(root) if root is not None else _default_root())
     if as_json:
         _emit({"indexed": result.indexed, "previous_index": None if result.previous is None else str(result.previous),
                "problems": [p.model_dump() for p in result.problems]})
@@ -165,7 +176,7 @@ def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
 @rewards_app.command("verify")
 def verify_cmd(
     ctx: typer.Context,
-    clean: bool = typer.Option(False, "--clean", help="adopt complete artefacts without an index row; delete "
+    clean: bool = typer.Option(False, "--clean", metavar="", help="adopt complete artefacts without an index row; delete "
                                "abandoned temporary folders and incomplete ones"),
     as_json: bool = JsonOpt,
 ) -> None:

@@ -322,3 +322,16 @@ def test_reward_with_an_input_map_round_trips_and_exports(reg: Registry, tmp_pat
     reg.path("r1", "spec.json").write_text(json.dumps({**spec, "inputs": "polar"}))
     with pytest.raises(BcirlError, match="r1: file spec.json"):
         reg.load_reward("r1")
+
+
+def test_every_file_of_an_artefact_has_the_same_permissions(reg: Registry) -> None:
+    """Files follow the umask alike: a reward's weights are as readable as its meta.json."""
+    import os
+
+    old = os.umask(0o022)
+    try:
+        meta = add_reward(reg, files={"policy.pt": b"x"})
+    finally:
+        os.umask(old)
+    modes = {p.name: p.stat().st_mode & 0o777 for p in (reg.root / meta.id).iterdir()}
+    assert "reward.safetensors" in modes and set(modes.values()) == {0o644}, modes

@@ -74,7 +74,8 @@ def test_reward_mode_trains_a_new_policy_with_the_frozen_reward(trained):
     assert m.config["mode"] == "reward" and m.config["dist"] == "test" and m.config["reward"] == "learned"
     assert m.config["train"]["total_steps"] == 20 * UPDATE and m.config["episodes"] == 100
     assert m.info["mode"] == "reward" and m.info["dist"] == "test" and "agent_ppo" in m.info
-    assert m.info["wall_seconds"] > 0  # lineage only: not in the config, so reuse is unaffected
+    # lineage only: recorded, but not in the config (whose hash finds equal runs), so reuse is unaffected
+    assert isinstance(m.info["wall_seconds"], float) and "wall_seconds" not in json.dumps(m.config)
     # the reward steers a fresh policy from the unit circle (distance ~1.0) towards the goal
     assert m.metrics["distance"] < 0.8, m.metrics
     assert 0 < m.metrics["distance_se"] < 0.1 and m.metrics["episodes"] == 100

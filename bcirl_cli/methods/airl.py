@@ -9,9 +9,7 @@ log D - log(1 - D), by PPO.
 
 log pi is the likelihood of the *executed* (clipped) action by default. With the raw Gaussian
 density, the -log pi in the policy's reward pays for a wider std without changing what the env
-executes, so PPO widened it without bound: log-std 3.1 on the point mass and 5.1-5.3 on the
-obstacle task by the end of the paper's budgets (std 22 and 150, every executed action a random
-+-1), which left the obstacle policy pushing into the obstacle on all three seeds.
+executes, so PPO widens it without bound (docs/pointmass.md and docs/obstacle.md measure it).
 """
 
 from __future__ import annotations

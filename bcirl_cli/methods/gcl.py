@@ -93,15 +93,12 @@ class GCLObjective(StateRewardObjective):
     Every sample j, demo or rollout, is weighted by one proposal mu: with ``proposal="mixture"``
     (the default) mu = 1/2 pi + 1/2 q_demo, Finn et al.'s mixture with a fixed ``DemoDensity``;
     with ``"policy"``, mu = pi, the current policy's likelihood alone. The estimate is
-    sum_j exp(R_j - log mu(tau_j)) / n. Why the mixture: with mu = pi, on the point mass the policy
-    got within 0.07-0.10 of the goal by 0.8-1.2M steps, then narrowed; the demos' log pi fell,
-    their weights took over Z_hat (loss 320-390 by 2M steps) and Z_hat's gradient then only moved
-    the reward on demo states, so the policy drifted back out (0.71-0.79 at 2M). Both sample sets are
-    measured by the likelihood of their *executed* actions (``executed_logprob``) rather than
-    the rollout's raw log-probs: with raw densities, once PPO drove the (unsquashed) mean past
-    the action bound, the demo terms took over Z_hat (loss ~150 at 300k steps on the point mass)
-    and the policy drifted off; with executed ones the loss stayed ~7-19 and the policy kept
-    near the goal. The loop calls ``update`` before the PPO update, so the current actor is the
+    sum_j exp(R_j - log mu(tau_j)) / n. Why the mixture: with mu = pi, once the policy narrows the
+    demos' log pi falls, their weights take over Z_hat, and Z_hat's gradient then only moves the
+    reward on demo states, so the policy drifts back out (docs/pointmass.md). Both sample sets are
+    measured by the likelihood of their *executed* actions (``executed_logprob``) rather than the
+    rollout's raw log-probs: with raw densities, a mean pushed past the action bound hands Z_hat
+    to the demo terms in the same way. The loop calls ``update`` before the PPO update, so the current actor is the
     one that produced the rollout. The arena's wall clip (another many-to-one map) is ignored.
     """
 

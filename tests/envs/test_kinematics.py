@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import time
 
 import numpy as np
 import pybullet as pb
@@ -99,21 +98,10 @@ def test_parse_chain_locks_and_errors():
         parse_chain(FETCH_URDF, "base_link", EE_LINK, locked={"torso_lift_joint": 0.1, "head_pan_joint": 0.0})
 
 
-def test_forward_is_fast_and_batched():
+def test_forward_is_batched():
+    """A batch gives each configuration's own pose: rows never mix (speed is a benchmark's business)."""
     chain = fetch_chain()
     q = _random_q(chain, 4096, seed=3).float()
     one_by_one = torch.cat([chain.forward(q[i : i + 1]) for i in range(8)])
     assert torch.allclose(chain.forward(q)[:8], one_by_one, atol=1e-6)
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)  # one thread: timings stay meaningful on a loaded 2-core machine
-    try:
-        chain.forward(q)  # warm up
-        times = []
-        for _ in range(10):
-            start = time.perf_counter()
-            chain.forward(q)
-            times.append(time.perf_counter() - start)
-    finally:
-        torch.set_num_threads(threads)
-    best = min(times)  # the least-disturbed call
-    assert best < 0.05, f"forward kinematics of 4096 configurations took {best * 1e3:.1f} ms"
+    assert torch.allclose(chain.forward(q.flip(0))[-8:].flip(0), one_by_one, atol=1e-6)
