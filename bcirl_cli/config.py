@@ -206,38 +206,28 @@ class BCIRLMPCConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
 
 
-MethodConfig = BCIRLConfig | AIRLConfig | GAILConfig | GCLConfig | FIRLConfig | MaxEntConfig | BCConfig | BCIRLMPCConfig
-
-
-def env_steps_per_iteration(cfg: _Config) -> int:
-    """Env steps one outer iteration of a method takes (0 for methods that never touch the env)."""
-    if isinstance(cfg, BCIRLConfig):
-        return cfg.ppo.batch_size * cfg.inner_updates
-    if isinstance(cfg, IRLConfig):
-        return cfg.ppo.batch_size
-    return 0
-
-
-def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set") -> _Config:
+def with_overrides(cfg: _Config, items: Sequence[str]) -> _Config:
     """``cfg`` with KEY=VALUE overrides, validated by its model, so a typo or a bad value fails in
     one line before anything runs. Dotted keys reach nested settings (``ppo.lr=3e-4``); a value is
-    read as JSON when it parses (numbers, true/false, lists) and as a plain string otherwise."""
+    read as JSON when it parses (numbers, true/false, lists) and as a plain string otherwise.
+    Errors name the field ``overrides`` (the CLI's ``--set``)."""
     data = cfg.model_dump(mode="json")
     for item in items:
         key, sep, raw = item.partition("=")
         parts = key.strip().split(".")
         if not sep or not all(parts):
-            raise BcirlError(f"{option} {item!r}: expected KEY=VALUE, e.g. ppo.lr=3e-4")
+            raise BcirlError(f"{item!r}: expected KEY=VALUE, e.g. ppo.lr=3e-4", field="overrides")
         node, model = data, type(cfg)
         for depth, part in enumerate(parts):
             fields = model.model_fields
             if part not in fields:
-                raise BcirlError(f"{option} {item!r}: {model.__name__} has no setting {part!r} "
-                                 f"(it has: {', '.join(fields)})")
+                raise BcirlError(f"{item!r}: {model.__name__} has no setting {part!r} "
+                                 f"(it has: {', '.join(fields)})", field="overrides")
             if depth < len(parts) - 1:
                 sub = fields[part].annotation
                 if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
-                    raise BcirlError(f"{option} {item!r}: {'.'.join(parts[:depth + 1])} is a value, not a group")
+                    raise BcirlError(f"{item!r}: {'.'.join(parts[:depth + 1])} is a value, not a group",
+                                     field="overrides")
                 node, model = node[part], sub
         try:
             node[parts[-1]] = json.loads(raw)
@@ -245,14 +235,14 @@ def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set")
             node[parts[-1]] = raw
         value = node[parts[-1]]
         if isinstance(value, float) and not math.isfinite(value):
-            raise BcirlError(f"{option} {item!r}: {key.strip()} must be a finite number")
+            raise BcirlError(f"{item!r}: {key.strip()} must be a finite number", field="overrides")
     try:
         return type(cfg).model_validate(data)
     except ValidationError as e:
         err = e.errors()[0]
         where = ".".join(str(x) for x in err["loc"]) or type(cfg).__name__
         got = "" if isinstance(err.get("input"), dict) else f" (got {err.get('input')!r})"
-        raise BcirlError(f"{option}: {where}: {err['msg']}{got}") from None
+        raise BcirlError(f"{where}: {err['msg']}{got}", field="overrides") from None
 
 
 def config_changes(base: dict[str, Any], other: dict[str, Any], prefix: str = "") -> dict[str, Any]:

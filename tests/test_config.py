@@ -37,7 +37,7 @@ def test_bad_overrides_are_one_line_errors_naming_the_setting(item, needle):
     with pytest.raises(BcirlError) as e:
         with_overrides(preset("pointmass", "airl"), [item])
     msg = str(e.value)
-    assert needle in msg and "--set" in msg and "\n" not in msg
+    assert needle in msg and e.value.field == "overrides" and "\n" not in msg
 
 
 def test_config_changes_lists_the_dotted_settings_that_differ():
