@@ -34,7 +34,7 @@ err = Console(stderr=True)
 
 EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger")
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
-JsonOpt = typer.Option(False, "--json", help="print one JSON object on stdout")
+JsonOpt = typer.Option(False, "--json", metavar="", help="print one JSON object on stdout")
 
 
 def _registry_root(ctx: typer.Context) -> Path:
@@ -154,7 +154,7 @@ def learn_reward_cmd(
     variant: Optional[str] = typer.Option(
         None, "--variant", help="a named variant of the method (e.g. airl: executed-logprob; gcl: mixture-proposal); "
                                 "--set applies on top"),
-    resume: bool = typer.Option(False, "--resume", help="continue the last checkpoint a killed run of this same run left"),
+    resume: bool = typer.Option(False, "--resume", metavar="", help="continue the last checkpoint a killed run of this same run left"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
@@ -233,13 +233,13 @@ def transfer_cmd(
 def report_cmd(
     ctx: typer.Context,
     table: Optional[str] = typer.Option(
-        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
+        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves | frames | table (with --table)"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
     out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),
-    claims: bool = typer.Option(False, "--claims", help="check the paper's claims on the registry's runs "
+    claims: bool = typer.Option(False, "--claims", metavar="", help="check the paper's claims on the registry's runs "
                                                         "(with --table: that table's claims)"),
 ) -> None:
     """The paper's tables, claims and figures from what the registry holds."""
@@ -258,7 +258,7 @@ def report_cmd(
             from bcirl_cli.report.tables import FORMATS
 
             if fmt not in FORMATS:
-                raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
+                raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
             text = render_claims(check_claims(registry, table=table), fmt)
             if out_path is not None:
                 out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -303,7 +303,7 @@ def report_cmd(
 def reproduce_cmd(
     ctx: typer.Context,
     table: str = typer.Option("pointmass", "--table",
-                              help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
+                              help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
     methods: Optional[str] = typer.Option(
         None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
     seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
@@ -380,7 +380,7 @@ FLAGS = {
     "seeds": "--seeds", "episodes": "--episodes", "backend": "--backend", "eval_backend": "--eval-backend",
     "inner_updates": "--inner-updates", "num": "--num", "out": "--out", "reward": "--reward", "demos": "--demos",
     "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
-    "steps_scale": "--steps-scale", "overrides": "--set", "reward_inputs": "--set reward_inputs",
+    "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant", "reward_inputs": "--set reward_inputs",
 }
 
 

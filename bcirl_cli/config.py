@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Literal, Sequence
+from typing import Any, ClassVar, Literal, Sequence
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
 
 from bcirl_cli.errors import BcirlError
 
@@ -70,7 +70,27 @@ class TrainConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
 
 
-class BCIRLConfig(_Config):
+class _LearnConfig(_Config):
+    """Settings every reward learner from demos shares."""
+
+    #: settings added after runs were registered: left out of the dump (so of the config's hash)
+    #: while at these defaults, so those runs keep their hashes and are still found and reused
+    _LATER: ClassVar[dict[str, Any]] = {"num_demos": None}
+
+    # Learn from the first N episodes of the demo file only (None: all of them); the appendix
+    # study of the number of demos (`report --table reach-demos`). Checked against the file.
+    num_demos: int | None = Field(None, ge=1, strict=True)
+
+    @model_serializer(mode="wrap")
+    def _omit_later_defaults(self, handler: Any) -> dict[str, Any]:
+        data = handler(self)
+        for key, default in self._LATER.items():
+            if key in data and data[key] == default:
+                del data[key]
+        return data
+
+
+class BCIRLConfig(_LearnConfig):
     """BC-IRL-PPO (Algorithm 2): the reward is stepped through K differentiable PPO updates."""
 
     ppo: PPOConfig = PPOConfig()
@@ -78,6 +98,9 @@ class BCIRLConfig(_Config):
     inner_updates: int = Field(1, ge=1, description="K: differentiable PPO updates per reward step")
     reward_lr: float = Field(1e-4, gt=0)
     reward_lr_decay: bool = True
+    # With the decay: the fraction of the run over which the reward lr falls to 0 (1 = the whole
+    # run). Below 1 the reward is then frozen and the policy keeps training on it to the end.
+    reward_lr_decay_fraction: float = Field(1.0, gt=0, le=1)
     reward_batch: int = Field(20, ge=1, description="demo transitions per BC loss")
     reward_hidden: tuple[int, ...] = (128,)  # paper: 1 hidden layer of 128 tanh units
     # The fixed map from observation to the reward net's input (rl/reward_inputs.py); obs = as is.
@@ -95,10 +118,11 @@ class BCIRLConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1, description="outer iterations between checkpoints")
 
+    _LATER: ClassVar[dict[str, Any]] = {**_LearnConfig._LATER, "reward_lr_decay_fraction": 1.0}
     _inputs = field_validator("reward_inputs")(_known_reward_input)
 
 
-class IRLConfig(_Config):
+class IRLConfig(_LearnConfig):
     """The MaxEnt-family loop (AIRL, GAIL, GCL, f-IRL): each iteration rolls out the policy, takes
     ``reward_updates`` reward steps on that rollout against demos, relabels it with the updated
     reward and runs one plain PPO update (methods/irl_loop.py)."""
@@ -206,38 +230,28 @@ class BCIRLMPCConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
 
 
-MethodConfig = BCIRLConfig | AIRLConfig | GAILConfig | GCLConfig | FIRLConfig | MaxEntConfig | BCConfig | BCIRLMPCConfig
-
-
-def env_steps_per_iteration(cfg: _Config) -> int:
-    """Env steps one outer iteration of a method takes (0 for methods that never touch the env)."""
-    if isinstance(cfg, BCIRLConfig):
-        return cfg.ppo.batch_size * cfg.inner_updates
-    if isinstance(cfg, IRLConfig):
-        return cfg.ppo.batch_size
-    return 0
-
-
-def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set") -> _Config:
+def with_overrides(cfg: _Config, items: Sequence[str]) -> _Config:
     """``cfg`` with KEY=VALUE overrides, validated by its model, so a typo or a bad value fails in
     one line before anything runs. Dotted keys reach nested settings (``ppo.lr=3e-4``); a value is
-    read as JSON when it parses (numbers, true/false, lists) and as a plain string otherwise."""
+    read as JSON when it parses (numbers, true/false, lists) and as a plain string otherwise.
+    Errors name the field ``overrides`` (the CLI's ``--set``)."""
     data = cfg.model_dump(mode="json")
     for item in items:
         key, sep, raw = item.partition("=")
         parts = key.strip().split(".")
         if not sep or not all(parts):
-            raise BcirlError(f"{option} {item!r}: expected KEY=VALUE, e.g. ppo.lr=3e-4")
+            raise BcirlError(f"{item!r}: expected KEY=VALUE, e.g. ppo.lr=3e-4", field="overrides")
         node, model = data, type(cfg)
         for depth, part in enumerate(parts):
             fields = model.model_fields
             if part not in fields:
-                raise BcirlError(f"{option} {item!r}: {model.__name__} has no setting {part!r} "
-                                 f"(it has: {', '.join(fields)})")
+                raise BcirlError(f"{item!r}: {model.__name__} has no setting {part!r} "
+                                 f"(it has: {', '.join(fields)})", field="overrides")
             if depth < len(parts) - 1:
                 sub = fields[part].annotation
                 if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
-                    raise BcirlError(f"{option} {item!r}: {'.'.join(parts[:depth + 1])} is a value, not a group")
+                    raise BcirlError(f"{item!r}: {'.'.join(parts[:depth + 1])} is a value, not a group",
+                                     field="overrides")
                 node, model = node[part], sub
         try:
             node[parts[-1]] = json.loads(raw)
@@ -245,14 +259,14 @@ def with_overrides(cfg: _Config, items: Sequence[str], *, option: str = "--set")
             node[parts[-1]] = raw
         value = node[parts[-1]]
         if isinstance(value, float) and not math.isfinite(value):
-            raise BcirlError(f"{option} {item!r}: {key.strip()} must be a finite number")
+            raise BcirlError(f"{item!r}: {key.strip()} must be a finite number", field="overrides")
     try:
         return type(cfg).model_validate(data)
     except ValidationError as e:
         err = e.errors()[0]
         where = ".".join(str(x) for x in err["loc"]) or type(cfg).__name__
         got = "" if isinstance(err.get("input"), dict) else f" (got {err.get('input')!r})"
-        raise BcirlError(f"{option}: {where}: {err['msg']}{got}") from None
+        raise BcirlError(f"{where}: {err['msg']}{got}", field="overrides") from None
 
 
 def config_changes(base: dict[str, Any], other: dict[str, Any], prefix: str = "") -> dict[str, Any]:

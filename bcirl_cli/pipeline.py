@@ -148,10 +148,25 @@ def default_demos(env_id: str) -> Path:
     return Path("demos") / f"{env_id}.h5"
 
 
-def load_demos(path: Path, env_id: str) -> tuple[DemoSet, Demos]:
+def load_demos(path: Path, env_id: str, *, num_demos: int | None = None) -> tuple[DemoSet, Demos]:
+    """The demo file and its transitions; with ``num_demos``, those of its first N episodes only
+    (the file, its sha256 and N are the run's lineage, so the subset is named by them)."""
     ds = read_demos(path, env=env_id)
-    t = ds.transitions()
+    t = select_episodes(ds, num_demos, path=path).transitions()
     return ds, Demos(obs=t["obs"], actions=t["actions"], next_obs=t["next_obs"])
+
+
+def select_episodes(ds: DemoSet, num_demos: int | None, *, path: Path) -> DemoSet:
+    """The first ``num_demos`` episodes of ``ds`` (all of them for None); a clear error past the end."""
+    if num_demos is None:
+        return ds
+    have = len(ds.episodes)
+    if num_demos > have:
+        raise BcirlError(f"{num_demos} is more than the {have} episode(s) in {path}", field="num_demos")
+    if num_demos == have:
+        return ds
+    return DemoSet(episodes=ds.episodes[:num_demos], attrs=ds.attrs.model_copy(update={"num_episodes": num_demos}),
+                   path=ds.path, sha256=ds.sha256)
 
 
 # -- reward learning --------------------------------------------------------------------------------
@@ -232,7 +247,7 @@ def prepare_learn(
             raise BcirlError(f"{steps} is less than one iteration ({per_iteration} env steps)", field="steps")
         cfg = cfg.model_copy(update={"total_steps": steps})
     demos_path = Path(demos_path) if demos_path is not None else default_demos(env_id)
-    demo_set, demos = load_demos(demos_path, env_id)
+    demo_set, demos = load_demos(demos_path, env_id, num_demos=getattr(cfg, "num_demos", None))
     return LearnPlan(env_id=env_id, method=spec, cfg=cfg, seed=seed, backend=backend, demos_path=demos_path,
                      demo_set=demo_set, demos=demos)
 
@@ -275,7 +290,8 @@ def learn_reward(
     files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
     # wall time is lineage, not config: it depends on the machine and what else was running
     info: dict[str, Any] = {"env_steps": result.env_steps, "backend": plan.backend, "method_label": spec.label,
-                            "wall_seconds": round(time.perf_counter() - start, 1), **spec.info}
+                            "wall_seconds": round(time.perf_counter() - start, 1),
+                            "demo_transitions": len(plan.demos), **spec.info}
     common = dict(env=plan.env_id, method=spec.name, config=cfg, seed=plan.seed, metrics=result.metrics,
                   curve=result.curve, demos=str(plan.demos_path), demos_sha256=plan.demo_set.sha256, files=files,
                   info=info)

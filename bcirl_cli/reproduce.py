@@ -85,8 +85,8 @@ class ReproduceOutcome:
     methods: list[str]
     #: (method, seed) -> r<N>; (method, seed, variant) in a study's grid
     rewards: dict[tuple, str] = field(default_factory=dict)
-    #: (method, seed, dist, mode, eval_backend, variant) -> t<N>
-    transfers: dict[tuple[str, int, str, str, str, str], str] = field(default_factory=dict)
+    #: (method, seed, dist, mode, eval_backend) -> t<N>; plus the variant in a study's grid
+    transfers: dict[tuple, str] = field(default_factory=dict)
     created: list[str] = field(default_factory=list)
     reused: list[str] = field(default_factory=list)
 
@@ -184,6 +184,8 @@ def reproduce(
         pipeline.collect_demos(pipeline.prepare_collect(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
                                                         cache_dir=registry.root / "experts"))
     demo_sha = pipeline.load_demos(demos_path, env)[0].sha256 if plan else None
+    for n in sorted({getattr(cfg, "num_demos", None) or 0 for _, cfg in plan} - {0}):
+        pipeline.load_demos(demos_path, env, num_demos=n)  # a subset past the file's end fails before any run
 
     done = 0
     for index, (run, cfg) in enumerate(plan):
@@ -223,7 +225,9 @@ def reproduce(
         if run.kind == "reward":
             outcome.rewards[run.learner] = aid
         else:
-            outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend, run.variant)] = aid
+            # a study's variants each have their own transfers: the variant is part of the key
+            outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)
+                              + ((run.variant,) if run.variant else ())] = aid
         emit(ReproduceEvent("done", steps_done=done, artefact_id=aid, reused=reused, **base))
 
     return outcome

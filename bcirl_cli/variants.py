@@ -53,7 +53,7 @@ def variant(method: str, name: str) -> Variant:
         return VARIANTS[(method, name)]
     except KeyError:
         have = ", ".join(v.name for (m, _), v in VARIANTS.items() if m == method) or "none"
-        raise BcirlError(f"--variant: method {method!r} has no variant {name!r} (it has: {have})") from None
+        raise BcirlError(f"method {method!r} has no variant {name!r} (it has: {have})", field="variant") from None
 
 
 def variant_config(env: str, method: str, name: str) -> Any:
@@ -61,7 +61,7 @@ def variant_config(env: str, method: str, name: str) -> Any:
     from bcirl_cli.config import with_overrides
     from bcirl_cli.presets import preset
 
-    return with_overrides(preset(env, method), variant(method, name).settings, option=f"--variant {name}")
+    return with_overrides(preset(env, method), variant(method, name).settings)
 
 
 #: budget settings: a run of a variant at another budget (``--steps``) is still that variant

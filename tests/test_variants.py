@@ -34,7 +34,7 @@ def test_a_variant_is_the_preset_with_its_settings_and_is_identified_by_its_conf
 
 
 def test_an_unknown_variant_is_one_line_naming_the_choices():
-    with pytest.raises(BcirlError, match=r"has no variant 'nope' \(it has: executed-logprob, raw-logprob, no-logprob\)"):
+    with pytest.raises(BcirlError, match=r"variant: method .airl. has no variant 'nope' \(it has: executed-logprob, raw-logprob, no-logprob\)"):
         variant("airl", "nope")
 
 

@@ -168,8 +168,8 @@ def check_claims(registry: Registry, *, table: str | None = None) -> list[Verdic
     if table is not None:
         claims = [c for c in claims if c["table"] == table]
         if not claims:
-            raise BcirlError(f"--table: no claims about table {table!r} (claims are about: "
-                             f"{', '.join(sorted({c['table'] for c in load_claims()}))})")
+            raise BcirlError(f"no claims about table {table!r} (claims are about: "
+                             f"{', '.join(sorted({c['table'] for c in load_claims()}))})", field="table")
     tables: dict[str, PaperTable] = {}
     out: list[Verdict] = []
     for c in claims:
@@ -235,4 +235,4 @@ def render_claims(verdicts: list[Verdict], fmt: str = "markdown") -> str:
         console = Console(file=io.StringIO(), width=200, color_system=None, highlight=False)
         console.print(t)
         return console.file.getvalue()  # type: ignore[attr-defined]
-    raise BcirlError(f"--format: unknown format {fmt!r}; choose one of rich, markdown, latex, csv, json")
+    raise BcirlError(f"unknown format {fmt!r}; choose one of rich, markdown, latex, csv, json", field="format")
