@@ -33,7 +33,9 @@ app = typer.Typer(
 out = Console()
 err = Console(stderr=True)
 
-EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger")
+EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger | gym:ID (any gymnasium env)")
+EnvKwargsOpt = typer.Option(None, "--env-kwargs", help="KEY=VALUE passed to gymnasium.make for a gym:ID env; repeatable "
+                            "or comma-separated (g=15,m=1.5)")
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
 JsonOpt = typer.Option(False, "--json", help="print one JSON object on stdout")
 
@@ -79,6 +81,17 @@ def _progress(description: str, total: int, *, quiet: bool = False) -> Iterator[
         yield update
 
 
+def _env_name(env: str, env_kwargs: Optional[list[str]]) -> str:
+    """The canonical env name, with ``--env-kwargs`` folded in (gym envs only)."""
+    from bcirl_cli.envs.gym_env import is_gym_name, with_kwargs
+
+    if not is_gym_name(env):
+        if env_kwargs:
+            raise BcirlError(f"--env-kwargs applies to gym:ID envs only, not --env {env!r}")
+        return env
+    return with_kwargs(env, env_kwargs or [])
+
+
 def _check_backend(env: str, backend: str) -> None:
     """Unknown env or backend: a clear error before any work starts."""
     cls = env_class(env)
@@ -99,26 +112,30 @@ def _metrics_table(title: str, rows: dict[str, Any]) -> Table:
 def collect_demos_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     num: int = typer.Option(4, "--num", help="episodes to record"),
     seed: int = SeedOpt,
     out_path: Optional[Path] = typer.Option(None, "--out", help="HDF5 file (default demos/ENV.h5)"),
-    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
+    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks) | sync | async (gym:ID)"),
+    overrides: Optional[list[str]] = typer.Option(
+        None, "--set", help="KEY=VALUE: change one setting of the expert's preset (ppo.lr=1e-3); repeatable"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
     from bcirl_cli import pipeline
-    from bcirl_cli.config import TrainConfig, preset
+    from bcirl_cli.config import TrainConfig, preset, with_overrides
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()
+    env = _env_name(env, env_kwargs)
     _check_backend(env, backend)
-    cfg = preset(env, "expert")
+    cfg = with_overrides(preset(env, "expert"), overrides or ())
     assert isinstance(cfg, TrainConfig)
     target = out_path or pipeline.default_demos(env)
     total = max(1, cfg.total_steps // cfg.ppo.batch_size)
     with _progress(f"expert PPO on {env}", total, quiet=as_json) as bar:
         demo_set = pipeline.collect_demos(
-            env, num=num, seed=seed, out=target, cache_dir=_registry_root(ctx) / "experts", backend=backend,
+            env, num=num, seed=seed, out=target, cache_dir=_registry_root(ctx) / "experts", backend=backend, cfg=cfg,
             on_update=lambda u, steps, st: bar(u + 1, {"dist": st["train_distance"]}, steps),
         )
     payload = {"path": str(target), "sha256": demo_set.sha256, **demo_set.attrs.model_dump(exclude={"expert"})}
@@ -129,8 +146,10 @@ def collect_demos_cmd(
 def learn_reward_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | bcirl-mpc"),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5)"),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5), or "
+                                         "minari:DATASET_ID (a locally installed Minari dataset)"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
     seed: int = SeedOpt,
     inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="bcirl: K differentiable PPO updates per reward step"),
@@ -147,9 +166,16 @@ def learn_reward_cmd(
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()
+    env = _env_name(env, env_kwargs)
     _check_backend(env, backend)
     cfg = pipeline.method_config(env, method, steps=steps, inner_updates=inner_updates, overrides=overrides or ())
     demos_path = demos or pipeline.default_demos(env)
+    from bcirl_cli.minari_io import is_minari
+
+    if is_minari(demos):  # converted once into the registry's demos/ folder, then read like any file
+        from bcirl_cli.minari_io import materialise
+
+        demos_path = materialise(_registry_root(ctx), str(demos), env=env)
     pipeline.load_demos(demos_path, env)  # fail on bad demos before opening the registry
     per_iteration = env_steps_per_iteration(cfg)
     iterations = max(1, cfg.total_steps // per_iteration) if per_iteration else cfg.iterations
@@ -180,7 +206,11 @@ def learn_reward_cmd(
 def transfer_cmd(
     ctx: typer.Context,
     reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), or gt-dense / gt-sparse (the env's own reward)"),
-    dist: str = typer.Option(..., "--dist", help="distribution to transfer to (e.g. train, test)"),
+    dist: Optional[str] = typer.Option(None, "--dist", help="distribution to transfer to (e.g. train, test); "
+                                       "required unless --env-kwargs gives it"),
+    env_kwargs: Optional[list[str]] = typer.Option(
+        None, "--env-kwargs", help="gym:ID envs: KEY=VALUE for gymnasium.make, the new distribution (e.g. g=15); "
+        "replaces --dist"),
     mode: str = typer.Option("reward", "--mode", help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
     env: Optional[str] = typer.Option(None, "--env", help="env of a gt-dense / gt-sparse reward"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of PPO (default: the transfer preset)"),
@@ -197,6 +227,16 @@ def transfer_cmd(
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()
+    if env is not None and env.startswith("gym:"):
+        env = _env_name(env, None)
+    if env_kwargs:
+        from bcirl_cli.envs.gym_env import kwargs_label, parse_kwargs
+
+        if dist is not None:
+            raise BcirlError("give --dist or --env-kwargs (the distribution of a gym env), not both")
+        dist = kwargs_label(parse_kwargs(env_kwargs))
+    if dist is None:
+        raise BcirlError("--dist is required (or, for a gym:ID env, --env-kwargs KEY=VALUE)")
     gt = reward in ("gt-dense", "gt-sparse")
     with Registry(_registry_root(ctx), create=gt) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
@@ -233,6 +273,10 @@ def report_cmd(
     if (table is None) == (figure is None):
         raise BcirlError("report: give exactly one of --table NAME or --figure NAME")
     with Registry(_registry_root(ctx), create=False) as registry:
+        if table is not None and table.startswith("gym:"):  # a gym env's table, from its transfers
+            from bcirl_cli.report.gym_table import register_from_registry
+
+            table = register_from_registry(registry, _env_name(table, None))
         if table is not None:
             from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
 
@@ -262,6 +306,10 @@ def reproduce_cmd(
     ctx: typer.Context,
     table: str = typer.Option("pointmass", "--table",
                               help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | trifinger"),
+    env: Optional[str] = typer.Option(None, "--env", help="gym:ID: reproduce a table for a gymnasium env instead"),
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
+    transfer_kwargs: Optional[list[str]] = typer.Option(
+        None, "--transfer-kwargs", help="gym:ID: a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
     methods: Optional[str] = typer.Option(
         None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
     seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
@@ -280,6 +328,19 @@ def reproduce_cmd(
     if fmt not in FORMATS:
         raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
     pipeline.set_determinism()
+    if env is not None:  # a gym env's table: Train, Eval (train) and a row per --transfer-kwargs
+        from bcirl_cli.envs.gym_env import kwargs_label, parse_kwargs
+        from bcirl_cli.report.gym_table import register_gym_table
+
+        env = _env_name(env, env_kwargs)
+        if not env.startswith("gym:"):
+            raise BcirlError(f"--env {env!r}: reproduce --env is for gym:ID envs; the paper's tasks use --table")
+        dists = [kwargs_label(parse_kwargs([k], option="--transfer-kwargs")) for k in transfer_kwargs or ()]
+        for d in dists:
+            env_class(env).check_dist(d)  # a kwarg the env rejects fails here, before any run
+        table = register_gym_table(env, dists)
+    elif env_kwargs or transfer_kwargs:
+        raise BcirlError("--env-kwargs and --transfer-kwargs need --env gym:ID")
     wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None
     progress = Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
@@ -328,6 +389,15 @@ def _add_rewards_group() -> None:
 
 
 _add_rewards_group()
+
+
+def _add_demos_group() -> None:
+    from bcirl_cli.cli_demos import demos_app
+
+    app.add_typer(demos_app, name="demos", help="Import demos from Minari or export them to it.")
+
+
+_add_demos_group()
 
 
 def main() -> None:

@@ -260,6 +260,10 @@ PRESETS["pointmass-obstacle"] = {
 
 def preset(env: str, method: str) -> _Config:
     """The paper's config for (env, method); a clear error when there is none."""
+    if env.startswith("gym:"):  # a user's gymnasium env: the generic presets
+        from bcirl_cli.gym_presets import gym_preset
+
+        return gym_preset(env, method)
     try:
         return PRESETS[env][method]
     except KeyError:

@@ -413,7 +413,8 @@ def read_demos(path: Path, *, env: str | None = None) -> DemoSet:
                         raise BcirlError(f"{where}: {what} have size {have}, expected {want} for env {cls.env_id!r}")
             episodes = _read_episodes(f, where, obs_dim=cls.obs_dim if cls else attrs.obs_dim,
                                       act_dim=cls.act_dim if cls else attrs.act_dim,
-                                      horizon=cls.horizon if cls else None)
+                                      horizon=cls.horizon if cls and not getattr(cls, "variable_length", False)
+                                      else None)
     except BcirlError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as exc:

@@ -78,19 +78,22 @@ def record_episodes(
                 cols[k].append(v)
             obs = step.obs
     stacked = {k: torch.stack(v, dim=1) for k, v in cols.items()}  # (num, T, ...)
-    terminals = torch.zeros(num, env.horizon, dtype=torch.bool)
-    terminals[:, -1] = True
-    episodes = [
-        Episode(observations=stacked["obs"][i], actions=stacked["act"][i], next_observations=stacked["next"][i],
-                rewards=stacked["rew"][i], terminals=terminals[i], policy_means=stacked["mean"][i])
-        for i in range(num)
-    ]
+    # an env whose episodes can end early (gym envs: termination) says where each did
+    variable = getattr(env, "variable_length", False)
+    lengths = env.ended_at.tolist() if variable else [env.horizon] * num
+    episodes = []
+    for i, n in enumerate(lengths):
+        terminals = torch.zeros(n, dtype=torch.bool)
+        terminals[-1] = bool(env.terminated[i]) if variable else True  # gym: ended by the env, not its time limit
+        episodes.append(Episode(observations=stacked["obs"][i, :n], actions=stacked["act"][i, :n],
+                                next_observations=stacked["next"][i, :n], rewards=stacked["rew"][i, :n],
+                                terminals=terminals, policy_means=stacked["mean"][i, :n]))
     return episodes, step.info["distance"]
 
 
 def collect_demos(
     env_id: str, *, num: int, seed: int, out: Path, cache_dir: Path | None = None, on_update: OnUpdate | None = None,
-    backend: str = "torch",
+    backend: str = "torch", cfg: TrainConfig | None = None,
 ) -> DemoSet:
     """Train (or reuse) the expert, record ``num`` deterministic train-distribution episodes, write HDF5."""
     if num < 1:
@@ -101,7 +104,8 @@ def collect_demos(
     check_seed(seed)
     for folder, what in ((Path(out).parent, "--out"), *(((cache_dir, "expert cache"),) if cache_dir else ())):
         check_writable(folder, what)
-    agent, expert_info = train_expert(env_id, seed=seed, cache_dir=cache_dir, on_update=on_update, backend=backend)
+    agent, expert_info = train_expert(env_id, seed=seed, cfg=cfg, cache_dir=cache_dir, on_update=on_update,
+                                      backend=backend)
     episodes, final = record_episodes(env_id, agent, num=num, seed=seed + 7, backend=backend)
     cls = env_class(env_id)
     # the metric named by the env: mean final distance, or the success rate (Fetch)
@@ -114,7 +118,9 @@ def collect_demos(
 
 
 def default_demos(env_id: str) -> Path:
-    return Path("demos") / f"{env_id}.h5"
+    import re
+
+    return Path("demos") / f"{re.sub(r'[^A-Za-z0-9._-]+', '-', env_id).strip('-')}.h5"
 
 
 def load_demos(path: Path, env_id: str) -> tuple[DemoSet, Demos]:

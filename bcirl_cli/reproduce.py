@@ -130,7 +130,12 @@ def reproduce(
         known = set(tdef.methods)
         default = tdef.methods
     else:  # a column per method: every reward-learning method with a preset for the env
-        known = {m for m in PRESETS.get(env, {}) if m in METHODS and METHODS[m].produces == "reward"}
+        presets = PRESETS.get(env, {})
+        if env.startswith("gym:"):  # a user's gymnasium env: every method with a generic preset
+            from bcirl_cli.gym_presets import UNSUPPORTED
+
+            presets = {m: None for m in METHODS if m not in UNSUPPORTED}
+        known = {m for m in presets if m in METHODS and METHODS[m].produces == "reward"}
         default = list(tdef.default_methods)
     methods = list(dict.fromkeys(methods)) if methods is not None else default
     unknown = [m for m in methods if m not in known]

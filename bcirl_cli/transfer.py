@@ -179,7 +179,11 @@ def prepare_transfer(
     if cfg is not None and cfg.total_steps < cfg.ppo.batch_size:
         raise BcirlError(f"--steps {cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)")
     cls = env_class(env_id)
-    if dist not in cls.distributions:
+    if gt == "gt-sparse" and getattr(cls, "own_reward", False):
+        raise BcirlError(f"--reward gt-sparse: env {env_id!r} has no sparse reward; use gt-dense (its own reward)")
+    if hasattr(cls, "check_dist"):  # a gym env: a distribution is a kwargs label (envs/gym_env.py)
+        cls.check_dist(dist)
+    elif dist not in cls.distributions:
         raise BcirlError(f"--dist: unknown distribution {dist!r} for env {env_id!r}; "
                          f"choose one of {', '.join(cls.distributions)}")
     for opt, b in (("--backend", backend), ("--eval-backend", config["eval_backend"])):
@@ -231,6 +235,8 @@ def transfer(
     if gt is not None:
         kind = gt.removeprefix("gt-")
         reward_fn = lambda o: final_env.task_reward(o, kind)  # noqa: E731 - the metric is env-independent
+        if getattr(final_env, "own_reward", False):  # a gym env's step reward (gt-sparse refused above)
+            reward_fn = None
         agent_ppo = cfg.ppo if cfg is not None else None
         agent = None
     elif parent is not None and parent.kind == "policy":  # zero-shot only (checked above)

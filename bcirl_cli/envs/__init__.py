@@ -22,10 +22,15 @@ def register_env(cls: type[BatchedEnv]) -> None:
 
 
 def env_class(name: str) -> type[BatchedEnv]:
+    if name.startswith("gym:"):  # any gymnasium id with Box spaces (envs/gym_env.py)
+        from bcirl_cli.envs.gym_env import gym_env_class
+
+        return gym_env_class(name)
     try:
         return ENVS[name]
     except KeyError:
-        raise BcirlError(f"--env: unknown env {name!r}; choose one of {', '.join(sorted(ENVS))}") from None
+        raise BcirlError(f"--env: unknown env {name!r}; choose one of {', '.join(sorted(ENVS))} "
+                         "or gym:ID (a gymnasium env)") from None
 
 
 def make_env(

@@ -1,0 +1,62 @@
+"""Generic presets for a ``gym:ID`` env: one per method, sized from the env's horizon.
+
+The paper tunes nothing for a user's env, so these are plain, documented starting points
+(docs/byo-env.md); change any setting with ``--set KEY=VALUE``. Rollouts are whole episodes, so a
+PPO batch is ``num_envs x horizon`` with ``num_envs`` the multiple of 4 nearest to 4096 / horizon
+(at least 4): about 4k transitions a batch, split into 4 minibatches, 4 epochs (the paper's
+point-mass split). Budgets: 1M env steps for the expert, reward learning and each transfer.
+"""
+
+from __future__ import annotations
+
+from bcirl_cli import config as C
+from bcirl_cli.errors import BcirlError
+
+#: transitions per PPO batch the env count is chosen for
+TARGET_BATCH = 4096
+STEPS = 1_000_000
+#: methods that cannot run on a black-box env, and why (one line each)
+UNSUPPORTED = {
+    "maxent": "exact MaxEnt sums its partition function over a 2-D grid of states, and a gymnasium env's "
+              "state space is not one it can grid (use gcl, the sampled MaxEnt variant)",
+    "bcirl-mpc": "its inner loop plans by differentiating through the env's known dynamics, and a gymnasium "
+                 "env's step is a black box (use bcirl, whose inner loop is PPO)",
+}
+
+
+def gym_ppo(horizon: int, **kw: object) -> C.PPOConfig:
+    num_envs = max(4, 4 * round(TARGET_BATCH / horizon / 4))
+    base = dict(num_envs=num_envs, num_steps=horizon, lr=3e-4, lr_decay=True, epochs=4, minibatches=4,
+                ent_coef=0.0, hidden=(128, 128))
+    return C.PPOConfig(**{**base, **kw})  # type: ignore[arg-type]
+
+
+def gym_preset(env_id: str, method: str) -> C._Config:
+    """The generic config of ``method`` on gym env ``env_id`` (BcirlError for maxent / bcirl-mpc)."""
+    if method in UNSUPPORTED:
+        raise BcirlError(f"--method {method} cannot run on {env_id}: {UNSUPPORTED[method]}")
+    from bcirl_cli.envs import env_class
+
+    horizon = env_class(env_id).horizon
+    ppo = gym_ppo(horizon)
+    # a reward that starts near zero (output layer x 0.01), as on every built-in task: PPO does not
+    # first climb a random landscape; BC-IRL's policy mean is tanh-squashed as there
+    adv = dict(total_steps=STEPS, reward_lr=3e-4, reward_batch=256, reward_init_gain=0.01, eval_every=10,
+               eval_episodes=20)
+    presets: dict[str, C._Config] = {
+        "expert": C.TrainConfig(ppo=ppo, total_steps=STEPS, eval_every=10, eval_episodes=20),
+        "transfer": C.TrainConfig(ppo=ppo, total_steps=STEPS, reward="learned", eval_every=10, eval_episodes=20),
+        "bcirl": C.BCIRLConfig(ppo=gym_ppo(horizon, squash_mean=True), total_steps=STEPS, reward_lr=3e-4,
+                               reward_batch=256, reward_init_gain=0.01, eval_every=10, eval_episodes=20,
+                               checkpoint_every=50),
+        "airl": C.AIRLConfig(ppo=ppo, checkpoint_every=50, **adv),
+        "gail": C.GAILConfig(ppo=ppo, checkpoint_every=50, **adv),
+        "gcl": C.GCLConfig(ppo=ppo, checkpoint_every=50, **adv),
+        "firl": C.FIRLConfig(ppo=ppo, checkpoint_every=50, **adv),
+        "bc": C.BCConfig(ppo=ppo, lr=1e-3, batch=256, iterations=5_000, eval_episodes=20),
+    }
+    try:
+        return presets[method]
+    except KeyError:
+        raise BcirlError(f"no preset for --env {env_id!r} with method {method!r} "
+                         f"(have: {', '.join(sorted(presets))})") from None
