@@ -129,7 +129,7 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
         raise BcirlError(f"{where} was recorded on {recorded}, not --env {env}")
     low, high = getattr(cls, "action_low", None), getattr(cls, "action_high", None)
     episodes: list[Episode] = []
-    returns, worst = [], 0.0
+    returns, worst, rounding = [], 0.0, 0.0
     for i, ep in enumerate(ds.iterate_episodes()):
         name = f"{where} episode {i}"
         obs = np.asarray(ep.observations)
@@ -153,10 +153,12 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
                 raise BcirlError(f"{name}: actions outside the env's action box [{low.tolist()}, {high.tolist()}] "
                                  f"(found {act.min():.4g} .. {act.max():.4g})")
             norm = np.clip(cls.from_env_action(act), -1.0, 1.0).astype(np.float32)
-            back = cls.to_env_action(norm).astype(act.dtype)
-            worst = max(worst, float(np.abs(back - act).max(initial=0.0)))
+            back = cls.to_env_action(norm).astype(np.float32)  # what an export writes back
+            worst = max(worst, float(np.abs(back - act.astype(np.float32)).max(initial=0.0)))
         else:
             norm = act.astype(np.float32)
+        for x in (obs, act, np.asarray(ep.rewards)):  # the layout stores float32
+            rounding = max(rounding, float(np.abs(x.astype(np.float32).astype(np.float64) - x).max(initial=0.0)))
         episodes.append(Episode(observations=obs[:-1], actions=norm, next_observations=obs[1:],
                                 rewards=np.asarray(ep.rewards), terminals=term, policy_means=norm))
         returns.append(float(np.sum(ep.rewards)))
@@ -172,7 +174,7 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
     except ValueError as e:
         raise BcirlError(f"{where}: {e}") from None
     return demo_set, {"episodes": len(episodes), "env": cls.env_id, "mean_return": float(np.mean(returns)),
-                      "action_roundtrip_max_error": worst}
+                      "action_roundtrip_max_error": worst, "float32_rounding_max_error": rounding}
 
 
 def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> Any:
@@ -207,10 +209,15 @@ def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> 
         env = cls.gym_id
         spaces = {"observation_space": gym.spaces.Box(-np.inf, np.inf, (cls.obs_dim,), np.float32),
                   "action_space": gym.spaces.Box(-1.0, 1.0, (cls.act_dim,), np.float32)}
+    import warnings
+
+    algorithm = (demo_set.attrs.expert or {}).get("algorithm_name") or "bcirl expert"
+    description = f"bcirl demos of {demo_set.attrs.env_id} (sha256 {demo_set.sha256 or 'unsaved'})"
     try:
-        return minari.create_dataset_from_buffers(
-            did, buffers, env=env, algorithm_name=(demo_set.attrs.expert or {}).get("algorithm_name") or "bcirl expert",
-            author=author or "bcirl", description=f"bcirl demos of {demo_set.attrs.env_id} "
-            f"(sha256 {demo_set.sha256 or 'unsaved'})", jpeg_encoding=False, **spaces)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # minari's advice on permalinks and emails
+            return minari.create_dataset_from_buffers(did, buffers, env=env, algorithm_name=algorithm,
+                                                      author=author or "bcirl", description=description,
+                                                      jpeg_encoding=False, **spaces)
     except ValueError as e:
         raise BcirlError(f"--id {did}: minari refused it: {e}") from None

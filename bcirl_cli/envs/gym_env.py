@@ -231,15 +231,15 @@ class GymEnv(BatchedEnv):
     # -- action scaling (also used by demo import/export) ------------------------------------------
     @classmethod
     def to_env_action(cls, a: np.ndarray) -> np.ndarray:
-        """[-1, 1] -> the env's box, computed in float64."""
-        a = np.asarray(a, dtype=np.float64)
-        return cls.action_low + (a + 1.0) * 0.5 * (cls.action_high - cls.action_low)
+        """[-1, 1] -> the env's box: centre + a * half-width, in float64 (exact for a box like [-2, 2])."""
+        half, mid = 0.5 * (cls.action_high - cls.action_low), 0.5 * (cls.action_high + cls.action_low)
+        return np.asarray(a, dtype=np.float64) * half + mid
 
     @classmethod
     def from_env_action(cls, a: np.ndarray) -> np.ndarray:
         """The env's box -> [-1, 1] (inverse of :meth:`to_env_action`), in float64."""
-        a = np.asarray(a, dtype=np.float64)
-        return (a - cls.action_low) / (0.5 * (cls.action_high - cls.action_low)) - 1.0
+        half, mid = 0.5 * (cls.action_high - cls.action_low), 0.5 * (cls.action_high + cls.action_low)
+        return (np.asarray(a, dtype=np.float64) - mid) / half
 
     def _obs(self, obs: Any) -> torch.Tensor:
         return torch.as_tensor(np.asarray(obs, dtype=np.float32).reshape(self.num_envs, self.obs_dim))
