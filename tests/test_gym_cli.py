@@ -90,3 +90,21 @@ def test_pendulum_end_to_end_records_the_distribution(demos: Path, tmp_path: Pat
     assert meta.config["dist"] == "g=15" and meta.info["dist"] == "g=15" and meta.env == "gym:Pendulum-v1"
     assert meta.info["metric_name"] == "episode return"
     assert meta.metrics["distance"] < 0  # an episode return of Pendulum's own (negative) reward
+
+
+def test_reproduce_a_gym_table_and_resume(demos: Path, tmp_path: Path, capsys) -> None:
+    """reproduce --env gym:ID: a reward per method, transfers to train and to g=15, one table; a
+    second call reuses every run."""
+    reg = str(tmp_path / "reg")
+    args = ["--registry", reg, "reproduce", "--env", "gym:Pendulum-v1", "--transfer-kwargs", "g=15", "--methods",
+            "bcirl,airl", "--seeds", "1", "--steps-scale", "0.0008", "--demos", str(demos), "--episodes", "2",
+            "--format", "json"]
+    code, out, err = cli(capsys, *args)
+    assert code == 0, err
+    assert "6 runs made, 0 reused" in err
+    table = json.loads(out)
+    text = json.dumps(table)
+    assert "Eval (g=15)" in text and "Eval (train)" in text
+    code, out2, err = cli(capsys, *args)
+    assert code == 0 and "0 runs made, 6 reused" in err, err
+    assert out2 == out
