@@ -108,3 +108,16 @@ def test_reproduce_a_gym_table_and_resume(demos: Path, tmp_path: Path, capsys) -
     code, out2, err = cli(capsys, *args)
     assert code == 0 and "0 runs made, 6 reused" in err, err
     assert out2 == out
+
+
+def test_same_seed_same_reward_bytes_on_a_gym_env(demos: Path, tmp_path: Path, capsys) -> None:
+    files = []
+    for name in ("a", "b"):
+        reg = tmp_path / name
+        code, out, err = cli(capsys, "--registry", str(reg), "learn-reward", "--env", "gym:Pendulum-v1", "--method",
+                             "airl", "--demos", str(demos), "--steps", "1600", "--set", "ppo.num_envs=4", "--json")
+        assert code == 0, err
+        with Registry(reg) as r:
+            meta = r.get(json.loads(out)["id"])
+        files.append({k: v for k, v in meta.files.items()})
+    assert files[0] == files[1] and files[0]

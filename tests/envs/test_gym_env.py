@@ -144,3 +144,16 @@ def test_bad_env_names_are_one_line(name: str, needle: str) -> None:
 def test_a_distribution_the_env_rejects() -> None:
     with pytest.raises(BcirlError, match="rejects kwargs"):
         env_class("gym:Pendulum-v1").check_dist("gravity=15")
+
+
+def test_an_env_from_the_users_own_package(tmp_path, monkeypatch) -> None:
+    """gym:PKG:ID: gymnasium imports PKG (which registers ID) before making the env."""
+    pkg = tmp_path / "my_bcirl_test_pkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text(
+        "import gymnasium as gym\n"
+        "gym.register('MyPendulum-v0', entry_point='gymnasium.envs.classic_control.pendulum:PendulumEnv',"
+        " max_episode_steps=50)\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    cls = env_class("gym:my_bcirl_test_pkg:MyPendulum-v0")
+    assert (cls.obs_dim, cls.act_dim, cls.horizon) == (3, 1, 50)
