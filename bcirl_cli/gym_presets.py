@@ -15,15 +15,6 @@ from bcirl_cli.errors import BcirlError
 #: transitions per PPO batch the env count is chosen for
 TARGET_BATCH = 4096
 STEPS = 1_000_000
-#: methods that cannot run on a black-box env, and why (one line each)
-UNSUPPORTED = {
-    "maxent": "exact MaxEnt sums its partition function over a 2-D grid of states, and a gymnasium env's "
-              "state space is not one it can grid (use gcl, the sampled MaxEnt variant)",
-    "bcirl-mpc": "its inner loop plans by differentiating through the env's known dynamics, and a gymnasium "
-                 "env's step is a black box (use bcirl, whose inner loop is PPO)",
-}
-
-
 def gym_ppo(horizon: int, **kw: object) -> C.PPOConfig:
     num_envs = max(4, 4 * round(TARGET_BATCH / horizon / 4))
     base = dict(num_envs=num_envs, num_steps=horizon, lr=3e-4, lr_decay=True, epochs=4, minibatches=4,
@@ -32,12 +23,14 @@ def gym_ppo(horizon: int, **kw: object) -> C.PPOConfig:
 
 
 def gym_preset(env_id: str, method: str) -> C._Config:
-    """The generic config of ``method`` on gym env ``env_id`` (BcirlError for maxent / bcirl-mpc)."""
-    if method in UNSUPPORTED:
-        raise BcirlError(f"--method {method} cannot run on {env_id}: {UNSUPPORTED[method]}")
+    """The generic config of ``method`` on gym env ``env_id`` (BcirlError for a method that cannot run on it)."""
     from bcirl_cli.envs import env_class
+    from bcirl_cli.methods import METHODS
 
-    horizon = env_class(env_id).horizon
+    cls = env_class(env_id)
+    if method in METHODS:  # maxent and bcirl-mpc: their entries say why they cannot run here
+        METHODS[method].check_env(env_id, cls.obs_dim)
+    horizon = cls.horizon
     ppo = gym_ppo(horizon)
     # a reward that starts near zero (output layer x 0.01), as on every built-in task: PPO does not
     # first climb a random landscape; BC-IRL's policy mean is tanh-squashed as there
@@ -58,5 +51,5 @@ def gym_preset(env_id: str, method: str) -> C._Config:
     try:
         return presets[method]
     except KeyError:
-        raise BcirlError(f"no preset for --env {env_id!r} with method {method!r} "
-                         f"(have: {', '.join(sorted(presets))})") from None
+        raise BcirlError(f"env {env_id!r} has no preset for method {method!r} "
+                         f"(have: {', '.join(sorted(presets))})", field="method") from None

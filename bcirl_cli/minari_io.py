@@ -46,7 +46,7 @@ def is_minari(ref: str | Path | None) -> bool:
 def dataset_id(ref: str | Path) -> str:
     did = str(ref).removeprefix(PREFIX).strip()
     if not did:
-        raise BcirlError(f"--demos {ref}: expected minari:DATASET_ID, e.g. minari:mujoco/pusher/expert-v0")
+        raise BcirlError(f"{ref}: expected minari:DATASET_ID, e.g. minari:mujoco/pusher/expert-v0", field="demos")
     return did
 
 
@@ -89,12 +89,12 @@ def load_local(did: str):
 
     where = get_dataset_path(did)
     if not (Path(where) / "data").exists():
-        raise BcirlError(f"--demos minari:{did}: no such dataset installed locally (looked in {where.parent}); "
-                         "bcirl reads only local datasets: `minari download` it or set MINARI_DATASETS_PATH")
+        raise BcirlError(f"minari:{did}: no such dataset installed locally (looked in {where.parent}); "
+                         "bcirl reads only local datasets: `minari download` it or set MINARI_DATASETS_PATH", field="demos")
     try:
         return minari.load_dataset(did, download=False)
     except Exception as e:  # noqa: BLE001 - a damaged dataset folder
-        raise BcirlError(f"--demos minari:{did}: cannot be read: {type(e).__name__}: {e}") from None
+        raise BcirlError(f"minari:{did}: cannot be read: {type(e).__name__}: {e}", field="demos") from None
 
 
 def _dataset_env(ds: Any) -> str | None:
@@ -123,10 +123,10 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
     recorded = _dataset_env(ds)
     env = env or recorded
     if env is None:
-        raise BcirlError(f"{where}: the dataset names no env; give --env gym:ID")
+        raise BcirlError(f"{where}: the dataset names no env; give one (gym:ID)", field="env")
     cls = env_class(env)
     if recorded is not None and hasattr(cls, "make_id") and recorded.split("[")[0] != f"gym:{cls.make_id}":
-        raise BcirlError(f"{where} was recorded on {recorded}, not --env {env}")
+        raise BcirlError(f"{where} was recorded on {recorded}, not {env}", field="env")
     low, high = getattr(cls, "action_low", None), getattr(cls, "action_high", None)
     episodes: list[Episode] = []
     returns, worst, rounding = [], 0.0, 0.0
@@ -188,7 +188,7 @@ def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> 
     from bcirl_cli.envs import env_class
 
     if (Path(get_dataset_path(did)) / "data").exists():
-        raise BcirlError(f"--id {did}: a local Minari dataset of that id exists already; choose another id")
+        raise BcirlError(f"{did}: a local Minari dataset of that id exists already; choose another id", field="id")
     cls = env_class(demo_set.attrs.env_id)
     scale = getattr(cls, "to_env_action", None)
     buffers = []
@@ -220,4 +220,4 @@ def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> 
                                                       author=author or "bcirl", description=description,
                                                       jpeg_encoding=False, **spaces)
     except ValueError as e:
-        raise BcirlError(f"--id {did}: minari refused it: {e}") from None
+        raise BcirlError(f"{did}: minari refused it: {e}", field="id") from None

@@ -43,7 +43,7 @@ def is_gym_name(name: str) -> bool:
 
 
 # -- kwargs <-> labels ----------------------------------------------------------------------------
-def parse_kwargs(items: Sequence[str], *, option: str = "--env-kwargs") -> dict[str, Any]:
+def parse_kwargs(items: Sequence[str], *, field: str = "env_kwargs") -> dict[str, Any]:
     """KEY=VALUE items -> kwargs; a value is JSON when it parses (numbers, true, lists), else a string."""
     out: dict[str, Any] = {}
     for item in items:
@@ -51,13 +51,13 @@ def parse_kwargs(items: Sequence[str], *, option: str = "--env-kwargs") -> dict[
             key, sep, raw = part.partition("=")
             key = key.strip()
             if not sep or not key.isidentifier():
-                raise BcirlError(f"{option} {part!r}: expected KEY=VALUE with KEY a Python name, e.g. g=15")
+                raise BcirlError(f"{part!r}: expected KEY=VALUE with KEY a Python name, e.g. g=15", field=field)
             try:
                 value = json.loads(raw)
             except json.JSONDecodeError:
                 value = raw
             if isinstance(value, float) and not math.isfinite(value):
-                raise BcirlError(f"{option} {part!r}: {key} must be a finite number")
+                raise BcirlError(f"{part!r}: {key} must be a finite number", field=field)
             out[key] = value
     return out
 
@@ -96,8 +96,8 @@ def env_name(gym_id: str, kwargs: Mapping[str, Any] | None = None) -> str:
 def split_name(name: str) -> tuple[str, dict[str, Any]]:
     m = _NAME.match(name)
     if m is None:
-        raise BcirlError(f"--env {name!r}: expected gym:ID or gym:ID[KEY=VALUE,...], e.g. gym:Pendulum-v1")
-    return m.group(1).strip(), parse_kwargs([m.group(2)] if m.group(2) else [], option=f"--env {name!r}")
+        raise BcirlError(f"{name!r}: expected gym:ID or gym:ID[KEY=VALUE,...], e.g. gym:Pendulum-v1", field="env")
+    return m.group(1).strip(), parse_kwargs([m.group(2)] if m.group(2) else [], field="env")
 
 
 def with_kwargs(name: str, items: Sequence[str]) -> str:
@@ -110,24 +110,25 @@ def dist_kwargs(base: Mapping[str, Any], dist: str) -> dict[str, Any]:
     """The gymnasium.make kwargs of distribution ``dist`` ('train' = the env's own)."""
     if dist == "train":
         return dict(base)
-    return {**base, **parse_kwargs([dist], option="--dist")}
+    return {**base, **parse_kwargs([dist], field="dist")}
 
 
 # -- the class for one env name ---------------------------------------------------------------------
 _CLASSES: dict[str, type["GymEnv"]] = {}
 
 
-def _make_single(gym_id: str, kwargs: Mapping[str, Any], what: str) -> gym.Env:
+def _make_single(gym_id: str, kwargs: Mapping[str, Any], what: str, field: str = "env") -> gym.Env:
     """gymnasium.make, with every way it can refuse turned into one line."""
     try:
         return gym.make(gym_id, **kwargs)
     except gym.error.Error as e:  # NameNotFound, VersionNotFound, NamespaceNotFound, ...
-        raise BcirlError(f"{what}: gymnasium cannot make {gym_id!r}: {_first_line(e)}") from None
+        raise BcirlError(f"{what}: gymnasium cannot make {gym_id!r}: {_first_line(e)}", field=field) from None
     except TypeError as e:  # a keyword the env's constructor does not take
         raise BcirlError(f"{what}: {gym_id!r} rejects kwargs {kwargs_label(kwargs) or '(none)'}: "
-                         f"{_first_line(e)}") from None
+                         f"{_first_line(e)}", field=field) from None
     except Exception as e:  # noqa: BLE001 - an env package's own error (a bad value, a missing dependency)
-        raise BcirlError(f"{what}: gymnasium.make({gym_id!r}) failed: {type(e).__name__}: {_first_line(e)}") from None
+        raise BcirlError(f"{what}: gymnasium.make({gym_id!r}) failed: {type(e).__name__}: {_first_line(e)}",
+                         field=field) from None
 
 
 def _first_line(e: BaseException) -> str:
@@ -135,20 +136,21 @@ def _first_line(e: BaseException) -> str:
     return text.splitlines()[0]
 
 
-def _box_dims(env: gym.Env, what: str) -> tuple[int, int, np.ndarray, np.ndarray, int]:
+def _box_dims(env: gym.Env, what: str, field: str = "env") -> tuple[int, int, np.ndarray, np.ndarray, int]:
     obs_space, act_space = env.observation_space, env.action_space
     if not isinstance(obs_space, gym.spaces.Box):
-        raise BcirlError(f"{what}: observation space is {type(obs_space).__name__}; only Box observations are supported")
+        raise BcirlError(f"{what}: observation space is {type(obs_space).__name__}; only Box observations are supported",
+                         field=field)
     if not isinstance(act_space, gym.spaces.Box):
         raise BcirlError(f"{what}: action space is {type(act_space).__name__}; only continuous (Box) actions are "
-                         "supported (BC-IRL differentiates the policy's Gaussian mean)")
+                         "supported (BC-IRL differentiates the policy's Gaussian mean)", field=field)
     low, high = act_space.low.astype(np.float64).ravel(), act_space.high.astype(np.float64).ravel()
     if not (np.isfinite(low).all() and np.isfinite(high).all()) or (high <= low).any():
         raise BcirlError(f"{what}: action box must be bounded and non-empty in every dimension "
-                         f"(low {low.tolist()}, high {high.tolist()})")
+                         f"(low {low.tolist()}, high {high.tolist()})", field=field)
     horizon = env.spec.max_episode_steps if env.spec is not None else None
     if not horizon:
-        raise BcirlError(f"{what}: the env has no time limit; give one with --env-kwargs max_episode_steps=N")
+        raise BcirlError(f"{what}: the env has no time limit; give one as the kwarg max_episode_steps=N", field=field)
     return int(np.prod(obs_space.shape)), int(np.prod(act_space.shape)), low, high, int(horizon)
 
 
@@ -159,7 +161,7 @@ def gym_env_class(name: str) -> type["GymEnv"]:
         return cls
     gym_id, kwargs = split_name(name)
     canonical = env_name(gym_id, kwargs)
-    what = f"--env {name}"
+    what = name
     probe = _make_single(gym_id, kwargs, what)
     try:
         obs_dim, act_dim, low, high, horizon = _box_dims(probe, what)
@@ -190,8 +192,8 @@ class GymEnv(BatchedEnv):
 
     def __init__(self, *, num_envs: int, dist: str = "train", seed: int | None = None, backend: str = "torch") -> None:
         if backend not in self.backends:
-            raise BcirlError(f"--backend: env {self.env_id!r} has no backend {backend!r}; "
-                             f"choose one of {', '.join(self.backends)}")
+            raise BcirlError(f"env {self.env_id!r} has no backend {backend!r}; "
+                             f"choose one of {', '.join(self.backends)}", field="backend")
         if num_envs < 1:
             raise BcirlError(f"num_envs must be at least 1, got {num_envs}")
         self.kwargs = self.check_dist(dist)
@@ -218,14 +220,15 @@ class GymEnv(BatchedEnv):
         """The kwargs of ``dist``, after making one copy with them (a rejected kwarg fails here)."""
         kwargs = dist_kwargs(cls.base_kwargs, dist)
         if dist != "train":
-            probe = _make_single(cls.make_id, kwargs, f"--dist {dist} of {cls.env_id}")
+            probe = _make_single(cls.make_id, kwargs, f"{dist} of {cls.env_id}", field="dist")
             try:
-                dims = _box_dims(probe, f"--dist {dist} of {cls.env_id}")
+                dims = _box_dims(probe, f"{dist} of {cls.env_id}", field="dist")
             finally:
                 probe.close()
             if dims[:2] != (cls.obs_dim, cls.act_dim) or dims[4] != cls.horizon:
-                raise BcirlError(f"--dist {dist}: {cls.make_id} with these kwargs has obs/action size {dims[0]}/{dims[1]} "
-                                 f"and horizon {dims[4]}; the env has {cls.obs_dim}/{cls.act_dim} and {cls.horizon}")
+                raise BcirlError(f"{dist}: {cls.make_id} with these kwargs has obs/action size {dims[0]}/{dims[1]} "
+                                 f"and horizon {dims[4]}; the env has {cls.obs_dim}/{cls.act_dim} and {cls.horizon}",
+                                 field="dist")
         return kwargs
 
     # -- action scaling (also used by demo import/export) ------------------------------------------
