@@ -40,14 +40,9 @@ JsonOpt = typer.Option(False, "--json", help="print one JSON object on stdout")
 
 
 def _env_name(env: str, env_kwargs: Optional[list[str]]) -> str:
-    """The canonical env name, with ``--env-kwargs`` folded in (gym envs only)."""
-    from bcirl_cli.envs.gym_env import is_gym_name, with_kwargs
+    from bcirl_cli.envs.gym_env import canonical_env
 
-    if not is_gym_name(env):
-        if env_kwargs:
-            raise BcirlError(f"applies to gym:ID envs only, not --env {env!r}", field="env_kwargs")
-        return env
-    return with_kwargs(env, env_kwargs or [])
+    return canonical_env(env, env_kwargs or ())
 
 
 def _registry_root(ctx: typer.Context) -> Path:
@@ -239,16 +234,10 @@ def transfer_cmd(
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()
-    if env is not None and env.startswith("gym:"):
-        env = _env_name(env, None)
-    if env_kwargs:
-        from bcirl_cli.envs.gym_env import kwargs_label, parse_kwargs
+    from bcirl_cli.envs.gym_env import transfer_dist
 
-        if dist is not None:
-            raise BcirlError("give --dist or --env-kwargs (the distribution of a gym env), not both")
-        dist = kwargs_label(parse_kwargs(env_kwargs))
-    if dist is None:
-        raise BcirlError("is required (or, for a gym:ID env, --env-kwargs KEY=VALUE)", field="dist")
+    env = None if env is None else _env_name(env, None)
+    dist = transfer_dist(dist, env_kwargs or ())
     with Registry(_registry_root(ctx), create=reward in GT_REWARDS) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
                                 episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
@@ -337,18 +326,9 @@ def reproduce_cmd(
         raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
     pipeline.set_determinism()
     if env is not None:  # a gym env's table: Train, Eval (train) and a row per --transfer-kwargs
-        from bcirl_cli.envs import env_class
-        from bcirl_cli.envs.gym_env import kwargs_label, parse_kwargs
-        from bcirl_cli.report.gym_table import register_gym_table
+        from bcirl_cli.report.gym_table import plan_gym_table
 
-        env = _env_name(env, env_kwargs)
-        if not env.startswith("gym:"):
-            raise BcirlError(f"reproduce --env is for gym:ID envs, not {env!r}; the paper's tasks use --table",
-                             field="env")
-        dists = [kwargs_label(parse_kwargs([k], field="transfer_kwargs")) for k in transfer_kwargs or ()]
-        for d in dists:
-            env_class(env).check_dist(d)  # a kwarg the env rejects fails here, before any run
-        table = register_gym_table(env, dists)
+        table = plan_gym_table(_env_name(env, env_kwargs), transfer_kwargs or ())
     elif env_kwargs or transfer_kwargs:
         raise BcirlError("--env-kwargs and --transfer-kwargs need --env gym:ID")
     wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None

@@ -106,6 +106,26 @@ def with_kwargs(name: str, items: Sequence[str]) -> str:
     return env_name(gym_id, {**kwargs, **parse_kwargs(items)})
 
 
+def canonical_env(env: str, items: Sequence[str] = ()) -> str:
+    """``env`` as it is registered: a gym name with ``items`` (KEY=VALUE) folded in; others unchanged."""
+    if not is_gym_name(env):
+        if items:
+            raise BcirlError(f"applies to gym:ID envs only, not env {env!r}", field="env_kwargs")
+        return env
+    return with_kwargs(env, items)
+
+
+def transfer_dist(dist: str | None, items: Sequence[str]) -> str:
+    """The distribution a transfer names: ``dist``, or the label of the kwargs ``items`` (gym envs)."""
+    if items:
+        if dist is not None:
+            raise BcirlError("give a distribution or env kwargs (a gym env's distribution), not both", field="dist")
+        return kwargs_label(parse_kwargs(items))
+    if dist is None:
+        raise BcirlError("is required (or, for a gym:ID env, --env-kwargs KEY=VALUE)", field="dist")
+    return dist
+
+
 def dist_kwargs(base: Mapping[str, Any], dist: str) -> dict[str, Any]:
     """The gymnasium.make kwargs of distribution ``dist`` ('train' = the env's own)."""
     if dist == "train":

@@ -27,6 +27,21 @@ def register_gym_table(env: str, dists: Iterable[str]) -> str:
     return env
 
 
+def plan_gym_table(env: str, transfer_kwargs: Iterable[str]) -> str:
+    """Check and register the table ``reproduce --env`` fills: every distribution is made once here,
+    so a kwarg the env rejects fails before any run."""
+    from bcirl_cli.envs import env_class
+    from bcirl_cli.envs.gym_env import is_gym_name, kwargs_label, parse_kwargs
+    from bcirl_cli.errors import BcirlError
+
+    if not is_gym_name(env):
+        raise BcirlError(f"is for gym:ID envs, not {env!r}; the paper's tasks use --table", field="env")
+    dists = [kwargs_label(parse_kwargs([k], field="transfer_kwargs")) for k in transfer_kwargs]
+    for d in dists:
+        env_class(env).check_dist(d)
+    return register_gym_table(env, dists)
+
+
 def register_from_registry(registry, env: str) -> str:
     """``env``'s table with a row for every distribution its registered transfers ran on."""
     dists = sorted({t.config.get("dist", "train") for t in registry.find("transfer", env=env)})

@@ -1,7 +1,7 @@
 """docs/figures/byo-pendulum.png: the worked example of docs/byo-env.md, from a registry.
 
-    python docs/figures/byo_pendulum.py --registry R --learn r2=BC-IRL r3=BC-IRL (4 envs) r1=AIRL \
-        --transfer t2=BC-IRL t4=BC-IRL (4 envs) t1=AIRL --expert DEMOS.h5 --expert-g15 DEMOS_G15.h5
+    python docs/figures/byo_pendulum.py --registry R --learn r2=BC-IRL "r3=BC-IRL (4 envs)" r1=AIRL \
+        --transfer t2=BC-IRL t1=AIRL --expert DEMOS.h5 --expert-g15 DEMOS_G15.h5
 
 Left: the reward-learning policy's mean return (20 deterministic episodes, g = 10) against env
 steps. Right: a new policy trained on each frozen reward under g = 15. Dashed: the experts' demo
@@ -20,6 +20,9 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 from bcirl_cli.demos import read_demos  # noqa: E402
 from bcirl_cli.registry import Registry  # noqa: E402
+
+
+COLORS = {"BC-IRL": "tab:blue", "AIRL": "tab:orange"}
 
 
 def pairs(items: list[str]) -> list[tuple[str, str]]:
@@ -41,15 +44,18 @@ def main() -> None:
                                  (axes[1], args.transfer, "new policy on the frozen reward, g = 15")):
             for aid, label in pairs(items):
                 meta = reg.get(aid)
-                xs = [c["step"] for c in meta.curve]
-                ax.plot(xs, [c["distance"] for c in meta.curve], marker=".", label=f"{label} ({aid})")
+                xs = [c["step"] / 1000 for c in meta.curve]
+                color = COLORS.get(label.split(" ")[0], None)
+                style = "--" if "(" in label else "-"  # a variant of a method: dashed, its colour
+                ax.plot(xs, [c["distance"] for c in meta.curve], marker=".", color=color, ls=style,
+                        label=f"{label} ({aid})")
             ax.set_title(title, fontsize=10)
-            ax.set_xlabel("env steps")
+            ax.set_xlabel("env steps (thousands)")
             ax.grid(alpha=0.3)
     for ax, path, what in ((axes[0], args.expert, "expert demos, g = 10"), (axes[1], args.expert_g15,
                                                                              "expert trained at g = 15")):
         if path is not None:
-            ax.axhline(read_demos(path).attrs.expert_metric, color="k", ls="--", lw=1, label=what)
+            ax.axhline(read_demos(path).attrs.expert_metric, color="k", ls=":", lw=1.2, label=what)
     axes[0].set_ylabel("mean episode return (Pendulum's own reward)")
     for ax in axes:
         ax.legend(fontsize=8, loc="lower right")
