@@ -1,40 +1,40 @@
-"""BC-IRL on a gymnasium env end to end: on Pendulum-v1 its policy's return rises over its start."""
+"""BC-IRL on a gymnasium env end to end: on Pendulum-v1 its policy's return rises over its start.
+
+The run is the worked example's (docs/byo-env.md): an expert trained by PPO on Pendulum's own
+reward records 10 demos, then BC-IRL learns for 400k env steps (100 reward steps). Same seed,
+same bytes, so this is exactly the run behind r2 there (-1063.4 from -1306.6).
+"""
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 import torch
 
-from bcirl_cli.config import with_overrides
-from bcirl_cli.presets import preset
-from bcirl_cli.envs import make_env
-from bcirl_cli.methods.bcirl import learn_bcirl
-from bcirl_cli.pipeline import load_demos
+from bcirl_cli import pipeline
+from bcirl_cli.registry import Registry
 from bcirl_cli.rl.ppo import Agent, evaluate
 from bcirl_cli.rl.seeds import Seeds
-from gym_helpers import ENV, write_pendulum_demos
 
-#: the worked example's settings (docs/byo-env.md)
-SETTINGS = ["ppo.gamma=0.95", "ppo.lr=1e-3", "ppo.epochs=10", "ppo.init_log_std=-0.5", "reward_lr=1e-3",
-            "eval_every=1000"]
-STEPS = int(os.environ.get("BCIRL_GYM_TEST_STEPS", "200000"))
+ENV = "gym:Pendulum-v1"
+POLICY = ["ppo.gamma=0.95", "ppo.lr=1e-3", "ppo.epochs=10", "ppo.init_log_std=-0.5"]
 
 
 @pytest.mark.slow
 def test_bcirl_policy_return_rises_on_pendulum(tmp_path: Path) -> None:
-    """50 reward steps (200k env steps) from 4 scripted swing-up demos: the deterministic policy's
-    mean return over 20 episodes ends above the freshly initialised policy's on the same starts."""
+    """The deterministic policy's mean return over 20 episodes ends above the freshly initialised
+    policy's on the same starts (263 s on a shared core)."""
     torch.set_num_threads(1)
-    _, demos = load_demos(write_pendulum_demos(tmp_path / "p.h5", num=4), ENV)
-    cfg = with_overrides(preset(ENV, "bcirl"), [*SETTINGS, f"total_steps={STEPS}"])
+    collect = pipeline.prepare_collect(ENV, num=10, seed=0, out=tmp_path / "pendulum.h5", cache_dir=tmp_path / "x",
+                                       overrides=[*POLICY, "total_steps=400000"])
+    pipeline.collect_demos(collect)
+    plan = pipeline.prepare_learn(env_id=ENV, method="bcirl", demos_path=collect.out, steps=400_000, seed=0,
+                                  overrides=[*POLICY, "reward_lr=1e-3"])
     seeds = Seeds(0)
-    env = make_env(ENV, num_envs=cfg.ppo.num_envs, seed=seeds.train_env)
-    eval_env = make_env(ENV, num_envs=20, seed=seeds.curve_env)
-    fresh = Agent.create(obs_dim=3, act_dim=1, cfg=cfg.ppo, seed=seeds.policy_init)  # what learn_bcirl starts from
+    eval_env = pipeline.make_env(ENV, num_envs=plan.cfg.eval_episodes, seed=seeds.curve_env)
+    fresh = Agent.create(obs_dim=3, act_dim=1, cfg=plan.cfg.ppo, seed=seeds.policy_init)  # what BC-IRL starts from
     start = evaluate(eval_env, fresh, seed=seeds.final_eval).mean
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=seeds)
-    end = res.metrics["train_distance"]  # the final evaluation, on the same starts as `start`
+    with Registry(tmp_path / "reg") as registry:
+        end = pipeline.learn_reward(plan, registry=registry).metrics["train_distance"]  # same starts as `start`
     assert end > start + 100, (start, end)
