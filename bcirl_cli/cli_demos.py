@@ -35,7 +35,7 @@ def import_cmd(
         env = _env_name(env, env_kwargs)
     elif env_kwargs:
         raise BcirlError("--env-kwargs needs --env gym:ID")
-    check_writable(out_path.parent, "--out")
+    check_writable(out_path.parent, "out")
     demo_set, report = import_minari(dataset_id(source), env=env)
     write_demos(out_path, demo_set)
     written = read_demos(out_path, env=demo_set.attrs.env_id)  # the file passes the reader's checks too
