@@ -83,13 +83,16 @@ def record_episodes(
                 cols[k].append(v)
             obs = step.obs
     stacked = {k: torch.stack(v, dim=1) for k, v in cols.items()}  # (num, T, ...)
-    terminals = torch.zeros(num, env.horizon, dtype=torch.bool)
-    terminals[:, -1] = True
-    episodes = [
-        Episode(observations=stacked["obs"][i], actions=stacked["act"][i], next_observations=stacked["next"][i],
-                rewards=stacked["rew"][i], terminals=terminals[i], policy_means=stacked["mean"][i])
-        for i in range(num)
-    ]
+    # an env whose episodes can end early (gym envs: termination) says where each did
+    variable = getattr(env, "variable_length", False)
+    lengths = env.ended_at.tolist() if variable else [env.horizon] * num
+    episodes = []
+    for i, n in enumerate(lengths):
+        terminals = torch.zeros(n, dtype=torch.bool)
+        terminals[-1] = bool(env.terminated[i]) if variable else True  # gym: ended by the env, not its time limit
+        episodes.append(Episode(observations=stacked["obs"][i, :n], actions=stacked["act"][i, :n],
+                                next_observations=stacked["next"][i, :n], rewards=stacked["rew"][i, :n],
+                                terminals=terminals, policy_means=stacked["mean"][i, :n]))
     return episodes, step.info["distance"]
 
 
@@ -113,7 +116,7 @@ class CollectPlan:
 
 
 def prepare_collect(env_id: str, *, num: int, seed: int, out: Path | None = None, cache_dir: Path | None = None,
-                    backend: str = "torch") -> CollectPlan:
+                    backend: str = "torch", overrides: Sequence[str] = ()) -> CollectPlan:
     from bcirl_cli.artefacts import check_writable
 
     if num < 1:
@@ -123,7 +126,9 @@ def prepare_collect(env_id: str, *, num: int, seed: int, out: Path | None = None
     out = Path(out) if out is not None else default_demos(env_id)
     for folder, what in ((out.parent, "out"), *(((cache_dir, "expert cache"),) if cache_dir else ())):
         check_writable(folder, what)
-    expert = preset(env_id, "expert")
+    from bcirl_cli.config import with_overrides
+
+    expert = with_overrides(preset(env_id, "expert"), overrides)
     assert isinstance(expert, TrainConfig)
     return CollectPlan(env_id=env_id, num=num, seed=seed, out=out, cache_dir=cache_dir, backend=backend, expert=expert)
 
@@ -145,7 +150,9 @@ def collect_demos(plan: CollectPlan, *, progress: Progress | None = None) -> Dem
 
 
 def default_demos(env_id: str) -> Path:
-    return Path("demos") / f"{env_id}.h5"
+    import re
+
+    return Path("demos") / f"{re.sub(r'[^A-Za-z0-9._-]+', '-', env_id).strip('-')}.h5"  # gym:ID[k=v] -> gym-ID-k-v
 
 
 def load_demos(path: Path, env_id: str, *, num_demos: int | None = None) -> tuple[DemoSet, Demos]:
@@ -208,6 +215,7 @@ class LearnPlan:
 def prepare_learn(
     *, env_id: str, method: str, demos_path: Path | None = None, steps: int | None = None, seed: int = 0,
     cfg: Any = None, inner_updates: int | None = None, overrides: Sequence[str] = (), backend: str = "torch",
+    check_demos: bool = True,
 ) -> LearnPlan:
     """Check a learning request and build its config: ``cfg`` or the preset, with the KEY=VALUE
     ``overrides``, then K (``inner_updates``) and ``steps`` as the env-step budget; the demos are
@@ -247,6 +255,8 @@ def prepare_learn(
             raise BcirlError(f"{steps} is less than one iteration ({per_iteration} env steps)", field="steps")
         cfg = cfg.model_copy(update={"total_steps": steps})
     demos_path = Path(demos_path) if demos_path is not None else default_demos(env_id)
+    if not check_demos:  # the caller makes the demos next (from a Minari dataset) and plans again
+        return None  # type: ignore[return-value]
     demo_set, demos = load_demos(demos_path, env_id, num_demos=getattr(cfg, "num_demos", None))
     return LearnPlan(env_id=env_id, method=spec, cfg=cfg, seed=seed, backend=backend, demos_path=demos_path,
                      demo_set=demo_set, demos=demos)
