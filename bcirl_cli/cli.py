@@ -32,9 +32,17 @@ app = typer.Typer(
 out = Console()
 err = Console(stderr=True)
 
-EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger")
+EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger | gym:ID (any gymnasium env)")
+EnvKwargsOpt = typer.Option(None, "--env-kwargs", help="KEY=VALUE passed to gymnasium.make for a gym:ID env; repeatable "
+                            "or comma-separated (g=15,m=1.5)")
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
 JsonOpt = typer.Option(False, "--json", metavar="", help="print one JSON object on stdout")
+
+
+def _env_name(env: str, env_kwargs: Optional[list[str]]) -> str:
+    from bcirl_cli.envs.gym_env import canonical_env
+
+    return canonical_env(env, env_kwargs or ())
 
 
 def _registry_root(ctx: typer.Context) -> Path:
@@ -120,18 +128,22 @@ def _metrics_table(title: str, rows: dict[str, Any]) -> Table:
 def collect_demos_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     num: int = typer.Option(4, "--num", help="episodes to record"),
     seed: int = SeedOpt,
     out_path: Optional[Path] = typer.Option(None, "--out", help="HDF5 file (default demos/ENV.h5)"),
-    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
+    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks) | sync | async (gym:ID)"),
+    overrides: Optional[list[str]] = typer.Option(
+        None, "--set", help="KEY=VALUE: change one setting of the expert's preset (ppo.lr=1e-3); repeatable"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
     from bcirl_cli import pipeline
 
     pipeline.set_determinism()
+    env = _env_name(env, env_kwargs)
     plan = pipeline.prepare_collect(env, num=num, seed=seed, out=out_path, cache_dir=_registry_root(ctx) / "experts",
-                                    backend=backend)
+                                    backend=backend, overrides=overrides or ())
     target = plan.out
     with _progress(f"expert PPO on {env}", plan.iterations, quiet=as_json) as bar:
         demo_set = pipeline.collect_demos(plan, progress=lambda it, n, steps, st: bar(it + 1, _shown(st), steps))
@@ -143,8 +155,10 @@ def collect_demos_cmd(
 def learn_reward_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | bcirl-mpc"),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5)"),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5), or "
+                                         "minari:DATASET_ID (a locally installed Minari dataset)"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
     seed: int = SeedOpt,
     inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="bcirl: K differentiable PPO updates per reward step"),
@@ -166,6 +180,16 @@ def learn_reward_cmd(
         from bcirl_cli.variants import variant as named_variant
 
         overrides = [*named_variant(method, variant).settings, *(overrides or ())]
+    env = _env_name(env, env_kwargs)
+    from bcirl_cli.minari_io import is_minari
+
+    if is_minari(demos):  # converted once into the registry's demos/ folder, then read like any file
+        from bcirl_cli.minari_io import materialise
+
+        pipeline.prepare_learn(env_id=env, method=method, demos_path=pipeline.default_demos(env), steps=steps,
+                               seed=seed, inner_updates=inner_updates, overrides=overrides or (), backend=backend,
+                               check_demos=False)  # every other input first: a bad one writes nothing
+        demos = materialise(_registry_root(ctx), str(demos), env=env)
     plan = pipeline.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
                                   inner_updates=inner_updates, overrides=overrides or (), backend=backend)
     with Registry(_registry_root(ctx)) as registry:
@@ -196,7 +220,11 @@ def learn_reward_cmd(
 def transfer_cmd(
     ctx: typer.Context,
     reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), or gt-dense / gt-sparse (the env's own reward)"),
-    dist: str = typer.Option(..., "--dist", help="distribution to transfer to (e.g. train, test)"),
+    dist: Optional[str] = typer.Option(None, "--dist", help="distribution to transfer to (e.g. train, test); "
+                                       "required unless --env-kwargs gives it"),
+    env_kwargs: Optional[list[str]] = typer.Option(
+        None, "--env-kwargs", help="gym:ID envs: KEY=VALUE for gymnasium.make, the new distribution (e.g. g=15); "
+        "replaces --dist"),
     mode: str = typer.Option("reward", "--mode", help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
     env: Optional[str] = typer.Option(None, "--env", help="env of a gt-dense / gt-sparse reward"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of PPO (default: the transfer preset)"),
@@ -213,6 +241,12 @@ def transfer_cmd(
 
     pipeline.check_seed(seed)
     pipeline.set_determinism()
+    from bcirl_cli.envs.gym_env import transfer_dist
+
+    env = None if env is None else _env_name(env, None)
+    dist = transfer_dist(dist, env_kwargs or ())
+    from bcirl_cli.layers import open_layered
+
     # a gt reward, or a shipped one (reach:r12), may start your registry; your own ids must be in it
     with open_layered(_registry_root(ctx), create=reward in GT_REWARDS or ":" in reward) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
@@ -267,6 +301,10 @@ def report_cmd(
             else:
                 sys.stdout.write(text)
             return
+        if table is not None and table.startswith("gym:"):  # a gym env's table, from its transfers
+            from bcirl_cli.report.gym_table import register_from_registry
+
+            table = register_from_registry(registry, _env_name(table, None))
         if table is not None and figure is None:
             from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
 
@@ -304,6 +342,10 @@ def reproduce_cmd(
     ctx: typer.Context,
     table: str = typer.Option("pointmass", "--table",
                               help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
+    env: Optional[str] = typer.Option(None, "--env", help="gym:ID: reproduce a table for a gymnasium env instead"),
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
+    transfer_kwargs: Optional[list[str]] = typer.Option(
+        None, "--transfer-kwargs", help="gym:ID: a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
     methods: Optional[str] = typer.Option(
         None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
     seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
@@ -322,6 +364,12 @@ def reproduce_cmd(
     if fmt not in FORMATS:
         raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
     pipeline.set_determinism()
+    if env is not None:  # a gym env's table: Train, Eval (train) and a row per --transfer-kwargs
+        from bcirl_cli.report.gym_table import plan_gym_table
+
+        table = plan_gym_table(_env_name(env, env_kwargs), transfer_kwargs or ())
+    elif env_kwargs or transfer_kwargs:
+        raise BcirlError("--env-kwargs and --transfer-kwargs need --env gym:ID")
     wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None
     progress = Progress(
         TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
@@ -374,6 +422,15 @@ def _add_rewards_group() -> None:
 _add_rewards_group()
 
 
+def _add_demos_group() -> None:
+    from bcirl_cli.cli_demos import demos_app
+
+    app.add_typer(demos_app, name="demos", help="Import demos from Minari or export them to it.")
+
+
+_add_demos_group()
+
+
 #: library field -> the option that sets it, for error messages
 FLAGS = {
     "env": "--env", "method": "--method", "dist": "--dist", "mode": "--mode", "steps": "--steps", "seed": "--seed",
@@ -381,6 +438,7 @@ FLAGS = {
     "inner_updates": "--inner-updates", "num": "--num", "out": "--out", "reward": "--reward", "demos": "--demos",
     "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
     "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant", "reward_inputs": "--set reward_inputs",
+    "env_kwargs": "--env-kwargs", "transfer_kwargs": "--transfer-kwargs", "id": "--id",
 }
 
 

@@ -133,7 +133,12 @@ def reproduce(
         known = set(tdef.methods)
         default = tdef.methods
     else:  # a column per method: every reward-learning method with a preset for the env
-        known = {m for m in PRESETS.get(env, {}) if m in METHODS and METHODS[m].produces == "reward"}
+        presets = PRESETS.get(env, {})
+        if env.startswith("gym:"):  # a user's gymnasium env: every method that runs on it has a generic preset
+            from bcirl_cli.envs import env_class
+
+            presets = {m: None for m, s in METHODS.items() if s.unsupported(env, env_class(env).obs_dim) is None}
+        known = {m for m in presets if m in METHODS and METHODS[m].produces == "reward"}
         default = list(tdef.default_methods)
     methods = list(dict.fromkeys(methods)) if methods is not None else default
     unknown = [m for m in methods if m not in known]

@@ -158,7 +158,11 @@ def prepare_transfer(
         env_id, method = parent.env, parent.method
 
     cls = env_class(env_id)
-    if dist not in cls.distributions:
+    if reward_id == "gt-sparse" and getattr(cls, "own_reward", False):
+        raise BcirlError(f"env {env_id!r} has no sparse reward; use gt-dense (its own reward)", field="reward")
+    if hasattr(cls, "check_dist"):  # a gym env: a distribution is a kwargs label (envs/gym_env.py)
+        cls.check_dist(dist)
+    elif dist not in cls.distributions:
         raise BcirlError(f"unknown distribution {dist!r} for env {env_id!r}; "
                          f"choose one of {', '.join(cls.distributions)}", field="dist")
     eval_backend = eval_backend or backend
@@ -186,6 +190,8 @@ def _reward_and_policy(plan: TransferPlan, registry: Registry,
     cfg, parent = plan.cfg, plan.parent
     if parent is None:  # a gt reward: the metric is env-independent
         kind = plan.reward_id.removeprefix("gt-")
+        if getattr(final_env, "own_reward", False):  # a gym env's own step reward (gt-sparse refused in planning)
+            return None, None, cfg.ppo if cfg is not None else None
         return (lambda o: final_env.task_reward(o, kind)), None, cfg.ppo if cfg is not None else None
     if parent.kind == "policy":  # zero-shot only (checked by the plan)
         return None, load_policy(registry, plan.reward_id), PPOConfig.model_validate(parent.config["ppo"])
