@@ -51,17 +51,21 @@ def one_line(text: str) -> str:
     return lines[0]
 
 
-@pytest.fixture
-def filled(tmp_path: Path) -> Path:
-    """A registry holding r1 (a reward), t1 and t2 (its transfers)."""
-    root = tmp_path / "reg"
+def tiny_registry(root: Path, *, transfers: int = 2) -> Path:
+    """A registry holding r1 (a small point-mass reward) and ``transfers`` transfers of it (t1, t2, ...)."""
     with Registry(root) as reg:
         reg.register("reward", env="pointmass", method="bcirl", config={"k": 0}, seed=0,
                      reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))))
-        for k in (1, 2):
+        for k in range(1, transfers + 1):
             reg.register("transfer", env="pointmass", method="ppo", config={"k": k}, seed=k, parent="r1",
                          files={"policy.pt": bytes([k]) * 1000})
     return root
+
+
+@pytest.fixture
+def filled(tmp_path: Path) -> Path:
+    """A registry holding r1 (a reward), t1 and t2 (its transfers)."""
+    return tiny_registry(tmp_path / "reg")
 
 
 def snapshot(root: Path) -> dict[str, bytes]:

@@ -10,9 +10,8 @@ from pathlib import Path
 import pytest
 
 from bcirl_cli.registry import Registry
-from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from gym_helpers import write_pendulum_demos
-from test_faults import cli, one_line
+from test_faults import cli, one_line, tiny_registry
 
 
 def _snapshot(root: Path) -> dict[str, str]:
@@ -22,11 +21,7 @@ def _snapshot(root: Path) -> dict[str, str]:
 
 @pytest.fixture
 def registry(tmp_path: Path) -> Path:
-    root = tmp_path / "reg"
-    with Registry(root) as reg:
-        reg.register("reward", env="pointmass", method="bcirl", config={"k": 0}, seed=0,
-                     reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))))
-    return root
+    return tiny_registry(tmp_path / "reg", transfers=0)
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ every seeded result (tests/test_golden.py records them), so they are fixed here 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import torch
 
@@ -28,49 +28,31 @@ OFFSETS: dict[str, int] = {
 
 @dataclass(frozen=True)
 class Seeds:
-    """The named streams of seed ``seed`` (see ``OFFSETS``)."""
+    """The named streams of seed ``seed``: each field is ``seed + OFFSETS[field]``."""
 
     seed: int
+    policy_init: int = field(init=False)
+    updates: int = field(init=False)
+    train_env: int = field(init=False)
+    reward_init: int = field(init=False)
+    curve_env: int = field(init=False)
+    final_env: int = field(init=False)
+    demo_record: int = field(init=False)
+    curve_eval: int = field(init=False)
+    final_eval: int = field(init=False)
+    transfer_eval: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        for stream, offset in OFFSETS.items():
+            object.__setattr__(self, stream, self.seed + offset)
 
     def of(self, stream: str) -> int:
-        return self.seed + OFFSETS[stream]
-
-    @property
-    def policy_init(self) -> int:
-        return self.of("policy_init")
-
-    @property
-    def train_env(self) -> int:
-        return self.of("train_env")
-
-    @property
-    def curve_env(self) -> int:
-        return self.of("curve_env")
-
-    @property
-    def final_env(self) -> int:
-        return self.of("final_env")
-
-    @property
-    def demo_record(self) -> int:
-        return self.of("demo_record")
-
-    @property
-    def curve_eval(self) -> int:
-        return self.of("curve_eval")
-
-    @property
-    def final_eval(self) -> int:
-        return self.of("final_eval")
-
-    @property
-    def transfer_eval(self) -> int:
-        return self.of("transfer_eval")
+        return getattr(self, stream)
 
     def generator(self) -> torch.Generator:
         """The run's own generator (stream ``updates``): everything the loop samples."""
-        return torch.Generator().manual_seed(self.of("updates"))
+        return torch.Generator().manual_seed(self.updates)
 
     def seed_reward_init(self) -> None:
         """Seed the global torch RNG that ``nn.Module`` init draws from, for the reward nets."""
-        torch.manual_seed(self.of("reward_init"))
+        torch.manual_seed(self.reward_init)

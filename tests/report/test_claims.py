@@ -17,8 +17,7 @@ from bcirl_cli.registry import Registry
 from bcirl_cli.report.claims import (FAILS, HOLDS, TOO_FEW, check_claims, load_claims, render_claims, t_quantile,
                                      welch_interval)
 from bcirl_cli.report.tables import FORMATS
-from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.transfer import transfer_config
+from hand_made import add_learned, add_transfer
 from bcirl_cli.variants import variant_config
 
 from tests.test_cli import bcirl
@@ -32,11 +31,9 @@ TEST = {"bcirl": [0.02, 0.03, 0.025], "airl": [0.15, 0.16, 0.14], "airl/executed
 def _add(reg: Registry, key: str, seed: int, distance: float) -> None:
     method, _, name = key.partition("/")
     cfg = variant_config("pointmass", method, name) if name else preset("pointmass", method)
-    r = reg.register("reward", env="pointmass", method=method, config=cfg, seed=seed,
-                     reward=RewardNet(RewardSpec(obs_dim=2)), metrics={"train_distance": 0.1}).id
-    reg.register("transfer", env="pointmass", method=method, seed=seed, parent=r,
-                 config=transfer_config("pointmass", mode="reward", dist="test", steps=1280),
-                 metrics={"distance": distance, "episodes": 100}, info={"mode": "reward", "dist": "test"})
+    r = add_learned(reg, env="pointmass", method=method, seed=seed, metrics={"train_distance": 0.1}, cfg=cfg)
+    add_transfer(reg, env="pointmass", parent=r, seed=seed, dist="test", metrics={"distance": distance},
+                 method=method)
 
 
 @pytest.fixture(scope="module")

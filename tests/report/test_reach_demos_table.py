@@ -15,20 +15,16 @@ from bcirl_cli.config import with_overrides
 from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.report.tables import FORMATS, build_table, render
-from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.transfer import transfer_config
+from hand_made import add_learned, add_transfer
 
 
 def _reward(reg: Registry, seed: int, train_success: float, overrides: tuple[str, ...] = ()) -> str:
     cfg = with_overrides(preset("fetch", "bcirl"), overrides)
-    return reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=seed,
-                        metrics={"train_success": train_success}, reward=RewardNet(RewardSpec(obs_dim=16))).id
+    return add_learned(reg, env="fetch", method="bcirl", seed=seed, metrics={"train_success": train_success}, cfg=cfg)
 
 
 def _hard(reg: Registry, parent: str, seed: int, success: float) -> None:
-    cfg = transfer_config("fetch", mode="reward", dist="hard", steps=4100)
-    reg.register("transfer", env="fetch", method="ppo", config=cfg, seed=seed, parent=parent,
-                 metrics={"success_rate": success, "episodes": 100}, info={"mode": "reward", "dist": "hard"})
+    add_transfer(reg, env="fetch", parent=parent, seed=seed, dist="hard", metrics={"success_rate": success})
 
 
 @pytest.fixture(scope="module")

@@ -13,12 +13,12 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.studies import TABLE_DEFS
 from bcirl_cli.report.tables import FORMATS, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.transfer import transfer_config
+from bcirl_cli.envs import env_class
+from hand_made import add_learned, add_transfer
 
 BCIRL_TRAIN = {0: 0.9, 1: 1.0, 2: 0.8}  # reward-learning policy's train success per seed
 EASY_REWARD = {0: 0.97, 1: 0.99, 2: 0.95}  # new policy on the BC-IRL reward, Start Easy
@@ -26,17 +26,14 @@ EASY_PYBULLET = {0: 0.96, 1: 0.98}  # the same, evaluated on pybullet (seed 2 no
 
 
 def _learned(reg: Registry, env: str, method: str, seed: int, metrics: dict, obs_dim: int) -> str:
-    kind = "policy" if method == "bc" else "reward"
-    extra = {} if kind == "policy" else {"reward": RewardNet(RewardSpec(obs_dim=obs_dim))}
-    return reg.register(kind, env=env, method=method, config=preset(env, method), seed=seed, metrics=metrics,
-                        **extra).id
+    assert obs_dim == env_class(env).obs_dim
+    return add_learned(reg, env=env, method=method, seed=seed, metrics=metrics)
 
 
 def _transfer(reg: Registry, env: str, parent: str, seed: int, dist: str, metrics: dict, mode: str = "reward",
               eval_backend: str = "torch") -> str:
-    cfg = transfer_config(env, mode=mode, dist=dist, steps=4100 if env == "fetch" else 40, eval_backend=eval_backend)
-    return reg.register("transfer", env=env, method="ppo", config=cfg, seed=seed, parent=parent,
-                        metrics={**metrics, "episodes": 100}, info={"mode": mode, "dist": dist}).id
+    return add_transfer(reg, env=env, parent=parent, seed=seed, dist=dist, metrics=metrics, mode=mode,
+                        eval_backend=eval_backend)
 
 
 def _fetch(success: float) -> dict:
