@@ -269,7 +269,8 @@ def report_cmd(
     table: Optional[str] = typer.Option(
         None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
-    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves | frames | table (with --table)"),
+    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves | frames | table; with --table: "
+                                                      "table, or reward | rollouts | curves of every column"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
     out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),
@@ -280,7 +281,10 @@ def report_cmd(
 
     if claims and figure is not None:
         raise BcirlError("report: --claims and --figure do not go together")
-    if not claims and figure != "table" and (table is None) == (figure is None):
+    per_table = figure in ("reward", "rollouts", "curves") and table is not None  # a panel or line per column
+    if per_table and (reward or transfer):
+        raise BcirlError(f"report: --figure {figure} draws either --table NAME's columns or one --reward/--transfer")
+    if not claims and figure != "table" and not per_table and (table is None) == (figure is None):
         raise BcirlError("report: give exactly one of --table NAME, --figure NAME or --claims")
     if figure == "table" and table is None:
         raise BcirlError("report: --figure table draws the table named by --table NAME")
@@ -319,6 +323,13 @@ def report_cmd(
                 out.print(rich_table(assembled))
             else:
                 sys.stdout.write(render(assembled, fmt))
+            return
+        if per_table:
+            from bcirl_cli.report.table_figures import table_figure as column_figure
+
+            assert figure is not None and table is not None
+            for p in column_figure(figure, registry=registry, table=table, out_dir=out_path or Path("figures")):
+                sys.stdout.write(f"{p}\n")
             return
         if figure == "table":  # the table as a bar chart
             from bcirl_cli.report.table_figure import table_figure

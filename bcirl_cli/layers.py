@@ -122,6 +122,13 @@ class LayeredRegistry:
         hit = self._layer(artefact_id)
         return self._need_user().path(artefact_id, name, verify=verify) if hit is None else hit[0].path(hit[1], name, verify=verify)
 
+    def file(self, meta: ArtefactMeta, name: str, *, verify: bool = True) -> Path:
+        """A file of an artefact read by ``get`` (a shipped policy for rollouts, say)."""
+        hit = self._layer(meta.id)
+        if hit is None:
+            return self._need_user().file(meta, name, verify=verify)
+        return hit[0].file(meta.model_copy(update={"id": hit[1]}), name, verify=verify)
+
     def load_reward(self, artefact_id: str) -> Any:
         hit = self._layer(artefact_id)
         return self._need_user().load_reward(artefact_id) if hit is None else hit[0].load_reward(hit[1])

@@ -75,14 +75,29 @@ def reward_grid(registry: Registry, reward_id: str, n: int = GRID) -> tuple[np.n
     return xs, values
 
 
+def _demo_file(meta: ArtefactMeta) -> Path | None:
+    """The artefact's demos file: the path it recorded, else the env's default file (a shipped
+    run's recorded path is another machine's) if its sha256 is the one recorded."""
+    from bcirl_cli.pipeline import default_demos
+    from bcirl_cli.util import sha256_file
+
+    if meta.demos and Path(meta.demos).is_file():
+        return Path(meta.demos)
+    fallback = default_demos(meta.env)
+    if meta.demos_sha256 and fallback.is_file() and sha256_file(fallback) == meta.demos_sha256:
+        return fallback
+    return None
+
+
 def _demo_paths(meta: ArtefactMeta) -> list[np.ndarray]:
-    """The demos' state sequences (T+1, 2), if the artefact's demos file still exists and reads."""
-    if not meta.demos or not Path(meta.demos).is_file():
+    """The demos' state sequences (T+1, 2), if the artefact's demos file is found and reads."""
+    path = _demo_file(meta)
+    if path is None:
         return []
     from bcirl_cli.demos import read_demos
 
     try:
-        ds = read_demos(Path(meta.demos), env=meta.env)
+        ds = read_demos(path, env=meta.env)
     except BcirlError:
         return []
     return [np.concatenate([ep.observations.numpy(), ep.next_observations[-1:].numpy()]) for ep in ds.episodes]
@@ -271,8 +286,8 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
         ax.set_xlabel("env steps")
         ax.set_ylabel(metric)
         ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
-            ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:  # below the axes: inside, it covered the curves
+            ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.suptitle(f"{meta.env}: mean over seeds, band = ±1 s.e.", fontsize=11)
     return _save(fig, out_dir, f"curves-{transfer_id or reward_id}")
 

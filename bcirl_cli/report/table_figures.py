@@ -1,0 +1,210 @@
+"""A point-mass table's figures: one panel (or line) per column, from the runs the table counts.
+
+``report --figure NAME --table T`` draws, for every column of ``T`` that has runs:
+
+* ``reward``: the column's learned reward (seed ``seed``'s run) as a heatmap, with the demos, the
+  start regions and the goal (the paper's reward figures);
+* ``rollouts``: deterministic rollouts of that seed's transferred policies (Eval (Train) on the
+  train starts, Eval (Test) on the test starts) over the reward in grey;
+* ``curves``: the learning curves of every column, mean over seeds with a +-1 s.e. band: reward
+  learning (the policy trained alongside the reward) and the transfers to each distribution.
+
+The runs are the table's cells' (``build_table``), so a figure shows what the table counts.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry import Registry
+from bcirl_cli.report import figures as F
+from bcirl_cli.report.tables import PaperTable, build_table
+from bcirl_cli.studies import table_def
+
+#: the figures a point-mass table draws per column
+TABLE_FIGURES = ("reward", "rollouts", "curves")
+PANEL = 3.3  # inches per arena panel
+PANELS_PER_ROW = 4
+#: colours of the rollouts per distribution (the start regions' colours in ``figures._arena``)
+DIST_CMAP = {"train": "Blues_r", "test": "Oranges_r"}
+
+
+@dataclass
+class ColumnRuns:
+    """One column's runs, per seed: its reward and its transfer per distribution."""
+
+    key: str
+    label: str
+    rewards: dict[int, str] = field(default_factory=dict)  # seed -> reward id
+    transfers: dict[str, dict[int, str]] = field(default_factory=dict)  # dist -> seed -> transfer id
+    values: dict[str, dict[int, float]] = field(default_factory=dict)  # dist -> seed -> the cell's value
+
+
+def column_runs(registry: Registry, t: PaperTable) -> list[ColumnRuns]:
+    """Each column's runs as the table counts them; columns without any run are left out."""
+    tdef = table_def(t.table)
+    out = []
+    for key in t.methods:
+        col = ColumnRuns(key, t.label(key))
+        for row in tdef.rows:
+            cell = t.cell(row.label, key)
+            for seed, id_, value in zip(cell.seeds, cell.ids, cell.values):
+                if seed is None:
+                    continue
+                meta = registry.get(id_)
+                if meta.kind == "reward":
+                    col.rewards.setdefault(seed, meta.id)
+                elif meta.kind == "transfer":
+                    col.transfers.setdefault(row.dist, {})[seed] = meta.id
+                    col.values.setdefault(row.dist, {})[seed] = value
+                    if meta.parent is not None:
+                        col.rewards.setdefault(seed, meta.parent)
+        if col.rewards or col.transfers:
+            out.append(col)
+    return out
+
+
+def _table(registry: Registry, table: str) -> tuple[PaperTable, list[ColumnRuns]]:
+    t = build_table(registry, table)
+    if t.env not in F.POINTMASS_ENVS:
+        raise BcirlError(f"table {table!r} is on {t.env!r}: its reward and rollouts figures need the 2-D point-mass "
+                         f"arena (use --figure table)", field="figure")
+    cols = column_runs(registry, t)
+    if not cols:
+        raise BcirlError(f"table {table!r} has no runs in this registry yet (bcirl reproduce --table {table})",
+                         field="table")
+    return t, cols
+
+
+def _grid(n: int, *, width: float = PANEL, height: float = PANEL) -> tuple[Figure, list]:
+    ncols = min(n, PANELS_PER_ROW)
+    nrows = math.ceil(n / ncols)
+    fig = Figure(figsize=(width * ncols, height * nrows + 0.9))
+    return fig, [fig.add_subplot(nrows, ncols, i + 1) for i in range(n)]
+
+
+def _legend_below(fig: Figure, axes: list, ncol: int) -> None:
+    """One legend for the figure, below the panels, so it covers no data."""
+    seen: dict[str, object] = {}
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(lab, h)
+    if seen:
+        fig.legend(list(seen.values()), list(seen.keys()), loc="upper center", bbox_to_anchor=(0.5, 0.0),
+                   ncol=min(ncol, len(seen)), fontsize=8, frameon=False)
+
+
+def _seed_of(col: ColumnRuns, seed: int) -> int | None:
+    """``seed`` if the column has it; else None (the panel says so: no other seed is picked)."""
+    return seed if seed in col.rewards else None
+
+
+def reward_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 0) -> list[Path]:
+    t, cols = _table(registry, table)
+    fig, axes = _grid(len(cols))
+    for ax, col in zip(axes, cols):
+        s = _seed_of(col, seed)
+        if s is None:
+            ax.text(0.5, 0.5, f"no seed-{seed} run", transform=ax.transAxes, ha="center")
+            ax.set_title(col.label, fontsize=9)
+            continue
+        meta = registry.get(col.rewards[s])
+        F._heatmap(ax, fig, registry, meta)
+        for k, path in enumerate(F._demo_paths(meta)):
+            ax.plot(path[:, 0], path[:, 1], "-o", color="white", mec="black", ms=2.5, lw=1.0, zorder=3,
+                    label="demos" if k == 0 else None)
+        F._arena(ax, meta)
+        ax.set_title(f"{col.label}\n{meta.id}", fontsize=9)
+    _legend_below(fig, axes, 5)
+    fig.suptitle(f"{t.title}: learned reward r(s') of each method, seed {seed} (colour scale per panel)",
+                 fontsize=11)
+    fig.tight_layout()
+    return F._save(fig, out_dir, f"reward-{table}")
+
+
+def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 0, episodes: int = 24) -> list[Path]:
+    from bcirl_cli.policy_store import load_policy
+
+    t, cols = _table(registry, table)
+    fig, axes = _grid(len(cols))
+    for ax, col in zip(axes, cols):
+        s = _seed_of(col, seed)
+        if s is not None:
+            F._heatmap(ax, fig, registry, registry.get(col.rewards[s]), alpha=0.45, cmap="Greys", colorbar=False)
+        parts = []
+        for dist, cmap in DIST_CMAP.items():
+            tid = col.transfers.get(dist, {}).get(seed)
+            if tid is None:
+                parts.append(f"{dist}: no run")
+                continue
+            meta = registry.get(tid)
+            paths = F.policy_rollouts(load_policy(registry, tid), meta.env, dist, episodes=episodes, seed=seed)
+            F._draw_rollouts(ax, paths, cmap)
+            ax.plot([], [], color=F._cmap(cmap)(0.3), lw=2, label=f"new policy, {dist} starts")
+            parts.append(f"{dist} {col.values[dist][seed]:.3f}")
+        F._arena(ax, _any_meta(registry, col), starts=False)
+        ax.set_title(f"{col.label}\nfinal distance: {', '.join(parts)}", fontsize=8.5)
+    _legend_below(fig, axes, 3)
+    fig.suptitle(f"{t.title}: policies trained from scratch on each frozen reward (seed {seed}), "
+                 f"{episodes} deterministic episodes per start set, early steps darker", fontsize=10)
+    fig.tight_layout()
+    return F._save(fig, out_dir, f"rollouts-{table}")
+
+
+def _any_meta(registry: Registry, col: ColumnRuns):
+    """One of the column's runs (the arena needs its env); a column has at least one."""
+    return registry.get([*col.rewards.values(), *(i for d in col.transfers.values() for i in d.values())][0])
+
+
+def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
+    t, cols = _table(registry, table)
+    tdef = table_def(table)
+    panels = [("reward learning: its own policy on train", None)] + [
+        (f"transfer: new policy on {r.dist} starts", r.dist) for r in tdef.rows if not r.learning]
+    fig = Figure(figsize=(4.3 * len(panels), 4.3))
+    axes = [fig.add_subplot(1, len(panels), 1)]
+    axes += [fig.add_subplot(1, len(panels), i + 1, sharey=axes[0]) for i in range(1, len(panels))]
+    for j, col in enumerate(cols):
+        colour, seeds = f"C{j % 10}", []
+        for ax, (_, dist) in zip(axes, panels):
+            ids = list(col.rewards.values()) if dist is None else list(col.transfers.get(dist, {}).values())
+            curves = [c for c in (registry.get(i).curve for i in ids) if c]
+            band = F._mean_band(curves, "distance")
+            seeds.append(str(len(curves)))
+            if band is None:
+                continue
+            steps, mean, se = band
+            ax.plot(steps / 1e6, mean, "-", color=colour, lw=1.5)
+            if len(curves) > 1:
+                ax.fill_between(steps / 1e6, np.maximum(mean - se, 1e-4), mean + se, color=colour, alpha=0.2)
+        axes[0].plot([], [], "-", color=colour, lw=1.5, label=f"{col.label} (seeds per panel: {' / '.join(seeds)})")
+    for ax, (title, _) in zip(axes, panels):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("env steps (millions)")
+        ax.set_yscale("log")
+        ax.grid(alpha=0.3, which="both")
+        if not ax.lines:
+            ax.text(0.5, 0.5, "no curves recorded", transform=ax.transAxes, ha="center")
+    axes[0].set_ylabel("final distance to the goal (log scale)")
+    _legend_below(fig, axes, 3)
+    fig.suptitle(f"{t.title}: learning curves, mean over seeds, band = ±1 s.e. (lower is better)", fontsize=11)
+    fig.tight_layout()
+    return F._save(fig, out_dir, f"curves-{table}")
+
+
+def table_figure(name: str, *, registry: Registry, table: str, out_dir: Path) -> list[Path]:
+    """Figure ``name`` of ``table``'s columns, PNG and PDF in ``out_dir``."""
+    if name == "reward":
+        return reward_panels(registry, table, out_dir)
+    if name == "rollouts":
+        return rollout_panels(registry, table, out_dir)
+    if name == "curves":
+        return curve_panels(registry, table, out_dir)
+    raise BcirlError(f"figure {name!r} is not drawn per table; with --table choose one of table, "
+                     f"{', '.join(TABLE_FIGURES)}", field="figure")
