@@ -156,7 +156,7 @@ def test_cli_report_table(root, tmp_path):
     (["--table", "fetch"], "unknown table"),
     (["--table", "pointmass", "--format", "yaml"], "unknown format"),
     ([], "exactly one of"),
-    (["--table", "pointmass", "--figure", "reward"], "exactly one of"),
+    (["--table", "pointmass", "--figure", "frames"], "exactly one of"),  # reward/rollouts/curves draw a table
 ])
 def test_cli_report_errors(root, args, needle):
     from bcirl_cli.cli import app
