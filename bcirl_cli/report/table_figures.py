@@ -85,7 +85,7 @@ def _table(registry: Registry, table: str) -> tuple[PaperTable, list[ColumnRuns]
 def _grid(n: int, *, width: float = PANEL, height: float = PANEL) -> tuple[Figure, list]:
     ncols = min(n, PANELS_PER_ROW)
     nrows = math.ceil(n / ncols)
-    fig = Figure(figsize=(width * ncols, height * nrows + 0.9))
+    fig = Figure(figsize=(width * ncols, height * nrows + 0.6))
     return fig, [fig.add_subplot(nrows, ncols, i + 1) for i in range(n)]
 
 
@@ -107,7 +107,7 @@ def _seed_of(col: ColumnRuns, seed: int) -> int | None:
 
 def reward_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 0) -> list[Path]:
     t, cols = _table(registry, table)
-    fig, axes = _grid(len(cols))
+    fig, axes = _grid(len(cols), width=PANEL + 0.9, height=PANEL + 0.3)  # + the colour bar
     for ax, col in zip(axes, cols):
         s = _seed_of(col, seed)
         if s is None:
@@ -132,7 +132,7 @@ def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int =
     from bcirl_cli.policy_store import load_policy
 
     t, cols = _table(registry, table)
-    fig, axes = _grid(len(cols))
+    fig, axes = _grid(len(cols), height=PANEL + 0.4)  # + a two-line title
     for ax, col in zip(axes, cols):
         s = _seed_of(col, seed)
         if s is not None:
@@ -151,8 +151,9 @@ def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int =
         F._arena(ax, _any_meta(registry, col), starts=False)
         ax.set_title(f"{col.label}\nfinal distance: {', '.join(parts)}", fontsize=8.5)
     _legend_below(fig, axes, 3)
-    fig.suptitle(f"{t.title}: policies trained from scratch on each frozen reward (seed {seed}), "
-                 f"{episodes} deterministic episodes per start set, early steps darker", fontsize=10)
+    fig.suptitle(f"{t.title}: policies trained from scratch on each frozen reward (seed {seed})\n"
+                 f"{episodes} deterministic episodes per start set, early steps darker; "
+                 f"grey: the reward (darker = higher)", fontsize=10)
     fig.tight_layout()
     return F._save(fig, out_dir, f"rollouts-{table}")
 
