@@ -184,7 +184,7 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
             ax.plot(steps / 1e6, mean, "-", color=colour, lw=1.5)
             if len(curves) > 1:
                 ax.fill_between(steps / 1e6, np.maximum(mean - se, 1e-4), mean + se, color=colour, alpha=0.2)
-        axes[0].plot([], [], "-", color=colour, lw=1.5, label=f"{col.label} (seeds per panel: {' / '.join(seeds)})")
+        axes[0].plot([], [], "-", color=colour, lw=1.5, label=f"{col.label}: seeds {' / '.join(seeds)}")
     for ax, (title, _) in zip(axes, panels):
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("env steps (millions)")
@@ -194,7 +194,8 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
             ax.text(0.5, 0.5, "no curves recorded", transform=ax.transAxes, ha="center")
     axes[0].set_ylabel("final distance to the goal (log scale)")
     _legend_below(fig, axes, 3)
-    fig.suptitle(f"{t.title}: learning curves, mean over seeds, band = ±1 s.e. (lower is better)", fontsize=11)
+    fig.suptitle(f"{t.title}: learning curves, mean over seeds (per panel), band = ±1 s.e. (lower is better)",
+                 fontsize=11)
     fig.tight_layout()
     return F._save(fig, out_dir, f"curves-{table}")
 
