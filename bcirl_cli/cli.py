@@ -169,6 +169,9 @@ def learn_reward_cmd(
         None, "--variant", help="a named variant of the method (e.g. airl: executed-logprob; gcl: mixture-proposal); "
                                 "--set applies on top"),
     resume: bool = typer.Option(False, "--resume", metavar="", help="continue the last checkpoint a killed run of this same run left"),
+    seeds: Optional[str] = typer.Option(
+        None, "--seeds", help="several seeds in one process, e.g. 0,1,2, each its own artefact (bcirl: side by "
+                              "side as one batched computation, with each seed's single-run bytes); replaces --seed"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
@@ -192,6 +195,10 @@ def learn_reward_cmd(
         demos = materialise(_registry_root(ctx), str(demos), env=env)
     plan = pipeline.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
                                   inner_updates=inner_updates, overrides=overrides or (), backend=backend)
+    if seeds is not None:
+        from bcirl_cli.cli_seeds import learn_seeds
+
+        return learn_seeds(ctx, plan, seeds, resume=resume, as_json=as_json)
     with Registry(_registry_root(ctx)) as registry:
         registry.preflight()  # a damaged or read-only index fails here, not after the training
         if not resume:
@@ -232,6 +239,10 @@ def transfer_cmd(
     backend: str = typer.Option("torch", "--backend", help="env backend for training"),
     eval_backend: Optional[str] = typer.Option(None, "--eval-backend", help="env backend for evaluation (default: --backend)"),
     seed: int = SeedOpt,
+    seeds: Optional[str] = typer.Option(
+        None, "--seeds", help="several seeds in one process, e.g. 0,1,2 (side by side as one batched computation "
+                              "where they can, each seed's single-run bytes); with --reward r1,r2,r3 the pairs "
+                              "(r1, 0), (r2, 1), (r3, 2); replaces --seed"),
     as_json: bool = JsonOpt,
 ) -> None:
     """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
@@ -247,6 +258,11 @@ def transfer_cmd(
     dist = transfer_dist(dist, env_kwargs or ())
     from bcirl_cli.layers import open_layered
 
+    if seeds is not None:
+        from bcirl_cli.cli_seeds import transfer_seeds
+
+        return transfer_seeds(ctx, reward, seeds, as_json=as_json, dist=dist, mode=mode, steps=steps,
+                              episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
     # a gt reward, or a shipped one (reach:r12), may start your registry; your own ids must be in it
     with open_layered(_registry_root(ctx), create=reward in GT_REWARDS or ":" in reward) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,

@@ -5,6 +5,7 @@ This layer does the IO (demo files, the registry, expert caches); methods and RL
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +32,12 @@ def set_determinism(threads: int = 1) -> None:
     """One intra-op thread: the small matrices here gain nothing from more, and results repeat."""
     torch.set_num_threads(threads)
     torch.use_deterministic_algorithms(True, warn_only=True)
+    from bcirl_cli.rl.ppo import CRITIC_THREAD_MODES
+
+    mode = os.environ.get("BCIRL_CRITIC_THREAD", "auto")  # read by every PPO update: checked before any
+    if mode not in CRITIC_THREAD_MODES:
+        raise BcirlError(f"environment variable BCIRL_CRITIC_THREAD is {mode!r}; choose one of "
+                         f"{', '.join(CRITIC_THREAD_MODES)}")
 
 
 # -- experts and demos ----------------------------------------------------------------------------
@@ -281,11 +288,7 @@ def learn_reward(
     spec, cfg, seeds = plan.method, plan.cfg, Seeds(plan.seed)
     ckpt_base = registry.root / "checkpoints"
     registry.preflight(also_writable=[ckpt_base])  # before any training: a bad index costs nothing
-    num_envs = cfg.ppo.num_envs if "ppo" in spec.config.model_fields else 1
-    eval_episodes = cfg.eval_episodes if "eval_episodes" in spec.config.model_fields else 100  # unused then
-    env = make_env(plan.env_id, num_envs=num_envs, dist="train", seed=seeds.train_env, backend=plan.backend)
-    eval_env = make_env(plan.env_id, num_envs=eval_episodes, dist="train", seed=seeds.curve_env,
-                        backend=plan.backend)
+    env, eval_env = _learning_envs(plan, seeds)
     store, state = RunCheckpoints.open(ckpt_base, plan.key, resume=resume)
     every = checkpoint_every or getattr(cfg, "checkpoint_every", None) or cfg.eval_every
     checkpoint = store.checkpoint(every, state)
@@ -297,11 +300,61 @@ def learn_reward(
     except BaseException:
         store.release()  # the snapshots stay for --resume
         raise
+    meta = _register(plan, result, registry=registry, wall_seconds=time.perf_counter() - start)
+    store.finish()
+    return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
+
+
+def learn_rewards(
+    plans: Sequence[LearnPlan], *, registry: Registry, progress: Progress | None = None
+) -> list[LearnOutcome]:
+    """Several seeds of one run in one process, each registered as its own artefact.
+
+    A method whose entry has ``learn_seeds`` trains them side by side as one batched computation
+    (``rl.stack``: each seed's bytes are those of its own run, which its info records as
+    ``stacked_with``); any other runs them one after another. Such a stack takes no checkpoints.
+    """
+    from bcirl_cli.artefacts import config_hash
+
+    first = plans[0]
+    run = lambda p: (p.env_id, p.method.name, config_hash(p.cfg), p.backend, p.demo_set.sha256)  # noqa: E731
+    if any(run(p) != run(first) for p in plans) or len({p.seed for p in plans}) != len(plans):
+        raise ValueError("learn_rewards takes plans that differ in their seeds only, each seed once")
+    spec = first.method
+    if spec.learn_seeds is None or len(plans) == 1:
+        return [learn_reward(p, registry=registry, progress=progress) for p in plans]
+    registry.preflight()
+    seeds = [Seeds(p.seed) for p in plans]
+    pairs = [_learning_envs(p, s) for p, s in zip(plans, seeds)]
+    start = time.perf_counter()
+    results = spec.learn_seeds(envs=[e for e, _ in pairs], eval_envs=[v for _, v in pairs], demos=first.demos,
+                               cfg=first.cfg, seeds=seeds, progress=progress)
+    wall = time.perf_counter() - start
+    stacked_with = [p.seed for p in plans]
+    return [LearnOutcome(meta=_register(p, r, registry=registry, wall_seconds=wall, stacked_with=stacked_with),
+                         metrics=r.metrics, result=r) for p, r in zip(plans, results)]
+
+
+def _learning_envs(plan: LearnPlan, seeds: Seeds) -> tuple[Any, Any]:
+    cfg, fields = plan.cfg, plan.method.config.model_fields
+    num_envs = cfg.ppo.num_envs if "ppo" in fields else 1
+    eval_episodes = cfg.eval_episodes if "eval_episodes" in fields else 100  # unused then
+    env = make_env(plan.env_id, num_envs=num_envs, dist="train", seed=seeds.train_env, backend=plan.backend)
+    eval_env = make_env(plan.env_id, num_envs=eval_episodes, dist="train", seed=seeds.curve_env,
+                        backend=plan.backend)
+    return env, eval_env
+
+
+def _register(plan: LearnPlan, result: MethodResult, *, registry: Registry, wall_seconds: float,
+              stacked_with: list[int] | None = None) -> ArtefactMeta:
+    """Register what a run of ``plan`` produced: a reward (with its policy, if any) or a policy."""
+    spec, cfg = plan.method, plan.cfg
     files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
     # wall time is lineage, not config: it depends on the machine and what else was running
     info: dict[str, Any] = {"env_steps": result.env_steps, "backend": plan.backend, "method_label": spec.label,
-                            "wall_seconds": round(time.perf_counter() - start, 1),
-                            "demo_transitions": len(plan.demos), **spec.info}
+                            "wall_seconds": round(wall_seconds, 1), "demo_transitions": len(plan.demos), **spec.info}
+    if stacked_with is not None:  # trained side by side with these seeds; wall_seconds is the stack's
+        info["stacked_with"] = stacked_with
     common = dict(env=plan.env_id, method=spec.name, config=cfg, seed=plan.seed, metrics=result.metrics,
                   curve=result.curve, demos=str(plan.demos_path), demos_sha256=plan.demo_set.sha256, files=files,
                   info=info)
@@ -311,12 +364,9 @@ def learn_reward(
         info["variant"] = named  # lineage: the named variant this config is (variants.py)
     if spec.produces == "policy":
         assert result.agent is not None and result.reward is None
-        meta = registry.register("policy", **common)
-    else:
-        assert result.reward is not None
-        meta = registry.register("reward", reward=result.reward, **common)
-    store.finish()
-    return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
+        return registry.register("policy", **common)
+    assert result.reward is not None
+    return registry.register("reward", reward=result.reward, **common)
 
 
 def pending_checkpoint(registry: Registry, plan: LearnPlan) -> int | None:
@@ -334,6 +384,17 @@ def check_seed(seed: int, field: str = "seed") -> int:
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < SEED_LIMIT:
         raise BcirlError(f"must be an integer with 0 <= seed < 2^63, got {seed!r}", field=field)
     return seed
+
+
+def parse_seeds(text: str, field: str = "seeds") -> list[int]:
+    """``"0,1,2"`` -> [0, 1, 2]: distinct seeds, each as ``check_seed`` wants it."""
+    try:
+        seeds = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise BcirlError(f"wants comma-separated integer seeds such as 0,1,2, got {text!r}", field=field) from None
+    if len(set(seeds)) != len(seeds):
+        raise BcirlError(f"lists a seed twice: {text!r}", field=field)
+    return [check_seed(s, field) for s in seeds]
 
 
 def check_backend(env_id: str, backend: str, field: str = "backend") -> None:

@@ -18,9 +18,10 @@ it needs is ``info["agent_ppo"]`` (see ``policy_store.load_policy``).
 
 from __future__ import annotations
 
+import json
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Sequence
 
 import torch
 
@@ -32,7 +33,7 @@ from bcirl_cli.policy_store import POLICY_FILE, load_policy
 from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.loop import Progress, iterations_for
-from bcirl_cli.rl.ppo import Agent, RewardFn, evaluate, train_ppo
+from bcirl_cli.rl.ppo import Agent, RewardFn, evaluate, train_ppo, train_ppo_seeds
 from bcirl_cli.rl.seeds import Seeds
 
 MODES = ("reward", "policy", "policy+reward")
@@ -209,6 +210,33 @@ def _reward_and_policy(plan: TransferPlan, registry: Registry,
     return reward_fn, load_policy(registry, plan.reward_id), PPOConfig.model_validate(parent.config["ppo"])
 
 
+@dataclass
+class _Start:
+    """What one seed of a transfer trains with and starts from."""
+
+    seeds: Seeds
+    final_env: Any
+    reward_fn: RewardFn | None
+    agent: Agent | None  # the starting policy (None: a fresh one)
+    agent_ppo: PPOConfig | None
+
+
+def _start(plan: TransferPlan, registry: Registry, seed: int) -> _Start:
+    seeds = Seeds(seed)
+    final_env = make_env(plan.env_id, num_envs=plan.episodes, dist=plan.dist, seed=seeds.final_env,
+                         backend=plan.eval_backend)
+    return _Start(seeds, final_env, *_reward_and_policy(plan, registry, final_env))
+
+
+def _train_envs(plan: TransferPlan, seeds: Seeds) -> tuple[Any, Any]:
+    assert plan.cfg is not None
+    train_env = make_env(plan.env_id, num_envs=plan.cfg.ppo.num_envs, dist=plan.dist, seed=seeds.train_env,
+                         backend=plan.backend)
+    curve_env = make_env(plan.env_id, num_envs=plan.cfg.eval_episodes, dist=plan.dist, seed=seeds.curve_env,
+                         backend=plan.eval_backend)
+    return train_env, curve_env
+
+
 def transfer(
     plan: TransferPlan,
     *,
@@ -227,34 +255,24 @@ def transfer(
     from bcirl_cli.artefacts import config_hash
     from bcirl_cli.checkpoints import RunCheckpoints, run_key
 
-    env_id, cfg, config, seeds = plan.env_id, plan.cfg, plan.config, Seeds(seed)
+    env_id, cfg, config = plan.env_id, plan.cfg, plan.config
     registry.preflight(also_writable=[registry.root / "checkpoints"])
-    final_env = make_env(env_id, num_envs=plan.episodes, dist=plan.dist, seed=seeds.final_env,
-                         backend=plan.eval_backend)
-    reward_fn, agent, agent_ppo = _reward_and_policy(plan, registry, final_env)
+    run = _start(plan, registry, seed)
+    seeds, agent = run.seeds, run.agent
 
     curve: list[dict[str, Any]] = []
     env_steps = 0
     start = time.perf_counter()
-    # Training is deterministic and never reads the evaluation backend, so a run that only
-    # evaluates elsewhere (train on torch, evaluate on pybullet) reuses the policy of the run
-    # already registered with the same config evaluated on the training backend.
     trained = store = None
-    if cfg is not None and plan.mode == "reward" and plan.eval_backend != plan.backend:
-        twin = find_transfer(registry, reward_id=plan.reward_id, env_id=env_id,
-                             config={**config, "eval_backend": plan.backend}, seed=seed)
-        if twin is not None and POLICY_FILE in twin.files:
-            trained = twin
+    if cfg is not None:
+        trained = _trained_twin(plan, registry, seed)
     if trained is not None:
         agent = load_policy(registry, trained.id)
         env_steps = int(trained.info.get("env_steps", 0))
         if progress is not None:
             progress(0, 1, env_steps, {})
     elif cfg is not None:
-        train_env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist=plan.dist, seed=seeds.train_env,
-                             backend=plan.backend)
-        curve_env = make_env(env_id, num_envs=cfg.eval_episodes, dist=plan.dist, seed=seeds.curve_env,
-                             backend=plan.eval_backend)
+        train_env, curve_env = _train_envs(plan, seeds)
         if plan.mode == "policy+reward":
             assert agent is not None
             ev0 = evaluate(curve_env, agent, seed=seeds.curve_eval)
@@ -263,7 +281,7 @@ def transfer(
                       config_hash=config_hash(config), demos_sha256=plan.reward_id)
         store, state = RunCheckpoints.open(registry.root / "checkpoints", key, resume=resume)
         try:
-            result = train_ppo(env=train_env, eval_env=curve_env, reward_fn=reward_fn, cfg=cfg.ppo,
+            result = train_ppo(env=train_env, eval_env=curve_env, reward_fn=run.reward_fn, cfg=cfg.ppo,
                                total_steps=cfg.total_steps, seeds=seeds, eval_every=cfg.eval_every, agent=agent,
                                progress=progress,
                                checkpoint=store.checkpoint(checkpoint_every or cfg.eval_every, state))
@@ -274,24 +292,100 @@ def transfer(
         curve += result.curve
     elif progress is not None:
         progress(0, 1, 0, {})
-    assert agent is not None and agent_ppo is not None
+    outcome = _register(plan, registry, seed=seed, run=run, agent=agent, curve=curve, env_steps=env_steps,
+                        wall_seconds=time.perf_counter() - start, trained=trained)
+    if store is not None:  # registered: the run's snapshots are no longer needed
+        store.finish()
+    return outcome
 
-    final = evaluate(final_env, agent, seed=seeds.transfer_eval)
+
+def transfer_seeds(
+    runs: Sequence[tuple[TransferPlan, int]], *, registry: Registry, progress: Progress | None = None
+) -> list[TransferOutcome]:
+    """Several (plan, seed) transfers in one process, each registered as its own ``t<N>``.
+
+    When every run trains a policy with one config on one env and distribution, they train side by
+    side as one batched computation (``rl.stack``; each seed's bytes those of its own run, recorded
+    as ``stacked_with``); otherwise one after another. A stack takes no checkpoints.
+    """
+    if not stackable(runs, registry):
+        return [transfer(p, registry=registry, seed=s, progress=progress) for p, s in runs]
+    registry.preflight()
+    starts = [_start(p, registry, s) for p, s in runs]
+    first = runs[0][0]
+    assert first.cfg is not None
+    curves: list[list[dict[str, Any]]] = [[] for _ in runs]
+    pairs = [_train_envs(p, r.seeds) for (p, _), r in zip(runs, starts)]
+    agents = None
+    if first.mode == "policy+reward":
+        agents = [r.agent for r in starts]
+        for curve, r, (_, curve_env) in zip(curves, starts, pairs):
+            ev0 = evaluate(curve_env, r.agent, seed=r.seeds.curve_eval)
+            curve.append({"step": 0, "distance": ev0.mean, "success": ev0.success_rate})
+    start = time.perf_counter()
+    results = train_ppo_seeds(envs=[e for e, _ in pairs], eval_envs=[c for _, c in pairs],
+                              reward_fns=[r.reward_fn for r in starts], cfg=first.cfg.ppo,
+                              total_steps=first.cfg.total_steps, seeds=[r.seeds for r in starts],
+                              eval_every=first.cfg.eval_every, agents=agents, progress=progress)
+    wall = time.perf_counter() - start
+    stacked_with = [s for _, s in runs]
+    return [_register(p, registry, seed=s, run=r, agent=res.agent, curve=c + res.curve, env_steps=res.steps,
+                      wall_seconds=wall, stacked_with=stacked_with)
+            for (p, s), r, res, c in zip(runs, starts, results, curves)]
+
+
+def stackable(runs: Sequence[tuple[TransferPlan, int]], registry: Registry) -> bool:
+    """Whether these transfers can train as one stack: each trains, all with one config on one env,
+    distribution and backend, distinct seeds, and none reuses a registered twin's policy."""
+    first = runs[0][0]
+    if len(runs) < 2 or first.cfg is None or first.mode not in ("reward", "policy+reward"):
+        return False
+    same = all((p.env_id, p.dist, p.mode, p.backend, p.eval_backend, p.episodes, p.cfg, p.gt is None)
+               == (first.env_id, first.dist, first.mode, first.backend, first.eval_backend, first.episodes,
+                   first.cfg, first.gt is None) for p, _ in runs)
+    if not same or len({s for _, s in runs}) != len(runs):
+        return False
+    if first.mode == "policy+reward":  # the starting policies must share one architecture
+        ppos = {json.dumps(method_ppo(p.parent.method, p.parent.config).model_dump(mode="json"), sort_keys=True)
+                for p, _ in runs if p.parent is not None}
+        if len(ppos) != 1:
+            return False
+    return all(_trained_twin(p, registry, s) is None for p, s in runs)
+
+
+def _trained_twin(plan: TransferPlan, registry: Registry, seed: int) -> ArtefactMeta | None:
+    """Training is deterministic and never reads the evaluation backend, so a run that only
+    evaluates elsewhere (train on torch, evaluate on pybullet) reuses the policy of the run already
+    registered with the same config evaluated on the training backend."""
+    if plan.cfg is None or plan.mode != "reward" or plan.eval_backend == plan.backend:
+        return None
+    twin = find_transfer(registry, reward_id=plan.reward_id, env_id=plan.env_id,
+                         config={**plan.config, "eval_backend": plan.backend}, seed=seed)
+    return twin if twin is not None and POLICY_FILE in twin.files else None
+
+
+def _register(plan: TransferPlan, registry: Registry, *, seed: int, run: _Start, agent: Agent | None,
+              curve: list[dict[str, Any]], env_steps: int, wall_seconds: float, trained: ArtefactMeta | None = None,
+              stacked_with: list[int] | None = None) -> TransferOutcome:
+    """Evaluate the final policy on the transfer's own episodes and register the run as ``t<N>``."""
+    assert agent is not None and run.agent_ppo is not None
+    final = evaluate(run.final_env, agent, seed=run.seeds.transfer_eval)
     metrics = {"distance": final.mean, "distance_se": final.stderr, "success_rate": final.success_rate,
                "episodes": float(plan.episodes), "env_steps": float(env_steps)}
-    info = {"mode": plan.mode, "dist": plan.dist, "reward": plan.reward_id,
-            "agent_ppo": agent_ppo.model_dump(mode="json"), "metric_name": env_class(env_id).metric_name,
-            "env_steps": env_steps, "wall_seconds": round(time.perf_counter() - start, 1)}
+    info: dict[str, Any] = {"mode": plan.mode, "dist": plan.dist, "reward": plan.reward_id,
+                            "agent_ppo": run.agent_ppo.model_dump(mode="json"),
+                            "metric_name": env_class(plan.env_id).metric_name, "env_steps": env_steps,
+                            "wall_seconds": round(wall_seconds, 1)}
     if plan.gt is not None:
         info["gt_reward"] = plan.gt
     if trained is not None:
         info["policy_from"] = trained.id  # trained there; only the final evaluation ran here
-    files = {POLICY_FILE: agent.to_bytes()} if cfg is not None else {}
-    meta = registry.register("transfer", env=env_id, method=plan.method, config=config, seed=seed, metrics=metrics,
-                             curve=curve, parent=None if plan.parent is None else plan.parent.id, info=info,
-                             files=files)
-    if store is not None:  # registered: the run's snapshots are no longer needed
-        store.finish()
+    if stacked_with is not None:  # trained side by side with these seeds; wall_seconds is the stack's
+        info["stacked_with"] = stacked_with
+    files = {POLICY_FILE: agent.to_bytes()} if plan.cfg is not None else {}
+    meta = registry.register("transfer", env=plan.env_id, method=plan.method, config=plan.config, seed=seed,
+                             metrics=metrics, curve=curve, parent=None if plan.parent is None else plan.parent.id,
+                             info=info, files=files)
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
 
 

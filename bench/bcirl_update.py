@@ -1,12 +1,18 @@
-"""Benchmark: BC-IRL outer iterations/s, env steps/s and peak memory on pointmass and TriFinger.
+"""Benchmark: env steps/s and peak memory of BC-IRL, AIRL and PPO, one seed and stacked seeds.
 
-Pointmass: 256 envs x 5 steps per iteration, for two inner loops: the paper's (4 epochs x 4
-minibatches) and the authors' release's (2 x 4), without evaluations. TriFinger: its preset
-(8 envs x 5 steps, 2 x 4), evaluations included at the preset's interval, so its rate is a whole
-run's; the 500k-step budget's wall time is projected from it. Its phases (rollout, the
-differentiable PPO update, the outer BC backward, the reward's Adam step, evaluation) are timed
-separately after the run. Each setting runs in a fresh subprocess so that its peak resident
-memory is its own. Prints a table and writes bench/results/bcirl_update.json.
+Rows, each in a fresh subprocess (so that its peak resident memory is its own), in one run:
+
+* BC-IRL on point mass (256 envs x 5 steps an iteration, no evaluations) with the paper's inner
+  loop (4 epochs x 4 minibatches) and the authors' release's (2 x 4); the release loop also with
+  the critic's steps in line (``BCIRL_CRITIC_THREAD=off``) and always on the thread (``on``);
+* the same with 3 seeds side by side in one process (``learn_bcirl_seeds``), whose rate is summed
+  over the seeds: its ratio to the one-seed row is the stack's speed-up;
+* BC-IRL on TriFinger's preset (8 envs x 5 steps, 2 x 4, evaluations at the preset's interval, so
+  its rate is a whole run's), one seed and 3 stacked, with the one-seed run's phases timed apart;
+* AIRL on point mass (its preset's PPO and discriminator steps), and PPO on point mass's own
+  reward, one seed and 3 stacked (``train_ppo_seeds``).
+
+Prints a table and writes bench/results/bcirl_update.json.
 
     python bench/bcirl_update.py [--iterations 300] [--trifinger-iterations 2000] [--threads 1]
 """
@@ -23,73 +29,117 @@ import sys
 import time
 from pathlib import Path
 
-SETTINGS = {"paper (4 epochs x 4 minibatches)": 4, "release (2 epochs x 4 minibatches)": 2}
-TRIFINGER = "trifinger preset (8 envs x 5 steps, 2 x 4)"
+STACK = 3  # seeds side by side in the stacked rows
 TRIFINGER_BUDGET = 500_000  # env steps of the preset's reward learning
+#: row -> (what runs, its parameters, BCIRL_CRITIC_THREAD)
+ROWS: dict[str, tuple[str, dict, str]] = {
+    "bcirl pointmass, paper (4 x 4)": ("bcirl", {"epochs": 4, "seeds": 1}, "auto"),
+    "bcirl pointmass, paper (4 x 4), 3 seeds stacked": ("bcirl", {"epochs": 4, "seeds": STACK}, "auto"),
+    "bcirl pointmass, release (2 x 4)": ("bcirl", {"epochs": 2, "seeds": 1}, "auto"),
+    "bcirl pointmass, release (2 x 4), 3 seeds stacked": ("bcirl", {"epochs": 2, "seeds": STACK}, "auto"),
+    "bcirl pointmass, release (2 x 4), critic in line": ("bcirl", {"epochs": 2, "seeds": 1}, "off"),
+    "bcirl trifinger preset (8 x 5, 2 x 4)": ("trifinger", {"seeds": 1}, "auto"),
+    "bcirl trifinger preset (8 x 5, 2 x 4), 3 seeds stacked": ("trifinger", {"seeds": STACK}, "auto"),
+    "bcirl trifinger preset (8 x 5, 2 x 4), critic on a thread": ("trifinger", {"seeds": 1}, "on"),
+    "airl pointmass preset": ("airl", {}, "auto"),
+    "ppo pointmass (4 x 4)": ("ppo", {"seeds": 1}, "auto"),
+    "ppo pointmass (4 x 4), 3 seeds stacked": ("ppo", {"seeds": STACK}, "auto"),
+}
 
 
-def run_one(epochs: int, iterations: int, threads: int) -> dict:
-    if epochs == 0:
-        return run_trifinger(iterations, threads)
+def _pointmass_demos():
+    """Synthetic demos of the shipped file's shape: the timing does not depend on their content."""
     import torch
 
-
-    from bcirl_cli.presets import preset
-    from bcirl_cli.envs import make_env
     from bcirl_cli.methods.base import Demos
 
-    torch.set_num_threads(threads)
-    cfg = preset("pointmass", "bcirl")
-    cfg = cfg.model_copy(update={"ppo": cfg.ppo.model_copy(update={"epochs": epochs}),
-                                 "total_steps": cfg.ppo.batch_size * iterations, "eval_every": 10**9})
-    # synthetic demos of the right shape: the timing does not depend on their content
     gen = torch.Generator().manual_seed(0)
     obs = torch.rand(20, 2, generator=gen) * 2 - 1
-    demos = Demos(obs=obs, actions=-obs.clamp(-1, 1), next_obs=obs * 0.75)
-    env = make_env("pointmass", num_envs=cfg.ppo.num_envs, seed=0)
-    eval_env = make_env("pointmass", num_envs=100, seed=1)
-    res, elapsed, peak_mb = _timed_bcirl(env, eval_env, demos, cfg, warmup_iterations=10)
-    return {"epochs": epochs, "minibatches": cfg.ppo.minibatches, "iterations": iterations,
-            "seconds": elapsed, "iterations_per_s": iterations / elapsed,
-            "env_steps_per_s": res.env_steps / elapsed, "peak_rss_mb": peak_mb, "threads": threads}
+    return Demos(obs=obs, actions=-obs.clamp(-1, 1), next_obs=obs * 0.75)
 
 
-def _timed_bcirl(env, eval_env, demos, cfg, *, warmup_iterations: int):
-    """A warm-up run, then the timed ``learn_bcirl`` run: (result, seconds, peak RSS in MB)."""
-    from bcirl_cli.methods.bcirl import learn_bcirl
-    from bcirl_cli.rl.seeds import Seeds
-
-    warm = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * warmup_iterations})
-    learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=warm, seeds=Seeds(0))
-    start = time.perf_counter()
-    res = learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
-    elapsed = time.perf_counter() - start
-    return res, elapsed, resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-
-
-def run_trifinger(iterations: int, threads: int) -> dict:
+def _trifinger_demos():
     import torch
 
-    from bcirl_cli.presets import preset
-    from bcirl_cli.envs import make_env
     from bcirl_cli.envs.trifinger import S0_DEMO
     from bcirl_cli.methods.base import Demos
 
-    torch.set_num_threads(threads)
-    cfg = preset("trifinger", "bcirl")
-    cfg = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * iterations})
-    # synthetic demos of the shipped one's shape (5 transitions): the timing ignores their content
     gen = torch.Generator().manual_seed(0)
     obs = torch.tensor(S0_DEMO) + 0.1 * torch.randn(5, 9, generator=gen)
-    demos = Demos(obs=obs, actions=torch.rand(5, 9, generator=gen) * 2 - 1, next_obs=obs + 0.05)
-    env = make_env("trifinger", num_envs=cfg.ppo.num_envs, seed=0)
-    eval_env = make_env("trifinger", num_envs=cfg.eval_episodes, seed=1)
-    res, elapsed, peak_mb = _timed_bcirl(env, eval_env, demos, cfg, warmup_iterations=20)
-    rate = res.env_steps / elapsed
-    return {"epochs": cfg.ppo.epochs, "minibatches": cfg.ppo.minibatches, "iterations": iterations,
-            "seconds": elapsed, "iterations_per_s": iterations / elapsed, "env_steps_per_s": rate,
-            "peak_rss_mb": peak_mb, "threads": threads, "budget_minutes": TRIFINGER_BUDGET / rate / 60,
-            "phases_ms": trifinger_phases(env, eval_env, demos, cfg, n=min(iterations, 500))}
+    return Demos(obs=obs, actions=torch.rand(5, 9, generator=gen) * 2 - 1, next_obs=obs + 0.05)
+
+
+def _envs(env_id: str, cfg, n: int):
+    from bcirl_cli.envs import make_env
+
+    episodes = getattr(cfg, "eval_episodes", 100)
+    num_envs = cfg.ppo.num_envs if hasattr(cfg, "ppo") else cfg.num_envs
+    return ([make_env(env_id, num_envs=num_envs, seed=s) for s in range(n)],
+            [make_env(env_id, num_envs=episodes, seed=s + 1) for s in range(n)])
+
+
+def _timed(run, warm_up) -> tuple[object, float]:
+    warm_up()
+    start = time.perf_counter()
+    out = run()
+    return out, time.perf_counter() - start
+
+
+def run_row(kind: str, params: dict, iterations: int) -> dict:
+    """One row: runs ``iterations`` outer iterations after a short warm-up; env steps/s summed over seeds."""
+    from bcirl_cli.methods.airl import learn_airl
+    from bcirl_cli.methods.bcirl import learn_bcirl_seeds
+    from bcirl_cli.presets import preset
+    from bcirl_cli.rl.ppo import train_ppo_seeds
+    from bcirl_cli.rl.seeds import Seeds
+
+    n = params.get("seeds", 1)
+    seeds = [Seeds(s) for s in range(n)]
+    if kind in ("bcirl", "trifinger"):
+        env_id = "pointmass" if kind == "bcirl" else "trifinger"
+        cfg = preset(env_id, "bcirl")
+        update = {"total_steps": cfg.ppo.batch_size * iterations}
+        if kind == "bcirl":
+            update.update(ppo=cfg.ppo.model_copy(update={"epochs": params["epochs"]}), eval_every=10**9)
+        cfg = cfg.model_copy(update=update)
+        demos = _pointmass_demos() if kind == "bcirl" else _trifinger_demos()
+        envs, eval_envs = _envs(env_id, cfg, n)
+        warm = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * 10})
+
+        def learn(c):
+            return learn_bcirl_seeds(envs=envs, eval_envs=eval_envs, demos=demos, cfg=c, seeds=seeds)
+
+        results, elapsed = _timed(lambda: learn(cfg), lambda: learn(warm))
+        steps = sum(r.env_steps for r in results)
+    elif kind == "airl":
+        cfg = preset("pointmass", "airl")
+        cfg = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * iterations, "eval_every": 10**9})
+        warm = cfg.model_copy(update={"total_steps": cfg.ppo.batch_size * 10})
+        (env,), (eval_env,) = _envs("pointmass", cfg, 1)
+
+        def learn(c):
+            return learn_airl(env=env, eval_env=eval_env, demos=_pointmass_demos(), cfg=c, seeds=seeds[0])
+
+        result, elapsed = _timed(lambda: learn(cfg), lambda: learn(warm))
+        steps = result.env_steps
+    else:
+        cfg = preset("pointmass", "transfer").ppo
+        envs, eval_envs = _envs("pointmass", cfg, n)
+
+        def train(total):
+            return train_ppo_seeds(envs=envs, eval_envs=eval_envs, reward_fns=[None] * n, cfg=cfg, total_steps=total,
+                                   seeds=seeds, eval_every=10**9)
+
+        results, elapsed = _timed(lambda: train(cfg.batch_size * iterations), lambda: train(cfg.batch_size * 10))
+        steps = sum(r.steps for r in results)
+    row = {"kind": kind, **params, "iterations": iterations, "seconds": elapsed, "env_steps": steps,
+           "env_steps_per_s": steps / elapsed, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+           "critic_thread": os.environ.get("BCIRL_CRITIC_THREAD", "auto")}
+    if kind == "trifinger":
+        row["budget_minutes"] = TRIFINGER_BUDGET * n / row["env_steps_per_s"] / 60  # every seed's budget
+        if n == 1:
+            row["phases_ms"] = trifinger_phases(envs[0], eval_envs[0], demos, cfg, n=min(iterations, 500))
+    return row
 
 
 def trifinger_phases(env, eval_env, demos, cfg, *, n: int) -> dict[str, float]:
@@ -136,43 +186,58 @@ def main() -> None:
     ap.add_argument("--iterations", type=int, default=300)
     ap.add_argument("--trifinger-iterations", type=int, default=2000)
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--one", type=int, help=argparse.SUPPRESS)  # child mode: epochs (0: trifinger)
+    ap.add_argument("--rows", help="comma-separated substrings: only the rows whose name holds one")
+    ap.add_argument("--one", help=argparse.SUPPRESS)  # child mode: a row's name
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bcirl_update.json")
     args = ap.parse_args()
     if args.one is not None:
-        print(json.dumps(run_one(args.one, args.iterations, args.threads)))
+        import torch
+
+        torch.set_num_threads(args.threads)
+        kind, params, _ = ROWS[args.one]
+        iterations = args.trifinger_iterations if kind == "trifinger" else args.iterations
+        print(json.dumps(run_row(kind, params, iterations)))
         return
 
+    wanted = [w for w in (args.rows or "").split(",") if w]
     rows = {}
-    runs = [(name, epochs, args.iterations) for name, epochs in SETTINGS.items()]
-    runs.append((TRIFINGER, 0, args.trifinger_iterations))
-    for name, epochs, iterations in runs:
-        cmd = [sys.executable, __file__, "--one", str(epochs), "--iterations", str(iterations),
-               "--threads", str(args.threads)]
-        rows[name] = json.loads(subprocess.run(cmd, check=True, capture_output=True, text=True).stdout.splitlines()[-1])
+    load_before = os.getloadavg()
+    for name, (_, _, critic) in ROWS.items():
+        if wanted and not any(w in name for w in wanted):
+            continue
+        cmd = [sys.executable, __file__, "--one", name, "--iterations", str(args.iterations),
+               "--trifinger-iterations", str(args.trifinger_iterations), "--threads", str(args.threads)]
+        env = {**os.environ, "BCIRL_CRITIC_THREAD": critic}
+        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
+        rows[name] = json.loads(out.splitlines()[-1])
 
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"BC-IRL: pointmass 256 envs x 5 steps, {args.iterations} iterations; trifinger "
-                        f"{args.trifinger_iterations} iterations; {args.threads} thread(s)")
-    for col in ("setting", "iter/s", "env steps/s", "s/iter", "peak RSS (MB)", "500k steps (min)"):
+    table = Table(title=f"env steps/s summed over seeds; pointmass {args.iterations} iterations, trifinger "
+                        f"{args.trifinger_iterations}; {args.threads} torch thread(s); load "
+                        f"{load_before[0]:.1f} at the start")
+    for col in ("row", "env steps/s", "x one seed", "s", "peak RSS (MB)", "500k steps per seed (min)"):
         table.add_column(col, justify="right")
     for name, r in rows.items():
-        budget = f"{r['budget_minutes']:.1f}" if "budget_minutes" in r else "-"
-        table.add_row(name, f"{r['iterations_per_s']:.1f}", f"{r['env_steps_per_s']:,.0f}",
-                      f"{1 / r['iterations_per_s']:.4f}", f"{r['peak_rss_mb']:.0f}", budget)
-    console = Console()
+        single = rows.get(name.split(", 3 seeds")[0].split(", critic")[0])
+        ratio = f"{r['env_steps_per_s'] / single['env_steps_per_s']:.2f}" if single and single is not r else "-"
+        budget = f"{r['budget_minutes'] / r.get('seeds', 1):.1f}" if "budget_minutes" in r else "-"
+        table.add_row(name, f"{r['env_steps_per_s']:,.0f}", ratio, f"{r['seconds']:.1f}", f"{r['peak_rss_mb']:.0f}",
+                      budget)
+    console = Console(width=140)
     console.print(table)
-    phases = Table(title="TriFinger: ms per outer iteration, by phase")
-    phases.add_column("phase")
-    phases.add_column("ms", justify="right")
-    for name, ms in rows[TRIFINGER]["phases_ms"].items():
-        phases.add_row(name, f"{ms:.2f}")
-    console.print(phases)
+    tri = next((r for r in rows.values() if "phases_ms" in r), None)
+    if tri is not None:
+        phases = Table(title="TriFinger, one seed: ms per outer iteration, by phase")
+        phases.add_column("phase")
+        phases.add_column("ms", justify="right")
+        for name, ms in tri["phases_ms"].items():
+            phases.add_row(name, f"{ms:.2f}")
+        console.print(phases)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     payload = {"machine": platform.processor() or platform.machine(), "python": platform.python_version(),
-               "load_average": os.getloadavg(), "results": rows}
+               "load_average_start": load_before, "load_average_end": os.getloadavg(), "results": rows}
     args.out.write_text(json.dumps(payload, indent=2) + "\n")
     print(f"wrote {args.out}")
 

@@ -111,17 +111,48 @@ class BatchedEnv(gym.vector.VectorEnv):
         return self.observe(self.state)
 
     def step_torch(self, action: torch.Tensor) -> StepResult:
+        self._check_step(action)
+        self.state = self.dynamics(self.state, action.clamp(-1.0, 1.0))
+        obs = self.observe(self.state)
+        dist = self.distance(obs)
+        return StepResult(obs=obs, reward=-dist, done=self._advance(), info={"distance": dist})
+
+    @property
+    def rowwise(self) -> bool:
+        """Whether ``dynamics``, ``observe`` and ``distance`` act row by row in torch alone, so that
+        several envs of this class can be stepped as one call on their stacked states with the
+        same bits per row (``step_stacked``); a simulator backend steps its own copies."""
+        return self.backend == "torch" and type(self).step_torch is BatchedEnv.step_torch
+
+    @staticmethod
+    def step_stacked(envs: "list[BatchedEnv]", action: torch.Tensor) -> StepResult:
+        """``step_torch`` of every env in ``envs`` (all ``rowwise``, of one class) with actions
+        (S, N, act_dim), as one call: results are (S, N, ...)."""
+        first = envs[0]
+        for env, a in zip(envs, action):
+            env._check_step(a)
+        state = first.dynamics(torch.cat([e.state for e in envs]), action.reshape(-1, first.act_dim).clamp(-1.0, 1.0))
+        obs = first.observe(state)
+        dist = first.distance(obs)
+        done = False
+        for env, rows in zip(envs, state.split(first.num_envs)):
+            env.state = rows
+            done = env._advance()
+        lead = (len(envs), first.num_envs)
+        return StepResult(obs=obs.view(*lead, -1), reward=-dist.view(lead), done=done,
+                          info={"distance": dist.view(lead)})
+
+    def _check_step(self, action: torch.Tensor) -> None:
         if self.state is None or self._needs_reset:
             raise RuntimeError("step_torch called before reset_torch (or after the episode ended)")
         if action.shape != (self.num_envs, self.act_dim):
             raise ValueError(f"action shape {tuple(action.shape)} != {(self.num_envs, self.act_dim)}")
-        self.state = self.dynamics(self.state, action.clamp(-1.0, 1.0))
+
+    def _advance(self) -> bool:
         self.t += 1
-        obs = self.observe(self.state)
-        dist = self.distance(obs)
         done = self.t >= self.horizon
         self._needs_reset = done
-        return StepResult(obs=obs, reward=-dist, done=done, info={"distance": dist})
+        return done
 
     def close_extras(self, **kwargs) -> None:
         """Release simulator handles: the pybullet backend's clients and render scene, if any."""

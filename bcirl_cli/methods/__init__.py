@@ -6,7 +6,8 @@ which envs it can run on and how its budget turns into iterations. The pipeline 
 it never asks for a method by name.
 
 A learn function is called as ``learn(*, env, eval_env, demos, cfg, seeds, progress=None,
-checkpoint=None) -> MethodResult`` (see ``methods/base.py``).
+checkpoint=None) -> MethodResult`` (see ``methods/base.py``); ``learn_seeds``, where an entry has
+one, trains a list of seeds side by side.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos, Method, MethodResult
 from bcirl_cli.methods.airl import learn_airl
 from bcirl_cli.methods.bc import learn_bc
-from bcirl_cli.methods.bcirl import learn_bcirl
+from bcirl_cli.methods.bcirl import learn_bcirl, learn_bcirl_seeds
 from bcirl_cli.methods.bcirl_mpc import SUPPORTED as MPC_ENVS
 from bcirl_cli.methods.bcirl_mpc import learn_bcirl_mpc
 from bcirl_cli.methods.firl import learn_firl
@@ -61,6 +62,10 @@ class MethodSpec:
     unsupported: Callable[[str, int], str | None] = _any_env
     #: recorded in every artefact's info
     info: Mapping[str, Any] = field(default_factory=dict)
+    #: trains several seeds side by side as one batched computation (``rl.stack``), called as
+    #: ``learn_seeds(*, envs, eval_envs, demos, cfg, seeds, progress=None) -> list[MethodResult]``;
+    #: None: several seeds run one after another
+    learn_seeds: Callable[..., list[MethodResult]] | None = None
 
     @property
     def budget_field(self) -> str:
@@ -91,7 +96,7 @@ METHODS: dict[str, MethodSpec] = {
     for s in (
         MethodSpec("bcirl", "BC-IRL", C.BCIRLConfig, learn_bcirl, "reward",
                    "BC loss of the PPO-updated policy, differentiated through the update",
-                   per_iteration=lambda cfg: cfg.ppo.batch_size * cfg.inner_updates),
+                   per_iteration=lambda cfg: cfg.ppo.batch_size * cfg.inner_updates, learn_seeds=learn_bcirl_seeds),
         MethodSpec("airl", "AIRL", C.AIRLConfig, learn_airl, "reward",
                    "adversarial IRL; the state-only term g is registered", per_iteration=_ppo_batch),
         MethodSpec("gail", "GAIL", C.GAILConfig, learn_gail, "reward",

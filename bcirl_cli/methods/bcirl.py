@@ -9,6 +9,8 @@ iterations: the graph is cut, the parameters are kept.
 
 from __future__ import annotations
 
+from typing import Sequence
+
 import torch
 
 from bcirl_cli.config import BCIRLConfig, PPOConfig
@@ -20,6 +22,7 @@ from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo
 from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.rl.stack import Generator, generators, per_seed, randperm, stack_envs, stack_rewards
 
 
 def bc_loss(
@@ -45,7 +48,7 @@ def action_loss(predicted: torch.Tensor, actions: torch.Tensor, *, clip_aware: b
     if clip_aware:
         at_high, at_low = actions >= 1.0, actions <= -1.0
         err = torch.where(at_high, err.clamp(max=0.0), torch.where(at_low, err.clamp(min=0.0), err))
-    return (err**2).sum(-1).mean()
+    return (err**2).sum(-1).mean(-1)  # per seed for a stack
 
 
 def differentiable_inner_update(
@@ -55,9 +58,9 @@ def differentiable_inner_update(
     cfg: PPOConfig,
     *,
     lr: float,
-    generator: torch.Generator,
+    generator: Generator,
     update_critic: bool = True,
-) -> dict[str, float]:
+) -> dict[str, float | list[float]]:
     """One PPO update on ``ro`` labelled by ``reward``; the agent's new actor parameters keep
     the graph back to ``reward``'s parameters (and to the actor parameters it started from)."""
     rewards = reward(ro.next_obs)  # (T, N), differentiable in psi
@@ -76,34 +79,57 @@ def learn_bcirl(
     checkpoint: Checkpoint | None = None,
 ) -> MethodResult:
     """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from."""
-    demos.check_env(env)
+    (result,) = learn_bcirl_seeds(envs=[env], eval_envs=[eval_env], demos=demos, cfg=cfg, seeds=[seeds],
+                                  progress=progress, checkpoint=checkpoint)
+    return result
+
+
+def learn_bcirl_seeds(
+    *,
+    envs: Sequence[BatchedEnv],
+    eval_envs: Sequence[BatchedEnv],
+    demos: Demos,
+    cfg: BCIRLConfig,
+    seeds: Sequence[Seeds],
+    progress: Progress | None = None,
+    checkpoint: Checkpoint | None = None,
+) -> list[MethodResult]:
+    """BC-IRL for several seeds side by side (``rl.stack``): one env, eval env and result per
+    seed, each seed's bytes those of its own run. One seed is exactly ``learn_bcirl``."""
+    if not (len(envs) == len(eval_envs) == len(seeds) >= 1):
+        raise ValueError(f"one env and eval env per seed: {len(envs)} envs, {len(eval_envs)} eval envs, "
+                         f"{len(seeds)} seeds")
+    demos.check_env(envs[0])
     ppo = cfg.ppo
-    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seeds.policy_init)
-    seeds.seed_reward_init()
-    spec = RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs)
-    reward = RewardNet(spec, out_gain=cfg.reward_init_gain, in_gain=cfg.reward_feature_gain)
+    agents, rewards = [], []
+    for s in seeds:  # each seed's initial weights from its own streams, as in a single run
+        agents.append(Agent.create(obs_dim=envs[0].obs_dim, act_dim=envs[0].act_dim, cfg=ppo, seed=s.policy_init))
+        s.seed_reward_init()
+        spec = RewardSpec(obs_dim=envs[0].obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs)
+        rewards.append(RewardNet(spec, out_gain=cfg.reward_init_gain, in_gain=cfg.reward_feature_gain))
+    agent, reward = Agent.stack(agents), stack_rewards(rewards)
     reward_opt = torch.optim.Adam(reward.parameters(), lr=cfg.reward_lr)
     psi = list(reward.parameters())
-    gen = seeds.generator()
-    env.reset_torch(seeds.train_env)
+    gen = generators([s.updates for s in seeds])
+    env, eval_env = stack_envs(envs), stack_envs(eval_envs)
+    env.reset_torch(seeds[0].train_env if len(seeds) == 1 else [s.train_env for s in seeds])
 
     steps_per_iter = ppo.batch_size * cfg.inner_updates
     iterations = iterations_for(cfg.total_steps, steps_per_iter)
     total_updates = iterations * cfg.inner_updates
 
-    def iteration(it: int) -> dict[str, float]:
+    def iteration(it: int) -> dict[str, float | list[float]]:
         if cfg.inner_adam == "fresh":
             agent.actor_opt = AdamState.zeros_like(agent.actor_params)
-        train_distance = 0.0
         for k in range(cfg.inner_updates):
             ro = rollout(env, agent, generator=gen)
             lr = learning_rate(ppo.lr, decay=ppo.lr_decay, update=it * cfg.inner_updates + k, total_updates=total_updates)
             stats = differentiable_inner_update(agent, reward, ro, ppo, lr=lr, generator=gen)
-            train_distance = float(ro.final_distance.mean())
+        train_distance = per_seed(ro.final_distance.mean(-1))
 
-        idx = torch.randperm(len(demos), generator=gen)[: cfg.reward_batch]
+        idx = randperm(len(demos), gen)[..., : cfg.reward_batch]
         loss = bc_loss(agent, agent.actor_params, demos.obs[idx], demos.actions[idx], clip_aware=cfg.clip_aware_bc)
-        grads = torch.autograd.grad(loss, psi)
+        grads = torch.autograd.grad(loss.sum(), psi)  # a stack's losses are per seed: each psi gets its own
         for p, g in zip(psi, grads):
             p.grad = g
         if cfg.reward_lr_decay:  # to 0 at reward_lr_decay_fraction of the run; frozen after it
@@ -112,16 +138,20 @@ def learn_bcirl(
                 group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=min(it, decay_its), total_updates=decay_its)
         reward_opt.step()
         agent.detach_()
-        return {**stats, "bc_loss": float(loss.detach()), "train_distance": train_distance}
+        return {**stats, "bc_loss": per_seed(loss), "train_distance": train_distance}
 
     parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env)
-    loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds, eval_every=cfg.eval_every,
-                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=steps_per_iter,
-                    curve_stats=("bc_loss",), progress=progress, checkpoint=checkpoint)
+    loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds[0] if len(seeds) == 1 else seeds,
+                    eval_every=cfg.eval_every, evaluate=lambda seed: evaluate(eval_env, agent, seed=seed),
+                    steps_per_iteration=steps_per_iter, curve_stats=("bc_loss",), progress=progress,
+                    checkpoint=checkpoint)
 
-    final = loop.final
-    with torch.no_grad():
-        final_bc = float(bc_loss(agent, agent.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware_bc))
-    metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,
-               "train_success": final.success_rate, "bc_loss": final_bc}
-    return MethodResult(reward=reward, agent=agent, curve=loop.curve, metrics=metrics, env_steps=loop.steps)
+    members = [agent] if len(seeds) == 1 else [agent.member(i) for i in range(len(seeds))]
+    results = []
+    for one, net, curve, final in zip(members, rewards, loop.curves, loop.finals):
+        with torch.no_grad():
+            final_bc = float(bc_loss(one, one.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware_bc))
+        metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,
+                   "train_success": final.success_rate, "bc_loss": final_bc}
+        results.append(MethodResult(reward=net, agent=one, curve=curve, metrics=metrics, env_steps=loop.steps))
+    return results

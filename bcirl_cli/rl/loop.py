@@ -24,8 +24,11 @@ Progress = Callable[[int, int, int, dict[str, float]], None]
 class LoopResult:
     curve: list[dict[str, float]]
     steps: int  # env steps taken, all iterations (0 for methods that never step the env)
-    stats: dict[str, float] = field(default_factory=dict)  # the last iteration's
+    stats: dict[str, Any] = field(default_factory=dict)  # the last iteration's
     final: Any = None  # the final evaluation, if the loop was given one
+    #: a stack of seeds' loop: one curve and one final evaluation per seed (``curve`` is the first)
+    curves: list[list[dict[str, float]]] = field(default_factory=list)
+    finals: list[Any] = field(default_factory=list)
 
 
 def iterations_for(total_steps: int, steps_per_iteration: int) -> int:
@@ -36,11 +39,11 @@ def iterations_for(total_steps: int, steps_per_iteration: int) -> int:
 def run_loop(
     *,
     iterations: int,
-    step: Callable[[int], dict[str, float]],
+    step: Callable[[int], dict[str, Any]],
     parts: dict[str, Any],
-    seeds: Seeds,
+    seeds: Seeds | Sequence[Seeds],
     eval_every: int,
-    evaluate: Callable[[int], Any] | None = None,
+    evaluate: Callable[[Any], Any] | None = None,
     steps_per_iteration: int = 0,
     curve_stats: Sequence[str] = (),
     progress: Progress | None = None,
@@ -53,25 +56,53 @@ def run_loop(
     ``evaluate``, the point holds only the stats). ``parts`` is everything a snapshot must hold;
     the curve is added to it. After the loop, ``evaluate`` runs once more on the final-evaluation
     seed (``LoopResult.final``).
+
+    For a stack of seeds (``rl.stack``) ``seeds`` is their list: ``evaluate`` then takes one seed
+    per member and returns one evaluation each, ``step``'s stats may hold one value per member,
+    and each member gets its own curve. Such a loop takes no checkpoint.
     """
-    curve: list[dict[str, float]] = []
-    parts = {**parts, "curve": curve}
+    members = [seeds] if isinstance(seeds, Seeds) else list(seeds)
+    stacked = not isinstance(seeds, Seeds)
+    if stacked and checkpoint is not None and checkpoint.sink is not None:
+        raise ValueError("a stack of seeds is not checkpointed; run the seeds one by one to resume them")
+    curves: list[list[dict[str, float]]] = [[] for _ in members]
+    parts = {**parts, "curve": curves[0]}
+
+    def stream(name: str) -> Any:
+        values = [m.of(name) for m in members]
+        return values if stacked else values[0]
+
+    def evaluations(name: str) -> list[Any]:
+        ev = evaluate(stream(name))  # type: ignore[misc]
+        return list(ev) if stacked else [ev]
+
+    def member_stat(stats: dict[str, Any], key: str, i: int) -> float:
+        v = stats.get(key, math.nan)
+        return v[i] if isinstance(v, list) else v
+
     start, steps = resume(checkpoint, parts, steps=0)
-    stats: dict[str, float] = {}
+    stats: dict[str, Any] = {}
     for it in range(start, iterations):
         stats = step(it)
         steps += steps_per_iteration
         if (it + 1) % eval_every == 0 or it + 1 == iterations:
             x = steps if steps_per_iteration else it + 1
             if evaluate is None:
-                curve.append({"step": x, **{k: stats[k] for k in curve_stats}})
+                for i, curve in enumerate(curves):
+                    curve.append({"step": x, **{k: member_stat(stats, k, i) for k in curve_stats}})
             else:
-                ev = evaluate(seeds.curve_eval)
-                curve.append({"step": x, "distance": ev.mean, "success": ev.success_rate,
-                              **{k: stats.get(k, math.nan) for k in curve_stats}})
-                stats["eval_distance"] = ev.mean
+                evs = evaluations("curve_eval")
+                for i, (curve, ev) in enumerate(zip(curves, evs)):
+                    curve.append({"step": x, "distance": ev.mean, "success": ev.success_rate,
+                                  **{k: member_stat(stats, k, i) for k in curve_stats}})
+                stats["eval_distance"] = [ev.mean for ev in evs] if stacked else evs[0].mean
         if progress is not None:
-            progress(it, iterations, steps, stats)
+            progress(it, iterations, steps, _mean_over_members(stats) if stacked else stats)
         save(checkpoint, parts, it + 1, iterations, steps=steps)
-    final = evaluate(seeds.final_eval) if evaluate is not None else None
-    return LoopResult(curve=curve, steps=steps, stats=stats, final=final)
+    finals = evaluations("final_eval") if evaluate is not None else [None] * len(members)
+    return LoopResult(curve=curves[0], steps=steps, stats=stats, final=finals[0], curves=curves, finals=finals)
+
+
+def _mean_over_members(stats: dict[str, Any]) -> dict[str, float]:
+    """A stack's per-seed stats as their means, for a progress display."""
+    return {k: (sum(v) / len(v) if isinstance(v, list) else v) for k, v in stats.items()}

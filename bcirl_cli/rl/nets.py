@@ -45,9 +45,11 @@ class Layout:
         return torch.cat([tensors[n].reshape(-1) for n in self.names])
 
     def unflatten(self, flat: torch.Tensor) -> dict[str, torch.Tensor]:
-        if flat.shape != (sum(self.sizes),):
+        """Views of ``flat`` (P,), or of a stack of seeds' vectors (S, P): then each is (S, *shape)."""
+        if flat.dim() not in (1, 2) or flat.shape[-1] != sum(self.sizes):
             raise ValueError(f"flat parameters of shape {tuple(flat.shape)}, layout wants {sum(self.sizes)}")
-        return {n: t.view(s) for n, t, s in zip(self.names, flat.split(self.sizes), self.shapes)}
+        lead = flat.shape[:-1]
+        return {n: t.view(*lead, *s) for n, t, s in zip(self.names, flat.split(self.sizes, dim=-1), self.shapes)}
 
 
 def mlp(sizes: tuple[int, ...], *, out_gain: float = 1.0) -> nn.Sequential:
@@ -64,13 +66,32 @@ def mlp(sizes: tuple[int, ...], *, out_gain: float = 1.0) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    """``F.linear``, also for a stack of seeds: weight (S, out, in), x (S, B, in) -> (S, B, out).
+
+    A stacked layer is one batched matmul, whose slices (and gradients) are bitwise each seed's
+    ``F.linear`` on CPU, except where ``F.linear`` takes other kernels: a single input or output
+    (matrix-vector) and tiny products (below ``_STACK_MIN_WORK`` multiply-adds per seed). Those run
+    per seed, so a stacked run keeps every seed's bytes (tests/rl/test_stack.py checks both sides).
+    """
+    if weight.dim() == 2:
+        return F.linear(x, weight, bias)
+    out_dim, in_dim = weight.shape[1:]
+    if out_dim == 1 or in_dim == 1 or x.shape[-2] * in_dim * out_dim < _STACK_MIN_WORK:
+        return torch.stack([F.linear(x[s], weight[s], bias[s]) for s in range(weight.shape[0])])
+    return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+
+
+_STACK_MIN_WORK = 4096
+
+
 def mlp_apply(p: dict[str, torch.Tensor], prefix: str, x: torch.Tensor) -> torch.Tensor:
     """``mlp``'s forward pass with the given parameters (the same ops, without module dispatch)."""
     i = 0
     while f"{prefix}.{i}.weight" in p:
         if i:
             x = torch.tanh(x)
-        x = F.linear(x, p[f"{prefix}.{i}.weight"], p[f"{prefix}.{i}.bias"])
+        x = linear(x, p[f"{prefix}.{i}.weight"], p[f"{prefix}.{i}.bias"])
         i += 2
     return x
 
@@ -94,7 +115,7 @@ class Actor(nn.Module):
         mean = mlp_apply(p, "mean", obs)
         if self.squash_mean:  # the mean stays inside the action box; samples around it may not
             mean = torch.tanh(mean)
-        return mean, p["log_std"].expand(obs.shape[0], -1)
+        return mean, p["log_std"].unsqueeze(-2).expand(*obs.shape[:-1], -1)
 
 
 class Critic(nn.Module):

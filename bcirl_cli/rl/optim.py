@@ -54,4 +54,5 @@ def clip_grad_norm(grad: torch.Tensor, max_norm: float | None) -> torch.Tensor:
     """Scale the gradient so its L2 norm is at most ``max_norm`` (differentiable)."""
     if max_norm is None:
         return grad
-    return grad * torch.clamp(max_norm / (grad.norm() + 1e-6), max=1.0)
+    # per seed for a stack of gradients (S, P)
+    return grad * torch.clamp(max_norm / (grad.norm(dim=-1, keepdim=True) + 1e-6), max=1.0)

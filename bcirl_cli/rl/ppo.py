@@ -12,10 +12,11 @@ from __future__ import annotations
 
 import io
 import math
+import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Callable
+from typing import Callable, Sequence
 
 import torch
 
@@ -26,6 +27,7 @@ from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
 from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.rl.stack import Generator, generators, per_seed, randn, randperm, seed_major, stack_envs, take
 
 RewardFn = Callable[[torch.Tensor], torch.Tensor]  # next_obs (..., obs_dim) -> reward (...)
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
@@ -50,6 +52,25 @@ class Agent:
         critic = Functional(Critic(obs_dim=obs_dim, hidden=cfg.hidden, out_gain=cfg.critic_init_gain))
         ap, cp = actor.init_params(), critic.init_params()
         return Agent(actor, critic, ap, cp, AdamState.zeros_like(ap), AdamState.zeros_like(cp))
+
+    @staticmethod
+    def stack(agents: "list[Agent]") -> "Agent":
+        """Several seeds' agents as one, with a leading seed axis (a stack of one is that agent)."""
+        if len(agents) == 1:
+            return agents[0]
+        cat = lambda xs: torch.stack([x.detach() for x in xs]).requires_grad_(True)  # noqa: E731
+        opt = lambda xs: AdamState(xs[0].step, torch.stack([x.m for x in xs]), torch.stack([x.v for x in xs]))  # noqa: E731
+        first = agents[0]
+        return Agent(first.actor, first.critic, cat([a.actor_params for a in agents]),
+                     cat([a.critic_params for a in agents]), opt([a.actor_opt for a in agents]),
+                     opt([a.critic_opt for a in agents]))
+
+    def member(self, i: int) -> "Agent":
+        """Seed ``i`` of a stacked agent, as its own agent."""
+        one = lambda x: x[i].detach().clone().requires_grad_(True)  # noqa: E731
+        opt = lambda s: AdamState(s.step, s.m[i].detach().clone(), s.v[i].detach().clone())  # noqa: E731
+        return Agent(self.actor, self.critic, one(self.actor_params), one(self.critic_params), opt(self.actor_opt),
+                     opt(self.critic_opt))
 
     def detach_(self) -> None:
         """Cut the graph to earlier updates (BC-IRL warm-starts the next iteration from here)."""
@@ -106,7 +127,8 @@ def executed_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Te
 
 @dataclass
 class Rollout:
-    """One whole episode of every env: tensors are (T, N, ...)."""
+    """One whole episode of every env: tensors are (T, N, ...), or (T, S, N, ...) for a stack of
+    S seeds (``rl.stack``)."""
 
     obs: torch.Tensor
     actions: torch.Tensor
@@ -115,17 +137,21 @@ class Rollout:
     next_obs: torch.Tensor
     dones: torch.Tensor
     task_rewards: torch.Tensor
-    final_distance: torch.Tensor  # (N,)
+    final_distance: torch.Tensor  # (N,) or (S, N)
+
+    @property
+    def stacked(self) -> bool:
+        return self.final_distance.dim() == 2
 
 
-def rollout(env: BatchedEnv, agent: Agent, *, generator: torch.Generator) -> Rollout:
+def rollout(env: BatchedEnv, agent: Agent, *, generator: Generator) -> Rollout:
     """Run the stochastic policy for one fixed-horizon episode of every env."""
     obs = env.reset_torch()
     buf: dict[str, list[torch.Tensor]] = {k: [] for k in ("obs", "act", "next", "rew")}
     with torch.no_grad():
         for _ in range(env.horizon):
             mean, log_std = agent.actor(agent.actor_params, obs)
-            action = mean + log_std.exp() * torch.randn(mean.shape, generator=generator)
+            action = mean + log_std.exp() * randn(mean.shape, generator)
             step = env.step_torch(action)
             buf["obs"].append(obs)
             buf["act"].append(action)
@@ -135,12 +161,16 @@ def rollout(env: BatchedEnv, agent: Agent, *, generator: torch.Generator) -> Rol
         assert step.done, "rollout must cover whole episodes (num_steps == env.horizon)"
         # log-probs and values of the whole episode in one batched call each
         all_obs, actions = torch.stack(buf["obs"]), torch.stack(buf["act"])
-        T, N = all_obs.shape[:2]
-        flat_obs = all_obs.reshape(T * N, -1)
+        stacked = all_obs.dim() == 4  # (T, S, N, obs_dim)
+        flat_obs = seed_major(all_obs, stacked=stacked)
         mean, log_std = agent.actor(agent.actor_params, flat_obs)
-        logprobs = gaussian_logprob(mean, log_std, actions.reshape(T * N, -1)).reshape(T, N)
-        values = agent.critic(agent.critic_params, flat_obs).reshape(T, N)
-    dones = torch.zeros(T, N)
+        logprobs = gaussian_logprob(mean, log_std, seed_major(actions, stacked=stacked))
+        values = agent.critic(agent.critic_params, flat_obs)
+        if stacked:  # back to (T, S, N)
+            logprobs, values = (x.reshape(x.shape[0], -1, all_obs.shape[2]).movedim(0, 1) for x in (logprobs, values))
+        else:
+            logprobs, values = logprobs.reshape(all_obs.shape[:2]), values.reshape(all_obs.shape[:2])
+    dones = torch.zeros(all_obs.shape[:-1])
     dones[-1] = 1.0
     return Rollout(
         obs=all_obs,
@@ -177,7 +207,8 @@ def gae(
 
 @dataclass
 class Batch:
-    """Flat PPO batch (B, ...). ``advantages`` may carry a graph back to the reward."""
+    """Flat PPO batch (B, ...), or (S, B, ...) for a stack. ``advantages`` may carry a graph back
+    to the reward."""
 
     obs: torch.Tensor
     actions: torch.Tensor
@@ -188,10 +219,10 @@ class Batch:
     @staticmethod
     def from_rollout(ro: Rollout, rewards: torch.Tensor, cfg: PPOConfig) -> "Batch":
         adv, ret = gae(rewards, ro.values, ro.dones, gamma=cfg.gamma, lam=cfg.gae_lambda)
-        adv, ret = adv.reshape(-1), ret.reshape(-1).detach()  # value targets never carry psi
-        if cfg.norm_adv:
-            adv = (adv - adv.mean()) / (adv.std() + 1e-8)
-        flat = lambda x: x.reshape(-1, *x.shape[2:])  # noqa: E731
+        flat = partial(seed_major, stacked=ro.stacked)
+        adv, ret = flat(adv), flat(ret).detach()  # value targets never carry psi
+        if cfg.norm_adv:  # per seed
+            adv = (adv - adv.mean(-1, keepdim=True)) / (adv.std(-1, keepdim=True) + 1e-8)
         return Batch(flat(ro.obs), flat(ro.actions), flat(ro.logprobs), adv, ret)
 
 
@@ -201,18 +232,18 @@ def actor_loss(actor: Functional, params: Params, obs: torch.Tensor, actions: to
     logratio = gaussian_logprob(mean, log_std, actions) - old_logprobs
     ratio = logratio.exp()
     surrogate = torch.min(ratio * advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * advantages)
-    entropy = (log_std + 0.5 + _LOG_SQRT_2PI).sum(-1).mean()
-    loss = -surrogate.mean() - cfg.ent_coef * entropy
+    entropy = (log_std + 0.5 + _LOG_SQRT_2PI).sum(-1).mean(-1)
+    loss = -surrogate.mean(-1) - cfg.ent_coef * entropy  # a stack's losses are per seed, (S,)
     with torch.no_grad():
-        clipfrac = ((ratio - 1).abs() > cfg.clip).float().mean()
-        approx_kl = ((ratio - 1) - logratio).mean()
+        clipfrac = ((ratio - 1).abs() > cfg.clip).float().mean(-1)
+        approx_kl = ((ratio - 1) - logratio).mean(-1)
     return loss, {"clipfrac": clipfrac, "approx_kl": approx_kl, "entropy": entropy.detach()}
 
 
 def critic_loss(critic: Functional, params: Params, obs: torch.Tensor, returns: torch.Tensor,
                 cfg: PPOConfig) -> torch.Tensor:
     value = critic(params, obs)
-    return cfg.vf_coef * 0.5 * ((value - returns) ** 2).mean()
+    return cfg.vf_coef * 0.5 * ((value - returns) ** 2).mean(-1)
 
 
 def ppo_update(
@@ -221,32 +252,33 @@ def ppo_update(
     cfg: PPOConfig,
     *,
     lr: float,
-    generator: torch.Generator,
+    generator: Generator,
     differentiable: bool = False,
     update_critic: bool = True,
-) -> dict[str, float]:
+) -> dict[str, float | list[float]]:
     """``epochs`` x ``minibatches`` clipped-surrogate steps; updates ``agent`` in place.
 
     With ``differentiable=True`` the actor's new parameters keep the graph through every
-    minibatch step (including the Adam moments), so d(new params)/d(advantages) is exact.
+    minibatch step (including the Adam moments), so d(new params)/d(advantages) is exact. A
+    stacked agent and batch update every seed at once (its stats are lists, one per seed).
     """
-    B = batch.obs.shape[0]
+    B = batch.obs.shape[-2]
     mb_size = B // cfg.minibatches
     # all permutations first, in the order the epochs use them: the critic's steps (independent
     # of the actor's within an update) then run on the second core while the actor's run here;
     # below _CRITIC_THREAD_MIN_BATCH the hand-off and GIL contention cost more than they save
-    perms = [torch.randperm(B, generator=generator) for _ in range(cfg.epochs)]
+    perms = [randperm(B, generator) for _ in range(cfg.epochs)]
     run_critic = partial(_critic_steps, agent, batch, cfg, perms, mb_size, lr, torch.get_num_threads())
-    critic_job = _CRITIC_POOL.submit(run_critic) if update_critic and B >= _CRITIC_THREAD_MIN_BATCH else None
+    critic_job = _CRITIC_POOL.submit(run_critic) if update_critic and critic_on_thread(B) else None
     stats: dict[str, torch.Tensor] = {}
     for perm in perms:
         # one gather per field per epoch; minibatches are then views (returns are the critic's)
-        shuffled = [x[perm] for x in (batch.obs, batch.actions, batch.logprobs, batch.advantages)]
+        shuffled = [take(x, perm) for x in (batch.obs, batch.actions, batch.logprobs, batch.advantages)]
         for start in range(0, B, mb_size):
-            mb = [x[start : start + mb_size] for x in shuffled]
+            mb = [x.narrow(perm.dim() - 1, start, mb_size) for x in shuffled]
             with torch.enable_grad():  # also works when called under no_grad (finite differences)
                 loss, stats = actor_loss(agent.actor, agent.actor_params, *mb, cfg)
-                (grad,) = torch.autograd.grad(loss, agent.actor_params, create_graph=differentiable)
+                (grad,) = torch.autograd.grad(loss.sum(), agent.actor_params, create_graph=differentiable)
             agent.actor_params, agent.actor_opt = adam_step(
                 agent.actor_params,
                 clip_grad_norm(grad, cfg.max_grad_norm),
@@ -257,15 +289,26 @@ def ppo_update(
             )
     if update_critic:
         stats["value_loss"] = critic_job.result() if critic_job is not None else run_critic()
-    out = {k: float(v) for k, v in stats.items()}
-    out["policy_loss"] = float(loss.detach())
+    out = {k: per_seed(v) for k, v in stats.items()}
+    out["policy_loss"] = per_seed(loss)
     return out
 
 
 _CRITIC_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ppo-critic")
-# Smallest batch whose critic steps go to the pool thread (TriFinger's 40 runs inline: faster on
-# one core, docs/benchmarks.md); point mass (1280) and Fetch (4100) use the thread.
+# Smallest batch whose critic steps go to the pool thread under "auto" (TriFinger's 40 runs inline:
+# faster on one core, docs/benchmarks.md); point mass (1280) and Fetch (4100) use the thread.
 _CRITIC_THREAD_MIN_BATCH = 1024
+#: where the critic's steps run: "auto" (a thread for batches of at least _CRITIC_THREAD_MIN_BATCH),
+#: "on" (always a thread) or "off" (always in line). Results are bitwise the same either way, so
+#: it is a setting of the machine, not of a run's config: BCIRL_CRITIC_THREAD in the environment.
+CRITIC_THREAD_MODES = ("auto", "on", "off")
+
+
+def critic_on_thread(batch_size: int) -> bool:
+    mode = os.environ.get("BCIRL_CRITIC_THREAD", "auto")
+    if mode not in CRITIC_THREAD_MODES:
+        raise ValueError(f"BCIRL_CRITIC_THREAD={mode!r}; choose one of {', '.join(CRITIC_THREAD_MODES)}")
+    return mode == "on" or (mode == "auto" and batch_size >= _CRITIC_THREAD_MIN_BATCH)
 
 
 def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.Tensor], mb_size: int,
@@ -279,12 +322,13 @@ def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.
     torch.set_num_threads(threads)
     vloss = torch.zeros(())
     for perm in perms:
-        obs, ret = batch.obs[perm], batch.returns[perm]
-        for start in range(0, obs.shape[0], mb_size):
+        obs, ret = take(batch.obs, perm), take(batch.returns, perm)
+        axis = perm.dim() - 1  # the batch axis: 1 for a stack of seeds
+        for start in range(0, perm.shape[-1], mb_size):
             with torch.enable_grad():
-                vloss = critic_loss(agent.critic, agent.critic_params, obs[start : start + mb_size],
-                                    ret[start : start + mb_size], cfg)
-                (cgrad,) = torch.autograd.grad(vloss, agent.critic_params)
+                vloss = critic_loss(agent.critic, agent.critic_params, obs.narrow(axis, start, mb_size),
+                                    ret.narrow(axis, start, mb_size), cfg)
+                (cgrad,) = torch.autograd.grad(vloss.sum(), agent.critic_params)
             agent.critic_params, agent.critic_opt = adam_step(
                 agent.critic_params, clip_grad_norm(cgrad, cfg.max_grad_norm), agent.critic_opt, lr=lr, eps=cfg.adam_eps
             )
@@ -310,7 +354,10 @@ def evaluate(env: BatchedEnv, agent: Agent, *, seed: int) -> Evaluation:
 
 
 def evaluate_controller(env: BatchedEnv, act: Callable[[torch.Tensor], torch.Tensor], *, seed: int) -> Evaluation:
-    """One episode per env copy of ``act(obs) -> action`` (which may read ``env.t``, e.g. a planner)."""
+    """One episode per env copy of ``act(obs) -> action`` (which may read ``env.t``, e.g. a planner).
+
+    On a stack of envs (``rl.stack.EnvStack``), ``seed`` is one per env and the result is one
+    ``Evaluation`` per seed."""
     obs = env.reset_torch(seed)
     while True:
         step = env.step_torch(act(obs))
@@ -318,9 +365,15 @@ def evaluate_controller(env: BatchedEnv, act: Callable[[torch.Tensor], torch.Ten
         if step.done:
             break
     d = step.info["distance"]
+    if d.dim() == 2:
+        return [_evaluation(row, env.success_threshold) for row in d]  # type: ignore[return-value]
+    return _evaluation(d, env.success_threshold)
+
+
+def _evaluation(d: torch.Tensor, threshold: float) -> Evaluation:
     n = d.numel()
     se = float(d.std() / math.sqrt(n)) if n > 1 else 0.0
-    return Evaluation(float(d.mean()), se, float((d < env.success_threshold).float().mean()), d)
+    return Evaluation(float(d.mean()), se, float((d < threshold).float().mean()), d)
 
 
 @dataclass
@@ -349,27 +402,61 @@ def train_ppo(
     ``agent`` warm-starts from an existing policy (fine-tuning); otherwise a fresh one is built.
     ``progress`` and ``checkpoint`` are the outer loop's (``rl.loop``, ``rl.resume``).
     """
-    if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
-        raise ValueError(f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
-                         f"{env.num_envs} x horizon {env.horizon}")
-    gen = seeds.generator()
-    env.reset_torch(seeds.train_env)
-    if agent is None:
-        agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg, seed=seeds.policy_init)
+    (result,) = train_ppo_seeds(envs=[env], eval_envs=[eval_env], reward_fns=[reward_fn], cfg=cfg,
+                                total_steps=total_steps, seeds=[seeds], eval_every=eval_every,
+                                agents=None if agent is None else [agent], progress=progress, checkpoint=checkpoint)
+    return result
+
+
+def train_ppo_seeds(
+    *,
+    envs: Sequence[BatchedEnv],
+    eval_envs: Sequence[BatchedEnv],
+    reward_fns: Sequence[RewardFn | None],
+    cfg: PPOConfig,
+    total_steps: int,
+    seeds: Sequence[Seeds],
+    eval_every: int = 100,
+    agents: Sequence[Agent] | None = None,
+    progress: Progress | None = None,
+    checkpoint: Checkpoint | None = None,
+) -> list[TrainResult]:
+    """``train_ppo`` for several seeds side by side (``rl.stack``), each with its own env, reward
+    and starting agent; each seed's bytes are those of its own run. One seed is ``train_ppo``."""
+    n = len(seeds)
+    if not (len(envs) == len(eval_envs) == len(reward_fns) == n >= 1) or (agents is not None and len(agents) != n):
+        raise ValueError("one env, eval env, reward (and starting agent, if any) per seed")
+    if (None in reward_fns) and any(f is not None for f in reward_fns):
+        raise ValueError("a stack trains all seeds on learned rewards or all on the env's own")
+    for env in envs:
+        if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
+            raise ValueError(f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
+                             f"{env.num_envs} x horizon {env.horizon}")
+    gen = generators([s.updates for s in seeds])
+    env, eval_env = stack_envs(envs), stack_envs(eval_envs)
+    env.reset_torch(seeds[0].train_env if n == 1 else [s.train_env for s in seeds])
+    if agents is None:
+        agents = [Agent.create(obs_dim=envs[0].obs_dim, act_dim=envs[0].act_dim, cfg=cfg, seed=s.policy_init)
+                  for s in seeds]
+    agent = Agent.stack(list(agents))
+    fns = list(reward_fns)
+    reward_fn = fns[0] if n == 1 or fns[0] is None else (
+        lambda next_obs: torch.stack([f(next_obs[:, i]) for i, f in enumerate(fns)], dim=1))  # (T, S, N)
     total_updates = iterations_for(total_steps, cfg.batch_size)
 
-    def update(it: int) -> dict[str, float]:
+    def update(it: int) -> dict[str, float | list[float]]:
         ro = rollout(env, agent, generator=gen)
         with torch.no_grad():
             rewards = ro.task_rewards if reward_fn is None else reward_fn(ro.next_obs)
         batch = Batch.from_rollout(ro, rewards, cfg)
         lr = learning_rate(cfg.lr, decay=cfg.lr_decay, update=it, total_updates=total_updates)
         stats = ppo_update(agent, batch, cfg, lr=lr, generator=gen)
-        stats["train_distance"] = float(ro.final_distance.mean())
+        stats["train_distance"] = per_seed(ro.final_distance.mean(-1))
         return stats
 
     loop = run_loop(iterations=total_updates, step=update, parts=dict(agent=agent, generator=gen, env=env,
-                    eval_env=eval_env), seeds=seeds, eval_every=eval_every,
+                    eval_env=eval_env), seeds=seeds[0] if n == 1 else seeds, eval_every=eval_every,
                     evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=cfg.batch_size,
                     progress=progress, checkpoint=checkpoint)
-    return TrainResult(agent=agent, curve=loop.curve, final=loop.final, steps=loop.steps)
+    members = [agent] if n == 1 else [agent.member(i) for i in range(n)]
+    return [TrainResult(agent=a, curve=c, final=f, steps=loop.steps) for a, c, f in zip(members, loop.curves, loop.finals)]
