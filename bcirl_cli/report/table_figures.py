@@ -30,7 +30,7 @@ from bcirl_cli.studies import table_def
 #: the figures a point-mass table draws per column
 TABLE_FIGURES = ("reward", "rollouts", "curves")
 PANEL = 3.3  # inches per arena panel
-PANELS_PER_ROW = 4
+PANELS_PER_ROW = 2  # readable at a docs page's width
 #: colours of the rollouts per distribution (the start regions' colours in ``figures._arena``)
 DIST_CMAP = {"train": "Blues_r", "test": "Oranges_r"}
 
@@ -175,7 +175,7 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
         colour, seeds = f"C{j % 10}", []
         for ax, (_, dist) in zip(axes, panels):
             ids = list(col.rewards.values()) if dist is None else list(col.transfers.get(dist, {}).values())
-            curves = [c for c in (registry.get(i).curve for i in ids) if c]
+            curves = [c for c in (registry.get(i).curve for i in ids) if any(p.get("distance") is not None for p in c)]
             band = F._mean_band(curves, "distance")
             seeds.append(str(len(curves)))
             if band is None:
@@ -193,7 +193,7 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
         if not ax.lines:
             ax.text(0.5, 0.5, "no curves recorded", transform=ax.transAxes, ha="center")
     axes[0].set_ylabel("final distance to the goal (log scale)")
-    _legend_below(fig, axes, 3)
+    _legend_below(fig, axes, 2)
     fig.suptitle(f"{t.title}: learning curves, mean over seeds (per panel), band = ±1 s.e. (lower is better)",
                  fontsize=11)
     fig.tight_layout()

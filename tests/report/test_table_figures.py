@@ -77,13 +77,14 @@ def test_table_figures_are_written_one_panel_per_column(root, tmp_path, name):
     assert img.var() > 1e-3, "blank image"
     if name == "curves":
         return
-    # one column fewer (the variant's run removed): one panel narrower
+    # one column fewer (the variant's run removed): one panel less in the grid, a smaller picture
     small = tmp_path / "reg"
     shutil.copytree(root, small)
     with Registry(small) as reg:
         reg.remove("r4")
         fewer = table_figure(name, registry=reg, table="pointmass", out_dir=tmp_path / "fewer")
-    assert imread(next(p for p in fewer if p.suffix == ".png")).shape[1] < img.shape[1]
+    h, w = imread(next(p for p in fewer if p.suffix == ".png")).shape[:2]
+    assert h * w < img.shape[0] * img.shape[1]
 
 
 def test_the_demos_are_found_beside_a_shipped_run(root, tmp_path, monkeypatch):
