@@ -354,9 +354,13 @@ def reproduce_cmd(
     episodes: int = typer.Option(100, "--episodes", help="evaluation episodes per transfer run"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json"),
     out_path: Optional[Path] = typer.Option(None, "--out", help="also write the table to this file"),
+    backend: str = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray"),
+    address: Optional[str] = typer.Option(None, "--address", help="ray: an existing cluster (default: a local Ray)"),
+    num_cpus: Optional[int] = typer.Option(None, "--num-cpus", help="ray: CPUs of the local Ray (default: all)"),
 ) -> None:
     """Run (or reuse) every run a paper table needs, then print the table. Rerun to resume."""
     from bcirl_cli import pipeline
+    from bcirl_cli.backends import make_backend
     from bcirl_cli.registry import Registry
     from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
     from bcirl_cli.reproduce import ReproduceEvent, reproduce
@@ -364,6 +368,7 @@ def reproduce_cmd(
     if fmt not in FORMATS:
         raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
     pipeline.set_determinism()
+    runner = make_backend(backend, address=address, num_cpus=num_cpus)
     if env is not None:  # a gym env's table: Train, Eval (train) and a row per --transfer-kwargs
         from bcirl_cli.report.gym_table import plan_gym_table
 
@@ -381,7 +386,7 @@ def reproduce_cmd(
         if ev.event == "demos":
             progress.console.print(ev.message, highlight=False)
             return
-        if ev.run is None:
+        if ev.run is None or ev.event in ("queued", "failed"):
             return
         info = f"run {ev.index + 1}/{ev.runs}"
         if ev.event == "done":
@@ -392,11 +397,17 @@ def reproduce_cmd(
         progress.update(task, total=max(ev.steps_total, 1), completed=ev.steps_done, info=info,
                         description=ev.run.label)
 
+    display, events = progress, on_event
+    if runner.name == "ray":  # runs side by side: a row each, not one bar
+        from bcirl_cli.cli_sweep import RunBoard
+
+        display = board = RunBoard(err, f"reproduce {table} on ray")
+        events = board.reproduce_event
     try:
-        with Registry(_registry_root(ctx)) as registry, progress:
+        with runner, Registry(_registry_root(ctx)) as registry, display:
             registry.preflight()
             outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds, steps_scale=steps_scale,
-                                demos_path=demos, episodes=episodes, progress=on_event)
+                                demos_path=demos, episodes=episodes, progress=events, backend=runner)
             assembled = build_table(registry, table, methods=outcome.methods, reward_ids=outcome.rewards.values(),
                                     transfer_ids=outcome.transfers.values())
     except KeyboardInterrupt:
@@ -431,6 +442,15 @@ def _add_demos_group() -> None:
 _add_demos_group()
 
 
+def _add_sweep_command() -> None:
+    from bcirl_cli.cli_sweep import sweep_cmd
+
+    app.command("sweep")(sweep_cmd)
+
+
+_add_sweep_command()
+
+
 #: library field -> the option that sets it, for error messages
 FLAGS = {
     "env": "--env", "method": "--method", "dist": "--dist", "mode": "--mode", "steps": "--steps", "seed": "--seed",
@@ -439,6 +459,7 @@ FLAGS = {
     "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
     "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant", "reward_inputs": "--set reward_inputs",
     "env_kwargs": "--env-kwargs", "transfer_kwargs": "--transfer-kwargs", "id": "--id",
+    "grid": "--grid", "address": "--address", "num_cpus": "--num-cpus", "env_backend": "--env-backend",
 }
 
 

@@ -21,12 +21,13 @@ from __future__ import annotations
 
 import fcntl
 import functools
+import hashlib
 import logging
 import os
 import shutil
 import sqlite3
 import uuid
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -243,16 +244,50 @@ class Registry:
         except ValidationError as e:
             raise BcirlError(f"invalid {kind} metadata: {first_error(e)}") from None
 
+        def write(tmp: Path) -> None:
+            if reward is not None:
+                write_reward(reward, tmp)
+            for name, source in files.items():
+                write_file(tmp / name, source, name)
+
+        return self._store(kind, fields, write)
+
+    @_sqlite_errors
+    def ingest(self, meta: ArtefactMeta, files: Mapping[str, bytes], *, keep_id: bool = False) -> ArtefactMeta:
+        """Register an artefact made in another registry (a Ray worker's): its metadata and its
+        files' bytes, checked against each other. It gets the next id here (its own with
+        ``keep_id``, which must be free); everything else, lineage and creation time included, is kept."""
+        if set(files) != set(meta.files):
+            raise BcirlError(f"artefact {meta.id}: the files sent ({', '.join(sorted(files)) or 'none'}) are not "
+                             f"those its {META_FILE} lists ({', '.join(sorted(meta.files)) or 'none'})")
+        for name, data in files.items():
+            check_name(name)
+            if hashlib.sha256(data).hexdigest() != meta.files[name]:
+                raise BcirlError(f"artefact {meta.id}: file {name} does not match its sha256")
+        if config_hash(meta.config) != meta.config_hash:
+            raise BcirlError(f"artefact {meta.id}: its config does not match its config_hash")
+        if meta.parent is not None and parse_id(meta.parent) is None and not self._external(meta.parent):
+            raise BcirlError(f"parent {meta.parent!r} is not an artefact id")
+
+        def write(tmp: Path) -> None:
+            for name, data in files.items():
+                write_file(tmp / name, data, name)
+
+        fields = meta.model_dump(exclude={"format", "id", "created_at", "files"})
+        return self._store(meta.kind, fields, write, num=parse_id(meta.id)[1] if keep_id else None,
+                           created_at=meta.created_at)
+
+    def _store(self, kind: str, fields: dict[str, Any], write: Callable[[Path], None], *, num: int | None = None,
+               created_at: str | None = None) -> ArtefactMeta:
+        """Write an artefact's files with ``write`` into a private folder, hash them, then allocate
+        its id (or take ``num``), write meta.json, rename and index it in one transaction."""
         tmp = self.root / f".tmp-{uuid.uuid4().hex}"
         tmp.mkdir()
         owner = os.open(tmp, os.O_RDONLY)  # held while this process lives: verify leaves it alone
         fcntl.flock(owner, fcntl.LOCK_EX)
         try:
             try:
-                if reward is not None:
-                    write_reward(reward, tmp)
-                for name, source in files.items():
-                    write_file(tmp / name, source, name)
+                write(tmp)
                 hashes = {}
                 for p in sorted(tmp.rglob("*")):
                     if p.is_file():
@@ -262,13 +297,18 @@ class Registry:
                 raise BcirlError(f"cannot write the files of a new {kind} in {tmp}: {e}") from None
             fault_point("register-files-written")
             final: Path | None = None
+            parent = fields.get("parent")
             try:
                 with self._transaction():
                     self._adopt_orphans()  # a killed registration's complete folder keeps its id
                     if parent is not None and self._row(parent) is None and not self._external(parent):
                         raise BcirlError(f"parent {parent} is not in the registry")
-                    num = self._next_num(kind)
-                    meta = ArtefactMeta(id=f"{PREFIX[kind]}{num}", created_at=utc_now(), files=hashes, **fields)
+                    taken = num is not None and f"{PREFIX[kind]}{num}"
+                    if taken and (self._row(taken) is not None or (self.root / taken).exists()):
+                        raise BcirlError(f"{taken} is already in registry {self.root}")
+                    n = self._next_num(kind) if num is None else num
+                    meta = ArtefactMeta(id=f"{PREFIX[kind]}{n}", created_at=created_at or utc_now(), files=hashes,
+                                        **fields)
                     (tmp / META_FILE).write_text(meta.model_dump_json(indent=2) + "\n")
                     fsync(tmp / META_FILE)
                     meta_sha = sha256_file(tmp / META_FILE)
@@ -278,7 +318,9 @@ class Registry:
                     fsync(self.root)
                     fault_point("register-renamed")
                     self.db["artefacts"].insert(index_row(meta, meta_sha))
-                    self.db["counters"].upsert({"kind": kind, "last": num}, pk="kind")
+                    last = list(self.db["counters"].rows_where("kind = ?", [kind]))
+                    self.db["counters"].upsert({"kind": kind, "last": max(n, last[0]["last"] if last else 0)},
+                                               pk="kind")
                     fault_point("register-inserted")
                 fault_point("register-committed")
             except BaseException:

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
+from bcirl_cli.backends import LearnJob, RunEvent, SerialBackend, Step, TransferJob
 from bcirl_cli.config import TrainConfig
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
@@ -27,7 +28,6 @@ from bcirl_cli.presets import PRESETS, preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.loop import iterations_for
 from bcirl_cli.studies import table_def, variant_config
-from bcirl_cli.transfer import find_transfer, prepare_transfer, transfer
 
 
 #: demonstrations per task (SPEC: 4 for point mass, 100 with the obstacle and on Fetch, 1 on TriFinger)
@@ -63,7 +63,7 @@ class Run:
 
 @dataclass
 class ReproduceEvent:
-    """What ``progress`` receives. ``event``: demos | start | progress | done."""
+    """What ``progress`` receives. ``event``: demos | queued | start | progress | done | failed."""
 
     event: str
     index: int = 0  # of the run in the plan
@@ -75,6 +75,8 @@ class ReproduceEvent:
     reused: bool = False
     message: str = ""
     stats: dict[str, float] = field(default_factory=dict)
+    run_steps: int = 0  # this run's env steps so far
+    error: str = ""  # why a run failed
 
 
 @dataclass
@@ -119,8 +121,9 @@ def reproduce(
     demos_path: Path | None = None,
     episodes: int = 100,
     progress: Callable[[ReproduceEvent], None] | None = None,
+    backend: Any = None,
 ) -> ReproduceOutcome:
-    """Run (or reuse) every run ``table`` needs and return the assembled table."""
+    """Run (or reuse) every run ``table`` needs on ``backend`` (default: serial, in this process)."""
     from bcirl_cli import pipeline
 
     tdef = table_def(table)
@@ -176,8 +179,8 @@ def reproduce(
         for seed in range(seeds):
             for variant, (cfg, wanted) in learners.items():
                 plan.append((Run("reward", method, seed, _reward_run_steps(method, cfg), variant=variant), cfg))
-                for dist, mode, backend in wanted:
-                    plan.append((Run("transfer", method, seed, transfer_steps_of[mode], dist, mode, backend,
+                for dist, mode, eval_backend in wanted:
+                    plan.append((Run("transfer", method, seed, transfer_steps_of[mode], dist, mode, eval_backend,
                                      variant=variant), None))
     steps_total = sum(r.steps for r, _ in plan)
 
@@ -192,47 +195,53 @@ def reproduce(
     for n in sorted({getattr(cfg, "num_demos", None) or 0 for _, cfg in plan} - {0}):
         pipeline.load_demos(demos_path, env, num_demos=n)  # a subset past the file's end fails before any run
 
-    done = 0
+    # -- the runs, as steps of a backend: a transfer once its reward (and any twin whose policy it
+    # evaluates elsewhere) is registered; registered runs are reused, so a rerun resumes
+    steps: list[Step] = []
+    reward_step: dict[tuple, int] = {}  # learner -> index of its reward run
+    trained_step: dict[tuple, int] = {}  # (learner, dist, mode) -> its transfer evaluated on torch
     for index, (run, cfg) in enumerate(plan):
-        base = dict(index=index, runs=len(plan), run=run, steps_total=steps_total)
         if run.kind == "reward":
-            hits = [m for m in registry.find(METHODS[run.method].produces, env=env, method=run.method, config=cfg,
-                                             seed=run.seed) if m.demos_sha256 == demo_sha]
-            existing = hits[-1] if hits else None
-        else:
-            rid = outcome.rewards[run.learner]
-            # the plan transfer() runs, so reuse follows transfer's own rules
-            tplan = prepare_transfer(registry=registry, reward_id=rid, dist=run.dist or "", mode=run.mode,
-                                     steps=transfer_steps, episodes=episodes, eval_backend=run.eval_backend)
-            existing = find_transfer(registry, reward_id=rid, env_id=env, config=tplan.config, seed=run.seed)
-        if existing is not None:
-            done += run.steps
-            outcome.reused.append(existing.id)
-            aid = existing.id
-            reused = True
-        else:
-            emit(ReproduceEvent("start", steps_done=done, **base))
-            start = done
+            reward_step[run.learner] = index
+            job = LearnJob(env_id=env, method=run.method, cfg=cfg, seed=run.seed, demos_path=demos_path,
+                           demos_sha256=demo_sha or "")
+            steps.append(Step(index, run.label, run.steps, make=lambda _ids, job=job: job))
+            continue
+        after = (reward_step[run.learner],)
+        twin = (run.learner, run.dist, run.mode)
+        if run.eval_backend == "torch":
+            trained_step[twin] = index
+        elif twin in trained_step:
+            after += (trained_step[twin],)
 
-            def on_progress(_i: int, _n: int, steps: int, stats: dict[str, float], start: int = start) -> None:
-                emit(ReproduceEvent("progress", steps_done=start + steps, stats=dict(stats), **base))
+        def make(ids: dict, run: Run = run, parent: int = after[0]) -> TransferJob:
+            return TransferJob(reward_id=ids[parent], dist=run.dist or "", mode=run.mode, steps=transfer_steps,
+                               episodes=episodes, eval_backend=run.eval_backend, seed=run.seed)
 
-            if run.kind == "reward":
-                lplan = pipeline.prepare_learn(env_id=env, method=run.method, demos_path=demos_path, seed=run.seed,
-                                               cfg=cfg)
-                # a killed run continues from its checkpoint
-                aid = pipeline.learn_reward(lplan, registry=registry, progress=on_progress, resume=True).meta.id
-            else:
-                aid = transfer(tplan, registry=registry, seed=run.seed, progress=on_progress, resume=True).meta.id
-            done = start + run.steps
-            outcome.created.append(aid)
-            reused = False
+        steps.append(Step(index, run.label, run.steps, make=make, after=after))
+
+    finished_steps, current = 0, {}  # env steps of the finished runs; of each running one
+
+    def on_run(ev: RunEvent) -> None:
+        nonlocal finished_steps
+        run = plan[ev.key][0]
+        if ev.event in ("done", "failed"):
+            finished_steps += run.steps if ev.event == "done" else 0
+            current.pop(ev.key, None)
+        elif ev.event in ("start", "progress"):
+            current[ev.key] = ev.steps
+        emit(ReproduceEvent(ev.event, index=ev.key, runs=len(plan), run=run, steps_done=finished_steps
+                            + sum(current.values()), steps_total=steps_total, artefact_id=ev.artefact_id,
+                            reused=ev.reused, stats=ev.stats, run_steps=ev.steps, error=ev.error))
+
+    done = (backend or SerialBackend()).run(steps, registry=registry, emit=on_run)
+    for index, (run, _) in enumerate(plan):
+        aid = done[index].artefact_id
+        (outcome.reused if done[index].reused else outcome.created).append(aid)
         if run.kind == "reward":
             outcome.rewards[run.learner] = aid
         else:
             # a study's variants each have their own transfers: the variant is part of the key
             outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)
                               + ((run.variant,) if run.variant else ())] = aid
-        emit(ReproduceEvent("done", steps_done=done, artefact_id=aid, reused=reused, **base))
-
     return outcome

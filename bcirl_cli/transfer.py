@@ -239,12 +239,8 @@ def transfer(
     # Training is deterministic and never reads the evaluation backend, so a run that only
     # evaluates elsewhere (train on torch, evaluate on pybullet) reuses the policy of the run
     # already registered with the same config evaluated on the training backend.
-    trained = store = None
-    if cfg is not None and plan.mode == "reward" and plan.eval_backend != plan.backend:
-        twin = find_transfer(registry, reward_id=plan.reward_id, env_id=env_id,
-                             config={**config, "eval_backend": plan.backend}, seed=seed)
-        if twin is not None and POLICY_FILE in twin.files:
-            trained = twin
+    store = None
+    trained = trained_twin(registry, plan, seed=seed)
     if trained is not None:
         agent = load_policy(registry, trained.id)
         env_steps = int(trained.info.get("env_steps", 0))
@@ -293,6 +289,16 @@ def transfer(
     if store is not None:  # registered: the run's snapshots are no longer needed
         store.finish()
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
+
+
+def trained_twin(registry: Registry, plan: TransferPlan, *, seed: int) -> ArtefactMeta | None:
+    """The registered run whose trained policy ``plan`` reuses: the same transfer evaluated on the
+    training backend, when ``plan`` trains on one backend and evaluates on another."""
+    if plan.cfg is None or plan.mode != "reward" or plan.eval_backend == plan.backend:
+        return None
+    twin = find_transfer(registry, reward_id=plan.reward_id, env_id=plan.env_id,
+                         config={**plan.config, "eval_backend": plan.backend}, seed=seed)
+    return twin if twin is not None and POLICY_FILE in twin.files else None
 
 
 def find_transfer(registry: Registry, *, reward_id: str, env_id: str, config: dict[str, Any],
