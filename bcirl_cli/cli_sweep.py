@@ -41,6 +41,8 @@ class RunBoard:
     def __exit__(self, *exc: object) -> None:
         if not self.quiet:
             self._live.stop()
+            if not self.console.is_terminal:  # a file gets the final table, ended like any line
+                self.console.line()
 
     def __call__(self, ev: Any) -> None:
         """A ``backends.RunEvent``."""
@@ -66,8 +68,10 @@ class RunBoard:
         order = {"running": 0, "failed": 1, "queued": 2, "done": 3, "reused": 4}
         shown = sorted(rows, key=lambda r: order[r["state"]])[:room] if len(rows) > room else rows
         table = Table(box=None, pad_edge=False, show_header=True, header_style="bold")
-        for col in ("run", "state", "env steps", "", "elapsed", "latest"):
-            table.add_column(col, no_wrap=col != "latest")
+        table.add_column("run", no_wrap=True, overflow="ellipsis")
+        for col, width in (("state", 7), ("env steps", 15), ("", 16), ("elapsed", 7)):
+            table.add_column(col, no_wrap=True, min_width=width)
+        table.add_column("latest")
         now = time.perf_counter()
         for r in shown:
             elapsed = "" if r["t0"] is None else f"{(r['t1'] or now) - r['t0']:,.0f} s"
