@@ -34,15 +34,15 @@ class RunBoard:
         self._live = Live(get_renderable=self._render, console=console, refresh_per_second=2, transient=False)
 
     def __enter__(self) -> "RunBoard":
-        if not self.quiet:
+        if not self.quiet and self.console.is_terminal:  # a file (a log, CI) gets a line per change instead
             self._live.start()
         return self
 
     def __exit__(self, *exc: object) -> None:
-        if not self.quiet:
+        if self._live.is_started:
             self._live.stop()
-            if not self.console.is_terminal:  # a file gets the final table, ended like any line
-                self.console.line()
+        elif not self.quiet:
+            self.console.print(self._summary(), highlight=False, soft_wrap=True)
 
     def __call__(self, ev: Any) -> None:
         """A ``backends.RunEvent``."""
@@ -58,13 +58,23 @@ class RunBoard:
             row.update(state="reused" if ev.reused else "done", steps=ev.total, info=ev.artefact_id or "", t1=now)
         elif ev.event == "failed":
             row.update(state="failed", info=ev.error, t1=now)
+        if ev.event in ("start", "done", "failed") and not self.quiet and not self.console.is_terminal:
+            parts = (f"{row['steps']:,}/{row['total']:,} env steps", self._elapsed(row, now), row["info"])
+            self.console.print(f"{row['state']:7} {row['label']}: " + ", ".join(p for p in parts if p),
+                               highlight=False, soft_wrap=True)
+
+    @staticmethod
+    def _elapsed(row: dict[str, Any], now: float) -> str:
+        return "" if row["t0"] is None else f"{(row['t1'] or now) - row['t0']:,.0f} s"
+
+    def _summary(self) -> Text:
+        counts = {s: sum(r["state"] == s for r in self.rows.values()) for s in _STATE_STYLE}
+        return Text(f"{self.title}: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+                    + f"  ({time.perf_counter() - self.start:,.0f} s)", style="bold")
 
     def _render(self) -> Any:
         rows = list(self.rows.values())
-        counts = {s: sum(r["state"] == s for r in rows) for s in _STATE_STYLE}
-        summary = Text(f"{self.title}: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
-                       + f"  ({time.perf_counter() - self.start:,.0f} s)", style="bold")
-        room = max(3, self.console.height - 6) if self.console.is_terminal else len(rows)
+        room = max(3, self.console.height - 6)
         order = {"running": 0, "failed": 1, "queued": 2, "done": 3, "reused": 4}
         shown = sorted(rows, key=lambda r: order[r["state"]])[:room] if len(rows) > room else rows
         table = Table(box=None, pad_edge=False, show_header=True, header_style="bold")
@@ -74,13 +84,13 @@ class RunBoard:
         table.add_column("latest")
         now = time.perf_counter()
         for r in shown:
-            elapsed = "" if r["t0"] is None else f"{(r['t1'] or now) - r['t0']:,.0f} s"
+            elapsed = self._elapsed(r, now)
             bar = ProgressBar(total=max(r["total"], 1), completed=r["steps"] if r["total"] else
                               (1 if r["state"] in ("done", "reused") else 0), width=16)
             table.add_row(r["label"], Text(r["state"], style=_STATE_STYLE[r["state"]]),
                           f"{r['steps']:,}/{r['total']:,}", bar, elapsed, r["info"])
         more = [Text(f"... and {len(rows) - len(shown)} more", style="dim")] if len(shown) < len(rows) else []
-        return Group(summary, table, *more)
+        return Group(self._summary(), table, *more)
 
     def reproduce_event(self, ev: Any) -> None:
         """A ``reproduce.ReproduceEvent``: its run's event, or a message."""
