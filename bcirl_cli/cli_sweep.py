@@ -113,8 +113,8 @@ def sweep_cmd(
     env: str = EnvOpt,
     env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | bcirl-mpc"),
-    grid: list[str] = typer.Option(..., "--grid", help="KEY=V1,V2,...: one axis of the grid (the runs are every "
-                                   "combination of the axes, times the seeds); repeatable"),
+    grid: Optional[list[str]] = typer.Option(None, "--grid", help="KEY=V1,V2,...: one axis of the grid (the runs "
+                                             "are every combination of the axes, times the seeds); repeatable"),
     seeds: str = typer.Option("0", "--seeds", help="comma-separated seeds, each point run once per seed"),
     overrides: Optional[list[str]] = typer.Option(
         None, "--set", help="KEY=VALUE: a setting of every run (dotted for nested: ppo.epochs=2); repeatable"),
@@ -135,7 +135,7 @@ def sweep_cmd(
     pipeline.set_determinism()
     runner = make_backend(backend, address=address, num_cpus=num_cpus)
     env = _env_name(env, env_kwargs)
-    plan = plan_sweep(env_id=env, method=method, grid=grid, seeds=parse_seeds(seeds), overrides=overrides or (),
+    plan = plan_sweep(env_id=env, method=method, grid=grid or (), seeds=parse_seeds(seeds), overrides=overrides or (),
                       steps=steps, demos_path=demos, backend=env_backend)  # every point, before anything is written
     title = f"sweep {method} on {env}: {len(plan.points)} runs ({runner.name})"
     with runner, Registry(_registry_root(ctx)) as registry:  # ray: Ray starts before the registry opens
