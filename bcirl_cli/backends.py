@@ -105,7 +105,7 @@ class TransferJob:
         """The artefacts the run reads: its reward, and the policy of a twin run it evaluates."""
         from bcirl_cli.transfer import trained_twin
 
-        twin = trained_twin(registry, self._plan(registry), seed=self.seed)
+        twin = trained_twin(self._plan(registry), registry, self.seed)
         return (self.reward_id,) + (() if twin is None else (twin.id,))
 
     def run(self, registry: Registry, *, progress: Progress | None = None, demos_file: Path | None = None,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
-from typing import Any, Hashable, Optional
+from typing import Any, Callable, Hashable, Optional
 
 import typer
 from rich.console import Console, Group
@@ -12,8 +12,6 @@ from rich.live import Live
 from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
-
-from bcirl_cli.cli import EnvKwargsOpt, EnvOpt, JsonOpt, _emit, _env_name, _registry_root, err
 
 BackendOpt = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray")
 AddressOpt = typer.Option(None, "--address", help="ray: address of an existing Ray cluster (default: start a "
@@ -108,60 +106,69 @@ class RunBoard:
 _SHOWN = ("bc_loss", "loss", "train_distance", "eval_distance")
 
 
-def sweep_cmd(
-    ctx: typer.Context,
-    env: str = EnvOpt,
-    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
-    method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | bcirl-mpc"),
-    grid: Optional[list[str]] = typer.Option(None, "--grid", help="KEY=V1,V2,...: one axis of the grid (the runs "
-                                             "are every combination of the axes, times the seeds); repeatable"),
-    seeds: str = typer.Option("0", "--seeds", help="comma-separated seeds, each point run once per seed"),
-    overrides: Optional[list[str]] = typer.Option(
-        None, "--set", help="KEY=VALUE: a setting of every run (dotted for nested: ppo.epochs=2); repeatable"),
-    steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5)"),
-    env_backend: str = typer.Option("torch", "--env-backend", help="env backend: torch | pybullet (reach tasks)"),
-    backend: str = BackendOpt,
-    address: Optional[str] = AddressOpt,
-    num_cpus: Optional[int] = NumCpusOpt,
-    as_json: bool = JsonOpt,
-) -> None:
-    """Learn a reward at every point of a grid of settings (x seeds); rerun to resume."""
-    from bcirl_cli import pipeline
-    from bcirl_cli.backends import RunEvent, make_backend
-    from bcirl_cli.registry import Registry
-    from bcirl_cli.sweep import parse_seeds, plan_sweep, sweep
+def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callable[..., None]:
+    """``bcirl sweep``, with the options cli.py shares among its commands (passed in, not imported:
+    cli.py may be running as ``__main__``)."""
 
-    pipeline.set_determinism()
-    runner = make_backend(backend, address=address, num_cpus=num_cpus)
-    env = _env_name(env, env_kwargs)
-    plan = plan_sweep(env_id=env, method=method, grid=grid or (), seeds=parse_seeds(seeds), overrides=overrides or (),
-                      steps=steps, demos_path=demos, backend=env_backend)  # every point, before anything is written
-    title = f"sweep {method} on {env}: {len(plan.points)} runs ({runner.name})"
-    with runner, Registry(_registry_root(ctx)) as registry:  # ray: Ray starts before the registry opens
-        registry.preflight()
-        try:
-            with RunBoard(err, title, quiet=as_json) as board:
-                for i, p in enumerate(plan.points):  # every run shown from the start
-                    board(RunEvent("queued", i, p.label, total=p.steps))
-                outcome = sweep(plan, registry=registry, backend=runner, emit=board)
-        except KeyboardInterrupt:
-            err.print("interrupted: finished runs are registered; rerun the same command to resume", highlight=False)
-            raise typer.Exit(130)
-        metas = [registry.get(r.artefact_id) for r in outcome.runs]
-    keys = [k for k, _ in plan.axes]
-    shown = list(dict.fromkeys(k for m in metas for k in m.metrics if not k.endswith("_se")))[:4]
-    rows = [{"id": m.id, "seed": p.seed, "settings": dict(s.split("=", 1) for s in p.settings), "reused": r.reused,
-             "metrics": m.metrics} for p, r, m in zip(plan.points, outcome.runs, metas)]
-    table = Table(title=f"sweep: {method} on {env}")
-    for col in (*keys, "seed", "id", "run", *shown):
-        table.add_column(col)
-    for row in rows:
-        table.add_row(*(row["settings"][k] for k in keys), str(row["seed"]), row["id"],
-                      "reused" if row["reused"] else "made",
-                      *("-" if row["metrics"].get(k) is None else f"{row['metrics'][k]:.4f}" for k in shown))
-    made = sum(not r.reused for r in outcome.runs)
-    _emit(as_json, {"env": env, "method": method, "runs": rows, "made": made, "reused": len(rows) - made}, table)
-    if not as_json:
-        err.print(f"{made} runs made, {len(rows) - made} reused", highlight=False)
+    def sweep_cmd(
+        ctx: typer.Context,
+        env: str = env_opt,
+        env_kwargs: Optional[list[str]] = env_kwargs_opt,
+        method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | "
+                                   "bcirl-mpc"),
+        grid: Optional[list[str]] = typer.Option(None, "--grid", help="KEY=V1,V2,...: one axis of the grid (the runs "
+                                                 "are every combination of the axes, times the seeds); repeatable"),
+        seeds: str = typer.Option("0", "--seeds", help="comma-separated seeds, each point run once per seed"),
+        overrides: Optional[list[str]] = typer.Option(
+            None, "--set", help="KEY=VALUE: a setting of every run (dotted for nested: ppo.epochs=2); repeatable"),
+        steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
+        demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5)"),
+        env_backend: str = typer.Option("torch", "--env-backend", help="env backend: torch | pybullet (reach tasks)"),
+        backend: str = BackendOpt,
+        address: Optional[str] = AddressOpt,
+        num_cpus: Optional[int] = NumCpusOpt,
+        as_json: bool = json_opt,
+    ) -> None:
+        """Learn a reward at every point of a grid of settings (x seeds); rerun to resume."""
+        from bcirl_cli import pipeline
+        from bcirl_cli.backends import RunEvent, make_backend
+        from bcirl_cli.cli import _emit, _env_name, _registry_root, err
+        from bcirl_cli.registry import Registry
+        from bcirl_cli.sweep import plan_sweep, sweep
 
+        pipeline.set_determinism()
+        runner = make_backend(backend, address=address, num_cpus=num_cpus)
+        env = _env_name(env, env_kwargs)
+        # every point planned and checked before anything is written
+        plan = plan_sweep(env_id=env, method=method, grid=grid or (), seeds=pipeline.parse_seeds(seeds),
+                          overrides=overrides or (), steps=steps, demos_path=demos, backend=env_backend)
+        title = f"sweep {method} on {env}: {len(plan.points)} runs ({runner.name})"
+        with runner, Registry(_registry_root(ctx)) as registry:  # ray: Ray starts before the registry opens
+            registry.preflight()
+            try:
+                with RunBoard(err, title, quiet=as_json) as board:
+                    for i, p in enumerate(plan.points):  # every run shown from the start
+                        board(RunEvent("queued", i, p.label, total=p.steps))
+                    outcome = sweep(plan, registry=registry, backend=runner, emit=board)
+            except KeyboardInterrupt:
+                err.print("interrupted: finished runs are registered; rerun the same command to resume",
+                          highlight=False)
+                raise typer.Exit(130)
+            metas = [registry.get(r.artefact_id) for r in outcome.runs]
+        keys = [k for k, _ in plan.axes]
+        shown = list(dict.fromkeys(k for m in metas for k in m.metrics if not k.endswith("_se")))[:4]
+        rows = [{"id": m.id, "seed": p.seed, "settings": dict(s.split("=", 1) for s in p.settings), "reused": r.reused,
+                 "metrics": m.metrics} for p, r, m in zip(plan.points, outcome.runs, metas)]
+        table = Table(title=f"sweep: {method} on {env}")
+        for col in (*keys, "seed", "id", "run", *shown):
+            table.add_column(col)
+        for row in rows:
+            table.add_row(*(row["settings"][k] for k in keys), str(row["seed"]), row["id"],
+                          "reused" if row["reused"] else "made",
+                          *("-" if row["metrics"].get(k) is None else f"{row['metrics'][k]:.4f}" for k in shown))
+        made = sum(not r.reused for r in outcome.runs)
+        _emit(as_json, {"env": env, "method": method, "runs": rows, "made": made, "reused": len(rows) - made}, table)
+        if not as_json:
+            err.print(f"{made} runs made, {len(rows) - made} reused", highlight=False)
+
+    return sweep_cmd

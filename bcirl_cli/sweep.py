@@ -76,21 +76,6 @@ def parse_grid(items: Sequence[str]) -> tuple[tuple[str, tuple[str, ...]], ...]:
     return tuple(axes.items())
 
 
-def parse_seeds(text: str) -> tuple[int, ...]:
-    """``"0,1,2"`` -> ``(0, 1, 2)``."""
-    from bcirl_cli.pipeline import check_seed
-
-    try:
-        seeds = tuple(int(s) for s in text.split(","))
-    except ValueError:
-        raise BcirlError(f"{text!r}: expected comma-separated integers, e.g. 0,1,2", field="seeds") from None
-    if len(set(seeds)) < len(seeds):
-        raise BcirlError(f"{text!r}: a seed is listed twice", field="seeds")
-    for s in seeds:
-        check_seed(s, field="seeds")
-    return seeds
-
-
 def plan_sweep(
     *, env_id: str, method: str, grid: Sequence[str], seeds: Sequence[int], overrides: Sequence[str] = (),
     steps: int | None = None, demos_path: Path | None = None, backend: str = "torch",

@@ -14,7 +14,7 @@ from bcirl_cli.artefacts import config_hash
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry import Registry
 from bcirl_cli.studies import table_def, variant_config
-from bcirl_cli.sweep import parse_grid, parse_seeds, plan_sweep, split_values, sweep
+from bcirl_cli.sweep import parse_grid, plan_sweep, split_values, sweep
 
 ROOT = Path(__file__).resolve().parents[1]
 #: a tiny BC-IRL run: 32 envs x 5 steps x 4 inner updates = 640 env steps an iteration, 2 iterations
@@ -26,7 +26,6 @@ def test_grid_values_split_at_top_level_commas_only():
     assert split_values("1e-4,[64,64], 3") == ["1e-4", "[64,64]", "3"]
     assert parse_grid(["ppo.hidden=[64,64],[128]", "reward_lr=1e-3"]) == (
         ("ppo.hidden", ("[64,64]", "[128]")), ("reward_lr", ("1e-3",)))
-    assert parse_seeds("0,2") == (0, 2)
 
 
 @pytest.mark.parametrize("grid, words", [
