@@ -78,6 +78,8 @@ class RayBackend:
         self._started = False
 
     def __enter__(self) -> "RayBackend":
+        if self.address is not None:
+            _check_reachable(self.address)
         if ray.is_initialized():  # a session the caller started (a test module's, a notebook's)
             return self
         try:
@@ -99,6 +101,19 @@ class RayBackend:
         check_order(steps)
         with self:
             return _schedule(steps, registry=registry, emit=emit or (lambda _ev: None))
+
+
+def _check_reachable(address: str, timeout: float = 5.0) -> None:
+    """A HOST:PORT cluster address answers a TCP connection (ray.init would retry for minutes)."""
+    import socket
+
+    host, sep, port = address.rpartition(":")
+    if "://" in address or not sep or not port.isdigit():
+        return  # ray://..., auto: left to Ray
+    try:
+        socket.create_connection((host, int(port)), timeout=timeout).close()
+    except OSError as e:
+        raise BcirlError(f"no Ray cluster answers at {address}: {e.strerror or e}", field="address") from None
 
 
 def _schedule(steps: Sequence[Step], *, registry: Registry, emit: Emit) -> dict[Hashable, Finished]:

@@ -146,3 +146,11 @@ def test_reproduce_on_ray_registers_what_the_serial_backend_does(tmp_path, demos
     with Registry(tmp_path / "ray") as reg:
         (reward,) = reg.find("reward")
         assert [t.parent for t in reg.find("transfer")] == [reward.id, reward.id] and reg.verify() == []
+
+
+def test_an_address_no_cluster_answers_is_one_line_exit_2(tmp_path, demos):
+    code, _, err = _main("--registry", str(tmp_path / "reg"), *SWEEP, "--demos", str(demos), "--backend", "ray",
+                         "--address", "127.0.0.1:1")
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 2 and len(lines) == 1 and lines[0].startswith("error: --address: no Ray cluster answers"), err
+    assert not (tmp_path / "reg").exists()
