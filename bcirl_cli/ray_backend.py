@@ -83,7 +83,9 @@ class RayBackend:
         if ray.is_initialized():  # a session the caller started (a test module's, a notebook's)
             return self
         try:
-            ray.init(address=self.address, num_cpus=None if self.address else self.num_cpus or os.cpu_count(),
+            # "local": a new Ray of our own, never one that RAY_ADDRESS or an earlier `ray start` left
+            ray.init(address=self.address or "local",
+                     num_cpus=None if self.address else self.num_cpus or os.cpu_count(),
                      include_dashboard=False, log_to_driver=False, logging_level="ERROR")
         except (ConnectionError, RuntimeError, ValueError) as e:
             where = f"cluster at {self.address}" if self.address else "a local Ray"
