@@ -187,6 +187,10 @@ def main() -> None:
     ap.add_argument("--trifinger-iterations", type=int, default=2000)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rows", help="comma-separated substrings: only the rows whose name holds one")
+    ap.add_argument("--repeats", type=int, default=1, help="run the rows this many times, interleaved, and keep "
+                                                           "each row's fastest (a shared machine's load varies)")
+    ap.add_argument("--profile", metavar="ROW", help="run one row (its full name) under the torch profiler and print "
+                                                     "its ops by CPU time instead")
     ap.add_argument("--one", help=argparse.SUPPRESS)  # child mode: a row's name
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bcirl_update.json")
     args = ap.parse_args()
@@ -199,23 +203,39 @@ def main() -> None:
         print(json.dumps(run_row(kind, params, iterations)))
         return
 
+    if args.profile is not None:
+        import torch
+        from torch.profiler import ProfilerActivity, profile
+
+        torch.set_num_threads(args.threads)
+        kind, params, critic = ROWS[args.profile]
+        os.environ["BCIRL_CRITIC_THREAD"] = critic
+        with profile(activities=[ProfilerActivity.CPU]) as prof:
+            row = run_row(kind, params, args.trifinger_iterations if kind == "trifinger" else args.iterations)
+        print(prof.key_averages().table(sort_by="self_cpu_time_total", row_limit=25))
+        print(f"{args.profile}: {row['env_steps_per_s']:,.0f} env steps/s under the profiler")
+        return
+
     wanted = [w for w in (args.rows or "").split(",") if w]
     rows = {}
     load_before = os.getloadavg()
-    for name, (_, _, critic) in ROWS.items():
-        if wanted and not any(w in name for w in wanted):
-            continue
-        cmd = [sys.executable, __file__, "--one", name, "--iterations", str(args.iterations),
-               "--trifinger-iterations", str(args.trifinger_iterations), "--threads", str(args.threads)]
-        env = {**os.environ, "BCIRL_CRITIC_THREAD": critic}
-        out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
-        rows[name] = json.loads(out.splitlines()[-1])
+    for repeat in range(args.repeats):
+        for name, (_, _, critic) in ROWS.items():
+            if wanted and not any(w in name for w in wanted):
+                continue
+            cmd = [sys.executable, __file__, "--one", name, "--iterations", str(args.iterations),
+                   "--trifinger-iterations", str(args.trifinger_iterations), "--threads", str(args.threads)]
+            env = {**os.environ, "BCIRL_CRITIC_THREAD": critic}
+            out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
+            row = {**json.loads(out.splitlines()[-1]), "repeats": args.repeats}
+            if name not in rows or row["env_steps_per_s"] > rows[name]["env_steps_per_s"]:
+                rows[name] = row
 
     from rich.console import Console
     from rich.table import Table
 
     table = Table(title=f"env steps/s summed over seeds; pointmass {args.iterations} iterations, trifinger "
-                        f"{args.trifinger_iterations}; {args.threads} torch thread(s); load "
+                        f"{args.trifinger_iterations}; {args.threads} torch thread(s); best of {args.repeats}; load "
                         f"{load_before[0]:.1f} at the start")
     for col in ("row", "env steps/s", "x one seed", "s", "peak RSS (MB)", "500k steps per seed (min)"):
         table.add_column(col, justify="right")
