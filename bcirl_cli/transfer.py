@@ -265,7 +265,7 @@ def transfer(
     start = time.perf_counter()
     trained = store = None
     if cfg is not None:
-        trained = _trained_twin(plan, registry, seed)
+        trained = trained_twin(plan, registry, seed)
     if trained is not None:
         agent = load_policy(registry, trained.id)
         env_steps = int(trained.info.get("env_steps", 0))
@@ -350,10 +350,10 @@ def stackable(runs: Sequence[tuple[TransferPlan, int]], registry: Registry) -> b
                 for p, _ in runs if p.parent is not None}
         if len(ppos) != 1:
             return False
-    return all(_trained_twin(p, registry, s) is None for p, s in runs)
+    return all(trained_twin(p, registry, s) is None for p, s in runs)
 
 
-def _trained_twin(plan: TransferPlan, registry: Registry, seed: int) -> ArtefactMeta | None:
+def trained_twin(plan: TransferPlan, registry: Registry, seed: int) -> ArtefactMeta | None:
     """Training is deterministic and never reads the evaluation backend, so a run that only
     evaluates elsewhere (train on torch, evaluate on pybullet) reuses the policy of the run already
     registered with the same config evaluated on the training backend."""
