@@ -63,16 +63,22 @@ class LearnJob:
     def inputs(self, registry: Registry) -> tuple[str, ...]:
         return ()
 
-    def run(self, registry: Registry, *, progress: Progress | None = None, demos_file: Path | None = None,
-            resume: bool = False) -> ArtefactMeta:
-        """``demos_file``: a local copy of ``demos_path`` (on a worker); the lineage names the original."""
+    def plan(self, demos_file: Path | None = None) -> Any:
+        """The run's ``LearnPlan``; ``demos_file``: a local copy of ``demos_path`` (on a worker),
+        while the lineage names the original."""
         from bcirl_cli import pipeline
 
         plan = pipeline.prepare_learn(env_id=self.env_id, method=self.method, demos_path=demos_file or self.demos_path,
                                       seed=self.seed, cfg=self.cfg, backend=self.backend)
         if plan.demo_set.sha256 != self.demos_sha256:
             raise BcirlError(f"demos file {self.demos_path} changed since the run was planned", field="demos")
-        plan = dataclasses.replace(plan, demos_path=self.demos_path)
+        return dataclasses.replace(plan, demos_path=self.demos_path)
+
+    def run(self, registry: Registry, *, progress: Progress | None = None, demos_file: Path | None = None,
+            resume: bool = False) -> ArtefactMeta:
+        from bcirl_cli import pipeline
+
+        plan = self.plan(demos_file)
         return pipeline.learn_reward(plan, registry=registry, progress=progress, resume=resume).meta
 
 
@@ -89,7 +95,7 @@ class TransferJob:
     seed: int
     demos_path: None = None
 
-    def _plan(self, registry: Registry) -> Any:
+    def plan(self, registry: Registry) -> Any:
         from bcirl_cli.transfer import prepare_transfer
 
         return prepare_transfer(registry=registry, reward_id=self.reward_id, dist=self.dist, mode=self.mode,
@@ -98,21 +104,21 @@ class TransferJob:
     def registered(self, registry: Registry) -> ArtefactMeta | None:
         from bcirl_cli.transfer import find_transfer
 
-        plan = self._plan(registry)
+        plan = self.plan(registry)
         return find_transfer(registry, reward_id=self.reward_id, env_id=plan.env_id, config=plan.config, seed=self.seed)
 
     def inputs(self, registry: Registry) -> tuple[str, ...]:
         """The artefacts the run reads: its reward, and the policy of a twin run it evaluates."""
         from bcirl_cli.transfer import trained_twin
 
-        twin = trained_twin(self._plan(registry), registry, self.seed)
+        twin = trained_twin(self.plan(registry), registry, self.seed)
         return (self.reward_id,) + (() if twin is None else (twin.id,))
 
     def run(self, registry: Registry, *, progress: Progress | None = None, demos_file: Path | None = None,
             resume: bool = False) -> ArtefactMeta:
         from bcirl_cli.transfer import transfer
 
-        return transfer(self._plan(registry), registry=registry, seed=self.seed, progress=progress,
+        return transfer(self.plan(registry), registry=registry, seed=self.seed, progress=progress,
                         resume=resume).meta
 
 
@@ -183,6 +189,15 @@ def check_order(steps: Sequence[Step]) -> None:
         seen.add(s.key)
 
 
+def by_depth(steps: Sequence[Step]) -> list[Step]:
+    """``steps`` (in a valid order) reordered by how many steps each waits on in a chain: first
+    those that wait on none, then those that wait on only these, and so on; stable otherwise."""
+    depth: dict[Hashable, int] = {}
+    for s in steps:
+        depth[s.key] = 1 + max((depth[a] for a in s.after), default=-1)
+    return sorted(steps, key=lambda s: depth[s.key])
+
+
 def failure(failed: Mapping[Hashable, str], steps: Iterable[Step]) -> RunsFailed:
     labels = {s.key: s.label for s in steps}
     first = next(iter(failed))
@@ -192,9 +207,14 @@ def failure(failed: Mapping[Hashable, str], steps: Iterable[Step]) -> RunsFailed
 
 class SerialBackend:
     """Each run in this process, in order, straight into the registry (killed runs resume from
-    their last checkpoint)."""
+    their last checkpoint). With ``stack``, the runs that differ only in their seed and are
+    ready together run side by side as one computation (``stacking.py``: the same bytes per
+    run; a stack keeps no checkpoints)."""
 
     name = "serial"
+
+    def __init__(self, *, stack: bool = False) -> None:
+        self.stack = stack
 
     def __enter__(self) -> "SerialBackend":
         return self
@@ -205,31 +225,68 @@ class SerialBackend:
     def run(self, steps: Sequence[Step], *, registry: Registry, emit: Emit | None = None) -> dict[Hashable, Finished]:
         check_order(steps)
         emit = emit or (lambda _ev: None)
+        if self.stack:  # every run before the runs that need it, so that more seeds are ready together
+            steps = by_depth(steps)
         done: dict[Hashable, Finished] = {}
-        for s in steps:
+        for i, s in enumerate(steps):
+            if s.key in done:  # ran in an earlier step's stack
+                continue
             job = s.make({k: done[k].artefact_id for k in s.after})
             meta = job.registered(registry)
-            reused = meta is not None
-            if meta is None:
-                emit(RunEvent("start", s.key, s.label, total=s.steps))
+            if meta is not None:
+                done[s.key] = Finished(meta.id, True)
+                emit(RunEvent("done", s.key, s.label, steps=s.steps, total=s.steps, artefact_id=meta.id, reused=True))
+                continue
+            group = [(s, job)] + (self._stackmates(job, steps[i + 1:], done, registry) if self.stack else [])
+            for t, _ in group:
+                emit(RunEvent("start", t.key, t.label, total=t.steps))
 
-                def progress(_i: int, _n: int, steps: int, stats: dict[str, float], s: Step = s) -> None:
-                    emit(RunEvent("progress", s.key, s.label, steps=steps, total=s.steps, stats=dict(stats)))
+            def progress(_i: int, _n: int, steps: int, stats: dict[str, float], group=group) -> None:
+                for t, _ in group:
+                    emit(RunEvent("progress", t.key, t.label, steps=steps, total=t.steps, stats=dict(stats)))
 
-                meta = job.run(registry, progress=progress, resume=True)
-            done[s.key] = Finished(meta.id, reused)
-            emit(RunEvent("done", s.key, s.label, steps=s.steps, total=s.steps, artefact_id=meta.id, reused=reused))
+            if len(group) == 1:
+                metas = [job.run(registry, progress=progress, resume=True)]
+            else:
+                from bcirl_cli.stacking import run_stack
+
+                metas = run_stack([j for _, j in group], registry=registry, progress=progress)
+            for (t, _), meta in zip(group, metas):
+                done[t.key] = Finished(meta.id, False)
+                emit(RunEvent("done", t.key, t.label, steps=t.steps, total=t.steps, artefact_id=meta.id, reused=False))
         return done
 
+    @staticmethod
+    def _stackmates(job: Job, later: Sequence[Step], done: Mapping[Hashable, Finished],
+                    registry: Registry) -> list[tuple[Step, Job]]:
+        """The later steps, ready now and not registered, whose jobs can share ``job``'s stack."""
+        from bcirl_cli.stacking import stack_key
 
-def make_backend(name: str, *, address: str | None = None, num_cpus: int | None = None) -> Any:
+        key = stack_key(job, registry)
+        if key is None:
+            return []
+        mates, seeds = [], {job.seed}  # type: ignore[attr-defined]
+        for t in later:
+            if t.key in done or any(a not in done for a in t.after):
+                continue
+            other = t.make({k: done[k].artefact_id for k in t.after})
+            if stack_key(other, registry) == key and other.seed not in seeds and other.registered(registry) is None:
+                mates.append((t, other))
+                seeds.add(other.seed)
+        return mates
+
+
+def make_backend(name: str, *, address: str | None = None, num_cpus: int | None = None, stack: bool = False) -> Any:
     """The backend called ``name``; BcirlError (before any run) when it cannot be had."""
     if name not in BACKENDS:
         raise BcirlError(f"unknown backend {name!r}; choose one of {', '.join(BACKENDS)}", field="backend")
     if name == "serial":
         if address is not None or num_cpus is not None:
             raise BcirlError("--address and --num-cpus go with the ray backend", field="backend")
-        return SerialBackend()
+        return SerialBackend(stack=stack)
+    if stack:
+        raise BcirlError("seeds side by side (--stack) run on the serial backend; a Ray task runs one seed",
+                         field="stack")
     if num_cpus is not None and num_cpus < 1:
         raise BcirlError(f"must be at least 1, got {num_cpus}", field="num_cpus")
     if address is not None and num_cpus is not None:

@@ -373,6 +373,8 @@ def reproduce_cmd(
     backend: str = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray"),
     address: Optional[str] = typer.Option(None, "--address", help="ray: an existing cluster (default: a local Ray)"),
     num_cpus: Optional[int] = typer.Option(None, "--num-cpus", help="ray: CPUs of the local Ray (default: all)"),
+    stack: bool = typer.Option(False, "--stack", metavar="", help="serial: each run's seeds side by side as one "
+                               "computation (the same bytes; a stack keeps no checkpoints)"),
 ) -> None:
     """Run (or reuse) every run a paper table needs, then print the table. Rerun to resume."""
     from bcirl_cli import pipeline
@@ -384,7 +386,7 @@ def reproduce_cmd(
     if fmt not in FORMATS:
         raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
     pipeline.set_determinism()
-    runner = make_backend(backend, address=address, num_cpus=num_cpus)
+    runner = make_backend(backend, address=address, num_cpus=num_cpus, stack=stack)
     if env is not None:  # a gym env's table: Train, Eval (train) and a row per --transfer-kwargs
         from bcirl_cli.report.gym_table import plan_gym_table
 
@@ -474,7 +476,7 @@ FLAGS = {
     "inner_updates": "--inner-updates", "num": "--num", "out": "--out", "reward": "--reward", "demos": "--demos",
     "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
     "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant", "reward_inputs": "--set reward_inputs",
-    "env_kwargs": "--env-kwargs", "transfer_kwargs": "--transfer-kwargs", "id": "--id",
+    "env_kwargs": "--env-kwargs", "stack": "--stack", "transfer_kwargs": "--transfer-kwargs", "id": "--id",
     "grid": "--grid", "address": "--address", "num_cpus": "--num-cpus", "env_backend": "--env-backend",
 }
 

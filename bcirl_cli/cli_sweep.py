@@ -17,6 +17,8 @@ BackendOpt = typer.Option("serial", "--backend", help="where the runs execute: s
 AddressOpt = typer.Option(None, "--address", help="ray: address of an existing Ray cluster (default: start a "
                           "local Ray); its nodes need bcirl installed, not a shared filesystem")
 NumCpusOpt = typer.Option(None, "--num-cpus", help="ray: CPUs of the local Ray, one run each (default: the machine's)")
+StackOpt = typer.Option(False, "--stack", metavar="", help="serial: runs that differ only in their seed go side by side "
+                        "as one computation (each run's bytes the same; a stack keeps no checkpoints)")
 
 _STATE_STYLE = {"queued": "dim", "running": "yellow", "done": "green", "reused": "cyan", "failed": "red"}
 
@@ -127,6 +129,7 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         backend: str = BackendOpt,
         address: Optional[str] = AddressOpt,
         num_cpus: Optional[int] = NumCpusOpt,
+        stack: bool = StackOpt,
         as_json: bool = json_opt,
     ) -> None:
         """Learn a reward at every point of a grid of settings (x seeds); rerun to resume."""
@@ -137,7 +140,7 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         from bcirl_cli.sweep import plan_sweep, sweep
 
         pipeline.set_determinism()
-        runner = make_backend(backend, address=address, num_cpus=num_cpus)
+        runner = make_backend(backend, address=address, num_cpus=num_cpus, stack=stack)
         env = _env_name(env, env_kwargs)
         # every point planned and checked before anything is written
         plan = plan_sweep(env_id=env, method=method, grid=grid or (), seeds=pipeline.parse_seeds(seeds),
