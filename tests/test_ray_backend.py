@@ -29,6 +29,9 @@ SCALE = 5e-4  # reproduce: one BC-IRL iteration and one PPO update per run
 
 @pytest.fixture(scope="module", autouse=True)
 def ray_session():
+    from bcirl_cli.pipeline import set_determinism
+
+    set_determinism()  # the serial runs here in-process, with the one thread the CLI and the workers use
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR")
     yield
     ray.shutdown()
