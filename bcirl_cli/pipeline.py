@@ -22,7 +22,8 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.loop import Progress
-from bcirl_cli.rl.ppo import Agent, train_ppo
+from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.train import train_ppo
 from bcirl_cli.rl.seeds import Seeds
 
 if TYPE_CHECKING:

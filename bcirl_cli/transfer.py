@@ -33,7 +33,8 @@ from bcirl_cli.policy_store import POLICY_FILE, load_policy
 from bcirl_cli.presets import preset
 from bcirl_cli.registry import Registry
 from bcirl_cli.rl.loop import Progress, iterations_for
-from bcirl_cli.rl.ppo import Agent, RewardFn, evaluate, train_ppo, train_ppo_seeds
+from bcirl_cli.rl.ppo import Agent, RewardFn, evaluate
+from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
 from bcirl_cli.rl.seeds import Seeds
 
 MODES = ("reward", "policy", "policy+reward")

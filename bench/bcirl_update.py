@@ -90,7 +90,7 @@ def run_row(kind: str, params: dict, iterations: int) -> dict:
     from bcirl_cli.methods.airl import learn_airl
     from bcirl_cli.methods.bcirl import learn_bcirl_seeds
     from bcirl_cli.presets import preset
-    from bcirl_cli.rl.ppo import train_ppo_seeds
+    from bcirl_cli.rl.train import train_ppo_seeds
     from bcirl_cli.rl.seeds import Seeds
 
     n = params.get("seeds", 1)

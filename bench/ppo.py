@@ -32,7 +32,7 @@ def main() -> None:
 
     from bcirl_cli.config import PPOConfig
     from bcirl_cli.envs import make_env
-    from bcirl_cli.rl.ppo import train_ppo
+    from bcirl_cli.rl.train import train_ppo
 
     torch.set_num_threads(args.threads)
     cfg = PPOConfig(lr=args.lr, lr_decay=True)  # 256 envs x 5 steps, 4 epochs x 4 minibatches

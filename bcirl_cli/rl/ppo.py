@@ -16,7 +16,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Callable, Sequence
+from typing import Callable
 
 import torch
 
@@ -24,10 +24,7 @@ from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.nets import Actor, Critic, Functional, Params
 from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
-from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
-from bcirl_cli.rl.resume import Checkpoint
-from bcirl_cli.rl.seeds import Seeds
-from bcirl_cli.rl.stack import Generator, generators, per_seed, randn, randperm, seed_major, stack_envs, take
+from bcirl_cli.rl.stack import Generator, per_seed, randn, randperm, seed_major, take
 
 RewardFn = Callable[[torch.Tensor], torch.Tensor]  # next_obs (..., obs_dim) -> reward (...)
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
@@ -374,89 +371,3 @@ def _evaluation(d: torch.Tensor, threshold: float) -> Evaluation:
     n = d.numel()
     se = float(d.std() / math.sqrt(n)) if n > 1 else 0.0
     return Evaluation(float(d.mean()), se, float((d < threshold).float().mean()), d)
-
-
-@dataclass
-class TrainResult:
-    agent: Agent
-    curve: list[dict[str, float]]
-    final: Evaluation
-    steps: int
-
-
-def train_ppo(
-    *,
-    env: BatchedEnv,
-    eval_env: BatchedEnv,
-    reward_fn: RewardFn | None,
-    cfg: PPOConfig,
-    total_steps: int,
-    seeds: Seeds,
-    eval_every: int = 100,
-    agent: Agent | None = None,
-    progress: Progress | None = None,
-    checkpoint: Checkpoint | None = None,
-) -> TrainResult:
-    """Plain PPO on a fixed reward (``None`` = the env's hand-engineered dense reward).
-
-    ``agent`` warm-starts from an existing policy (fine-tuning); otherwise a fresh one is built.
-    ``progress`` and ``checkpoint`` are the outer loop's (``rl.loop``, ``rl.resume``).
-    """
-    (result,) = train_ppo_seeds(envs=[env], eval_envs=[eval_env], reward_fns=[reward_fn], cfg=cfg,
-                                total_steps=total_steps, seeds=[seeds], eval_every=eval_every,
-                                agents=None if agent is None else [agent], progress=progress, checkpoint=checkpoint)
-    return result
-
-
-def train_ppo_seeds(
-    *,
-    envs: Sequence[BatchedEnv],
-    eval_envs: Sequence[BatchedEnv],
-    reward_fns: Sequence[RewardFn | None],
-    cfg: PPOConfig,
-    total_steps: int,
-    seeds: Sequence[Seeds],
-    eval_every: int = 100,
-    agents: Sequence[Agent] | None = None,
-    progress: Progress | None = None,
-    checkpoint: Checkpoint | None = None,
-) -> list[TrainResult]:
-    """``train_ppo`` for several seeds side by side (``rl.stack``), each with its own env, reward
-    and starting agent; each seed's bytes are those of its own run. One seed is ``train_ppo``."""
-    n = len(seeds)
-    if not (len(envs) == len(eval_envs) == len(reward_fns) == n >= 1) or (agents is not None and len(agents) != n):
-        raise ValueError("one env, eval env, reward (and starting agent, if any) per seed")
-    if (None in reward_fns) and any(f is not None for f in reward_fns):
-        raise ValueError("a stack trains all seeds on learned rewards or all on the env's own")
-    for env in envs:
-        if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
-            raise ValueError(f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
-                             f"{env.num_envs} x horizon {env.horizon}")
-    gen = generators([s.updates for s in seeds])
-    env, eval_env = stack_envs(envs), stack_envs(eval_envs)
-    env.reset_torch(seeds[0].train_env if n == 1 else [s.train_env for s in seeds])
-    if agents is None:
-        agents = [Agent.create(obs_dim=envs[0].obs_dim, act_dim=envs[0].act_dim, cfg=cfg, seed=s.policy_init)
-                  for s in seeds]
-    agent = Agent.stack(list(agents))
-    fns = list(reward_fns)
-    reward_fn = fns[0] if n == 1 or fns[0] is None else (
-        lambda next_obs: torch.stack([f(next_obs[:, i]) for i, f in enumerate(fns)], dim=1))  # (T, S, N)
-    total_updates = iterations_for(total_steps, cfg.batch_size)
-
-    def update(it: int) -> dict[str, float | list[float]]:
-        ro = rollout(env, agent, generator=gen)
-        with torch.no_grad():
-            rewards = ro.task_rewards if reward_fn is None else reward_fn(ro.next_obs)
-        batch = Batch.from_rollout(ro, rewards, cfg)
-        lr = learning_rate(cfg.lr, decay=cfg.lr_decay, update=it, total_updates=total_updates)
-        stats = ppo_update(agent, batch, cfg, lr=lr, generator=gen)
-        stats["train_distance"] = per_seed(ro.final_distance.mean(-1))
-        return stats
-
-    loop = run_loop(iterations=total_updates, step=update, parts=dict(agent=agent, generator=gen, env=env,
-                    eval_env=eval_env), seeds=seeds[0] if n == 1 else seeds, eval_every=eval_every,
-                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=cfg.batch_size,
-                    progress=progress, checkpoint=checkpoint)
-    members = [agent] if n == 1 else [agent.member(i) for i in range(n)]
-    return [TrainResult(agent=a, curve=c, final=f, steps=loop.steps) for a, c, f in zip(members, loop.curves, loop.finals)]

@@ -49,7 +49,7 @@ def _adam(s: AdamState) -> dict[str, Any]:
 
 def _capture(obj: Any) -> Any:
     """The state of one part, as plain tensors and containers."""
-    from bcirl_cli.rl.ppo import Agent  # ppo's train_ppo uses this module
+    from bcirl_cli.rl.ppo import Agent  # train.py's train_ppo uses this module
 
     if isinstance(obj, Agent):
         return {"actor_params": obj.actor_params.detach().clone(), "critic_params": obj.critic_params.detach().clone(),

@@ -9,7 +9,7 @@ from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl, learn_bcirl_seeds
 from bcirl_cli.pipeline import prepare_learn
 from bcirl_cli.rl.nets import linear
-from bcirl_cli.rl.ppo import train_ppo, train_ppo_seeds
+from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.stack import EnvStack, GeneratorStack, take
 
