@@ -1,5 +1,6 @@
 """``bcirl rewards ...``: list, show, export, remove and verify registry artefacts.
 
+``show`` and ``export`` also read the shipped registries (ids such as ``pointmass:r2``).
 The registry root comes from the main app (``ctx.obj["registry"]``), else ``$BCIRL_HOME``, else
 ``./rewards``. With ``--json`` each command prints exactly one JSON object on stdout.
 """
@@ -41,6 +42,15 @@ def _registry(ctx: typer.Context) -> Registry:
 
     root = ctx.obj.get("registry") if isinstance(ctx.obj, dict) else None  # set by the main app
     return Registry(Path(root) if root is not None else _default_root(), create=False)
+
+
+def _layered(ctx: typer.Context) -> Any:
+    """The user's registry over the shipped ones, for the commands that only read (``show``,
+    ``export``): a shipped id such as ``pointmass:r2`` works there as in ``transfer``."""
+    from bcirl_cli.layers import open_layered
+
+    root = ctx.obj.get("registry") if isinstance(ctx.obj, dict) else None
+    return open_layered(Path(root) if root is not None else _default_root(), create=False)
 
 
 def _emit(data: dict[str, Any]) -> None:
@@ -92,9 +102,9 @@ def list_cmd(
 @rewards_app.command("show")
 def show_cmd(ctx: typer.Context, artefact_id: str = typer.Argument(..., metavar="ID"), as_json: bool = JsonOpt) -> None:
     """Show one artefact: provenance, lineage, metrics, files and children."""
-    with _registry(ctx) as reg:
+    with _layered(ctx) as reg:
         meta, lineage, children = reg.get(artefact_id), reg.lineage(artefact_id), reg.children(artefact_id)
-        folder = reg.root / artefact_id
+        folder = reg.folder(artefact_id)
     if as_json:
         _emit({"artefact": meta.model_dump(mode="json"), "lineage": lineage, "children": children, "path": str(folder)})
         return
@@ -127,7 +137,7 @@ def export_cmd(
     as_json: bool = JsonOpt,
 ) -> None:
     """Copy an artefact out of the registry (its folder, or just its reward.pt2)."""
-    with _registry(ctx) as reg:
+    with _layered(ctx) as reg:
         written = reg.export(artefact_id, path)
     if as_json:
         _emit({"id": artefact_id, "path": str(written)})

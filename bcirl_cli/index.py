@@ -8,8 +8,10 @@ rebuilds it from them. Both use these helpers, so a row means the same thing in 
 from __future__ import annotations
 
 import fcntl
+import functools
 import json
 import os
+import sqlite3
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +19,7 @@ import sqlite_utils
 from pydantic import ValidationError
 
 from bcirl_cli.artefacts import INDEX_COLUMNS, META_FILE, ArtefactMeta, first_error, parse_id, sha256_file
+from bcirl_cli.errors import BcirlError
 
 DB_FILE = "registry.db"
 
@@ -94,3 +97,16 @@ def owner_alive(folder: Path) -> bool:
         return True
     finally:
         os.close(fd)
+
+
+def sqlite_errors(fn: Any) -> Any:
+    """Turn any SQLite error inside a registry method into a one-line BcirlError."""
+
+    @functools.wraps(fn)
+    def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(self, *args, **kwargs)
+        except sqlite3.Error as e:
+            raise BcirlError(sqlite_advice(self.root, e)) from None
+
+    return wrapper

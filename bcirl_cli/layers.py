@@ -147,14 +147,30 @@ class LayeredRegistry:
     def list(self, *args: Any, **kwargs: Any) -> list[ArtefactMeta]:
         return self._all("list", *args, **kwargs)
 
+    def children(self, artefact_id: str) -> list[str]:
+        """Those derived from it: in its own layer, and in the user's registry (a user's transfer
+        of a shipped reward names the shipped id as its parent)."""
+        hit = self._layer(artefact_id)
+        shipped = [] if hit is None else [f"{_local(artefact_id)[0]}:{c}" for c in hit[0].children(hit[1])]
+        if hit is None:
+            return self._need_user().children(artefact_id)
+        return shipped + (self.user.children(artefact_id) if self.user is not None else [])
+
+    def folder(self, artefact_id: str) -> Path:
+        hit = self._layer(artefact_id)
+        return self._need_user().root / artefact_id if hit is None else hit[0].root / hit[1]
+
+    def export(self, artefact_id: str, dest: str | Path) -> Path:
+        hit = self._layer(artefact_id)
+        return self._need_user().export(artefact_id, dest) if hit is None else hit[0].export(hit[1], dest)
+
     def lineage(self, artefact_id: str) -> list[str]:
         hit = self._layer(artefact_id)
         if hit is not None:
             name = _local(artefact_id)[0]
             return [f"{name}:{a}" for a in hit[0].lineage(hit[1])]
-        chain = self._need_user().lineage(artefact_id)
-        last = self.user.get(chain[-1]).parent if self.user is not None else None
-        return chain + (self.lineage(last) if last and self._layer_of(last) is not None else [])
+        chain = self._need_user().lineage(artefact_id)  # ends at a shipped parent, if it has one
+        return chain[:-1] + self.lineage(chain[-1]) if self._has(chain[-1]) else chain
 
 
 def open_layered(root: Path, *, create: bool) -> LayeredRegistry:

@@ -20,7 +20,6 @@ The on-disk format is described in ``bcirl_cli.artefacts``. Guarantees:
 from __future__ import annotations
 
 import fcntl
-import functools
 import hashlib
 import logging
 import os
@@ -36,15 +35,16 @@ import sqlite_utils
 from pydantic import BaseModel, ValidationError
 
 from bcirl_cli.artefacts import (
-    META_FILE, PREFIX, REWARD_FILES, REWARD_PT2, REWARD_SPEC, REWARD_WEIGHTS,
+    META_FILE, PREFIX, REWARD_FILES, REWARD_SPEC, REWARD_WEIGHTS,
     ArtefactMeta, FileSource, Kind, Problem, check_name, check_writable, clean_metrics, config_hash, first_error, fsync,
     git_revision, json_data, package_version, parse_id, sha256_file, utc_now, write_file, write_reward,
 )
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.faults import fault_point
 from bcirl_cli.index import (  # noqa: F401 - DB_FILE is part of this module's interface
-    DB_FILE, artefact_folders, check_folder, create_tables, index_row, owner_alive, sqlite_advice,
+    DB_FILE, artefact_folders, create_tables, index_row, sqlite_advice, sqlite_errors,
 )
+from bcirl_cli.registry_upkeep import Upkeep
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 
 log = logging.getLogger("bcirl.registry")
@@ -56,20 +56,7 @@ def default_root() -> Path:
     return Path(os.environ.get("BCIRL_HOME") or "rewards")
 
 
-def _sqlite_errors(fn: Any) -> Any:
-    """Turn any SQLite error inside a registry method into a one-line BcirlError."""
-
-    @functools.wraps(fn)
-    def wrapper(self: "Registry", *args: Any, **kwargs: Any) -> Any:
-        try:
-            return fn(self, *args, **kwargs)
-        except sqlite3.Error as e:
-            raise BcirlError(sqlite_advice(self.root, e)) from None
-
-    return wrapper
-
-
-class Registry:
+class Registry(Upkeep):
     """Artefacts (rewards, transfer runs, policies) under ``root``; see the module docstring."""
 
     def __init__(self, root: str | Path | None = None, *, create: bool = True) -> None:
@@ -103,7 +90,7 @@ class Registry:
             f"registry {self.root}: its index {DB_FILE} is {state} but {n} artefact folder(s) are beside it; "
             f"nothing was changed: run `bcirl --registry {self.root} rewards reindex` to rebuild the index from them")
 
-    @_sqlite_errors
+    @sqlite_errors
     def preflight(self, *, also_writable: Sequence[Path] = ()) -> None:
         """Before a long run: the index passes ``PRAGMA quick_check`` and takes a write (rolled
         back), and the registry folder (and ``also_writable``) accept a new file."""
@@ -146,46 +133,6 @@ class Registry:
         rows = list(self.db["artefacts"].rows_where("id = ?", [artefact_id]))
         return rows[0] if rows else None
 
-    def _adopt_orphans(self) -> tuple[list[str], list[Problem]]:
-        """Inside a write transaction: index every complete, verified artefact folder without a row
-        (a registration killed between its rename and its COMMIT), finish interrupted removals, and
-        return the adopted ids and a problem for each id folder that is not a complete artefact."""
-        adopted, problems = [], []
-        for folder in artefact_folders(self.root):
-            aid = folder.name
-            if self._row(aid) is not None:
-                (self.root / f".removing-{aid}").unlink(missing_ok=True)  # a removal that rolled back
-                continue
-            if (self.root / f".removing-{aid}").exists():  # its row was deleted: finish the removal
-                self._trash(aid, folder)
-                continue
-            meta, why = check_folder(self.root, aid)
-            if meta is None:
-                problems.append(Problem(severity="error", id=aid, message=(
-                    f"folder {folder} has no index row and is not a complete artefact: {why}")))
-                continue
-            num = parse_id(aid)[1]
-            self.db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
-            last = list(self.db["counters"].rows_where("kind = ?", [meta.kind]))
-            self.db["counters"].upsert({"kind": meta.kind, "last": max(num, last[0]["last"] if last else 0)}, pk="kind")
-            adopted.append(aid)
-            log.warning("adopted %s: a complete artefact whose registration was interrupted", aid)
-        for marker in self.root.glob(".removing-*"):  # a removal killed after its folder went
-            if not (self.root / marker.name.removeprefix(".removing-")).exists():
-                marker.unlink(missing_ok=True)
-        return adopted, problems
-
-    def _trash(self, aid: str, folder: Path) -> None:
-        trash = self.root / f".trash-{aid}-{uuid.uuid4().hex}"
-        try:
-            os.rename(folder, trash)
-        except OSError as e:  # the index no longer lists it; verify reports the leftover folder
-            log.warning("removed %s from the index but could not move %s away: %s", aid, folder, e)
-            return
-        fault_point("remove-trashed")
-        (self.root / f".removing-{aid}").unlink(missing_ok=True)
-        shutil.rmtree(trash, ignore_errors=True)
-
     def _next_num(self, kind: str) -> int:
         counter = list(self.db["counters"].rows_where("kind = ?", [kind]))
         top = self.db.execute("SELECT max(num) FROM artefacts WHERE kind = ?", [kind]).fetchone()[0]
@@ -195,7 +142,7 @@ class Registry:
         return n
 
     # -- writing ----------------------------------------------------------------------------
-    @_sqlite_errors
+    @sqlite_errors
     def register(
         self,
         kind: Kind,
@@ -252,7 +199,7 @@ class Registry:
 
         return self._store(kind, fields, write)
 
-    @_sqlite_errors
+    @sqlite_errors
     def ingest(self, meta: ArtefactMeta, files: Mapping[str, bytes], *, keep_id: bool = False) -> ArtefactMeta:
         """Register an artefact made in another registry (a Ray worker's): its metadata and its
         files' bytes, checked against each other. It gets the next id here (its own with
@@ -332,28 +279,6 @@ class Registry:
             os.close(owner)
         return meta
 
-    @_sqlite_errors
-    def remove(self, artefact_id: str, *, force: bool = False) -> list[str]:
-        """Delete an artefact; refuses one that has children unless ``force``. Returns the children.
-
-        A marker ``.removing-<id>`` is written before the row goes, so a kill after the COMMIT
-        leaves a folder that is finished off (not re-adopted) by the next write."""
-        marker = self.root / f".removing-{artefact_id}"
-        with self._transaction():
-            row = self._require_row(artefact_id)
-            kids = self.children(artefact_id)
-            if kids and not force:
-                raise BcirlError(f"{artefact_id} has children {', '.join(kids)}; remove them first or use --force")
-            marker.write_bytes(b"")
-            fault_point("remove-marked")
-            self.db["artefacts"].delete(artefact_id)
-        fault_point("remove-committed")
-        folder = self.root / row["path"]  # the row is gone: the folder is now just garbage
-        if folder.exists():
-            self._trash(artefact_id, folder)
-        marker.unlink(missing_ok=True)
-        return kids
-
     # -- reading ----------------------------------------------------------------------------
     def _require_row(self, artefact_id: str) -> dict[str, Any]:
         if parse_id(artefact_id) is None:
@@ -363,7 +288,7 @@ class Registry:
             raise BcirlError(f"no artefact {artefact_id} in registry {self.root}")
         return row
 
-    @_sqlite_errors
+    @sqlite_errors
     def get(self, artefact_id: str) -> ArtefactMeta:
         """The metadata of an artefact, checked against the index (BcirlError when damaged)."""
         row = self._require_row(artefact_id)
@@ -399,7 +324,7 @@ class Registry:
             raise BcirlError(f"artefact {meta.id}: file {name} is damaged (sha256 mismatch)")
         return p
 
-    @_sqlite_errors
+    @sqlite_errors
     def scan(
         self, kind: str | None = None, env: str | None = None, method: str | None = None, *,
         config_hash: str | None = None, seed: int | None = None,
@@ -437,17 +362,17 @@ class Registry:
             config_hash = _config_hash(config if isinstance(config, BaseModel) else dict(config))
         return self.scan(kind, env, method, config_hash=config_hash, seed=seed)[0]
 
-    @_sqlite_errors
+    @sqlite_errors
     def unindexed(self) -> list[str]:
         """Ids of artefact folders the index has no row for (``verify`` says what each one is)."""
         return [p.name for p in artefact_folders(self.root) if self._row(p.name) is None]
 
-    @_sqlite_errors
+    @sqlite_errors
     def children(self, artefact_id: str) -> list[str]:
         rows = self.db["artefacts"].rows_where("parent = ?", [artefact_id], order_by="kind, num", select="id")
         return [r["id"] for r in rows]
 
-    @_sqlite_errors
+    @sqlite_errors
     def lineage(self, artefact_id: str) -> list[str]:
         """``[id, parent, grandparent, ...]``; stops at a parent that is no longer registered."""
         chain, cur = [artefact_id], self._require_row(artefact_id)
@@ -479,100 +404,6 @@ class Registry:
             raise BcirlError(f"artefact {artefact_id}: file {REWARD_WEIGHTS} cannot be loaded: {e}") from None
         return net.eval()
 
-    def export(self, artefact_id: str, dest: str | Path) -> Path:
-        """Copy the artefact's folder to ``dest`` (into it, if it is a folder), or its reward.pt2
-        when ``dest`` ends with ``.pt2``. Verifies every file copied. Returns the path written."""
-        dest = Path(dest)
-        meta = self.get(artefact_id)
-        if dest.suffix == ".pt2":
-            if meta.kind != "reward":
-                raise BcirlError(f"artefact {artefact_id} is a {meta.kind}; only rewards have a {REWARD_PT2}")
-            sources = {dest.name: self.path(artefact_id, REWARD_PT2)}
-            target = dest
-        else:
-            target = dest / artefact_id if dest.is_dir() else dest
-            sources = {name: self.path(artefact_id, name) for name in meta.files}
-            sources[META_FILE] = self.root / artefact_id / META_FILE
-        if target.exists():
-            raise BcirlError(f"export: {target} already exists")
-        if not target.parent.is_dir():
-            raise BcirlError(f"export: folder {target.parent} does not exist")
-        tmp = target.parent / f".tmp-export-{uuid.uuid4().hex}"
-        try:
-            if dest.suffix == ".pt2":
-                shutil.copyfile(sources[dest.name], tmp)
-            else:
-                for name, src in sources.items():
-                    (tmp / name).parent.mkdir(parents=True, exist_ok=True)
-                    shutil.copyfile(src, tmp / name)
-            os.rename(tmp, target)
-        except OSError as e:
-            raise BcirlError(f"export: cannot write {target}: {e.strerror or e}") from None
-        finally:
-            if tmp.is_dir():
-                shutil.rmtree(tmp, ignore_errors=True)
-            elif tmp.exists():
-                tmp.unlink()
-        return target
-
-    # -- checking ---------------------------------------------------------------------------
-    @_sqlite_errors
-    def verify(self, *, clean: bool = False) -> list[Problem]:
-        """Re-hash every file of every artefact; report damaged or missing files, rows without
-        folders, folders without rows and abandoned temporary folders. With ``clean``: adopt the
-        complete folders without rows, delete incomplete ones and the abandoned temporary folders."""
-        problems: list[Problem] = []
-        if clean:
-            with self._transaction():
-                adopted, broken = self._adopt_orphans()
-                for p in broken:
-                    self._trash(p.id or "", self.root / (p.id or ""))
-            problems += [Problem(severity="warning", id=a, message="complete artefact without an index row: adopted")
-                         for a in adopted]
-            problems += [Problem(severity="warning", id=p.id, message=p.message.split(": ", 1)[-1] + "; deleted")
-                         for p in broken]
-        rows = {r["id"]: r for r in self.db["artefacts"].rows_where(order_by="kind, num")}
-        for aid in rows:
-            try:
-                meta = self.get(aid)
-            except BcirlError as e:
-                problems.append(Problem(severity="error", id=aid, message=str(e)))
-                continue
-            folder = self.root / aid
-            for name, sha in meta.files.items():
-                p = folder / name
-                if not p.is_file():
-                    problems.append(Problem(severity="error", id=aid, file=name, message="file is missing"))
-                elif sha256_file(p) != sha:
-                    problems.append(Problem(severity="error", id=aid, file=name, message="file is damaged (sha256 mismatch)"))
-            for p in sorted(folder.rglob("*")):
-                name = p.relative_to(folder).as_posix()
-                if p.is_file() and name != META_FILE and name not in meta.files:
-                    problems.append(Problem(severity="warning", id=aid, file=name, message="file is not listed in meta.json"))
-            if meta.parent and meta.parent not in rows and ":" not in meta.parent:  # reach:r1 is a shipped one
-                problems.append(Problem(severity="warning", id=aid, message=f"parent {meta.parent} is no longer registered"))
-        for entry in sorted(self.root.iterdir()):
-            if parse_id(entry.name) and entry.is_dir() and entry.name not in rows:
-                if (self.root / f".removing-{entry.name}").exists():
-                    problems.append(Problem(severity="warning", id=entry.name, message=(
-                        "left by an interrupted removal; `rewards verify --clean` finishes it")))
-                    continue
-                meta, why = check_folder(self.root, entry.name)
-                problems.append(Problem(severity="warning", id=entry.name, message=(
-                    "complete artefact without an index row (an interrupted registration); "
-                    "`rewards verify --clean` adopts it" if meta is not None else
-                    f"folder without an index row that is not a complete artefact ({why}); "
-                    "`rewards verify --clean` deletes it")))
-            elif entry.name.startswith((".tmp-", ".trash-")) and entry.is_dir():
-                if entry.name.startswith(".tmp-") and owner_alive(entry):
-                    continue  # a registration in progress
-                size = sum(p.stat().st_size for p in entry.rglob("*") if p.is_file())
-                if clean:
-                    shutil.rmtree(entry, ignore_errors=True)
-                problems.append(Problem(severity="warning", file=entry.name, message=(
-                    f"abandoned temporary folder ({size} bytes, from an interrupted run) "
-                    + ("deleted" if clean else "(harmless; `rewards verify --clean` deletes it)"))))
-        return problems
 
 
 def _config_hash(config: BaseModel | dict[str, Any]) -> str:

@@ -73,6 +73,25 @@ def test_a_transfer_of_a_shipped_reward_lands_in_the_user_registry(shipped, tmp_
     assert bad.returncode == 2 and "no shipped registry 'nope'" in bad.stderr
 
 
+def test_rewards_show_and_export_read_shipped_ids(shipped, tmp_path):
+    before = _tree_hash(shipped)
+    user = tmp_path / "mine"
+    show = bcirl("rewards", "show", "pm:r1", "--json", registry=user)
+    assert show.returncode == 0, show.stderr
+    out = json.loads(show.stdout)
+    assert out["artefact"]["id"] == "pm:r1" and out["children"] == ["pm:t1"]
+    assert Path(out["path"]) == shipped / "pm" / "r1"
+    res = bcirl("rewards", "export", "pm:r1", str(tmp_path / "r1.pt2"), registry=user)
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "r1.pt2").read_bytes() == (shipped / "pm" / "r1" / "reward.pt2").read_bytes()
+    # a user's transfer of the shipped reward is one of its children too
+    assert bcirl("transfer", "--reward", "pm:r1", "--dist", "test", "--steps", "1280", registry=user).returncode == 0
+    assert json.loads(bcirl("rewards", "show", "pm:r1", "--json", registry=user).stdout)["children"] == ["pm:t1", "t1"]
+    missing = bcirl("rewards", "show", "pm:r9", registry=user)
+    assert missing.returncode == 2 and "r9" in missing.stderr
+    assert not (user / "r1").exists() and _tree_hash(shipped) == before
+
+
 def test_the_shipped_layer_refuses_writes(shipped):
     with open_layered(shipped / "mine", create=False) as reg:
         with pytest.raises(BcirlError, match="read-only"):
