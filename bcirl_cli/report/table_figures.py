@@ -172,10 +172,15 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
     axes = [fig.add_subplot(1, len(panels), 1)]
     axes += [fig.add_subplot(1, len(panels), i + 1, sharey=axes[0]) for i in range(1, len(panels))]
     for j, col in enumerate(cols):
-        colour, seeds = f"C{j % 10}", []
+        colour, seeds, modelled = f"C{j % 10}", [], False
         for ax, (_, dist) in zip(axes, panels):
             ids = list(col.rewards.values()) if dist is None else list(col.transfers.get(dist, {}).values())
-            curves = [c for c in (registry.get(i).curve for i in ids) if any(p.get("distance") is not None for p in c)]
+            metas = [registry.get(i) for i in ids]
+            if dist is None and metas and all(m.info.get("env_steps") == 0 for m in metas):
+                modelled = True  # BC-IRL (MPC) plans on the env's model: its curve has no env-step axis
+                seeds.append("-")
+                continue
+            curves = [m.curve for m in metas if any(p.get("distance") is not None for p in m.curve)]
             band = F._mean_band(curves, "distance")
             seeds.append(str(len(curves)))
             if band is None:
@@ -184,7 +189,8 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
             ax.plot(steps / 1e6, mean, "-", color=colour, lw=1.5)
             if len(curves) > 1:
                 ax.fill_between(steps / 1e6, np.maximum(mean - se, 1e-4), mean + se, color=colour, alpha=0.2)
-        axes[0].plot([], [], "-", color=colour, lw=1.5, label=f"{col.label}: seeds {' / '.join(seeds)}")
+        note = " (reward learning takes no env steps: not drawn)" if modelled else ""
+        axes[0].plot([], [], "-", color=colour, lw=1.5, label=f"{col.label}: seeds {' / '.join(seeds)}{note}")
     for ax, (title, _) in zip(axes, panels):
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("env steps (millions)")
