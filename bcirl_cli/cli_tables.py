@@ -27,7 +27,7 @@ def report_cmd(
                                                         "(with --table: that table's claims)"),
 ) -> None:
     """The paper's tables, claims and figures from what the registry holds."""
-    from bcirl_cli.cli import _env_name, _registry_root, err, out
+    from bcirl_cli.cli import _env_name, _registry_root, err
 
     if claims and figure is not None:
         raise BcirlError("report: --claims and --figure do not go together")
@@ -60,19 +60,11 @@ def report_cmd(
 
             table = register_from_registry(registry, _env_name(table, None))
         if table is not None and figure is None:
-            from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
+            from bcirl_cli.report.tables import FORMATS, build_table
 
             if fmt not in FORMATS:
                 raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
-            assembled = build_table(registry, table)
-            if out_path is not None:
-                out_path.parent.mkdir(parents=True, exist_ok=True)
-                out_path.write_text(render(assembled, fmt))
-                err.print(f"wrote {out_path}", highlight=False)
-            elif fmt == "rich":
-                out.print(rich_table(assembled))
-            else:
-                sys.stdout.write(render(assembled, fmt))
+            _output_table(build_table(registry, table), fmt, out_path, print_too=False)
             return
         if per_table:
             from bcirl_cli.report.table_figures import table_figure as column_figure
@@ -124,11 +116,11 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
                                    "computation (the same bytes; a stack keeps no checkpoints)"),
     ) -> None:
         """Run (or reuse) every run a paper table needs, then print the table. Rerun to resume."""
-        from bcirl_cli.cli import _env_name, _registry_root, err, out
+        from bcirl_cli.cli import _env_name, _registry_root, err
         from bcirl_cli import pipeline
         from bcirl_cli.backends import make_backend
         from bcirl_cli.registry import Registry
-        from bcirl_cli.report.tables import FORMATS, build_table, render, rich_table
+        from bcirl_cli.report.tables import FORMATS, build_table
         from bcirl_cli.reproduce import ReproduceEvent, reproduce
 
         if fmt not in FORMATS:
@@ -180,13 +172,23 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
             err.print("interrupted: finished runs are registered; rerun the same command to resume")
             raise typer.Exit(130)
         err.print(f"{len(outcome.created)} runs made, {len(outcome.reused)} reused", highlight=False)
-        if out_path is not None:
-            out_path.parent.mkdir(parents=True, exist_ok=True)
-            out_path.write_text(render(assembled, fmt))
-            err.print(f"wrote {out_path}", highlight=False)
-        if fmt == "rich":
-            out.print(rich_table(assembled))
-        else:
-            sys.stdout.write(render(assembled, fmt))
+        _output_table(assembled, fmt, out_path, print_too=True)
 
     return reproduce_cmd
+
+
+def _output_table(assembled: Any, fmt: str, out_path: Optional[Path], *, print_too: bool) -> None:
+    """The table to ``out_path`` (if given) and to stdout (if not, or ``print_too``)."""
+    from bcirl_cli.cli import err, out
+    from bcirl_cli.report.tables import render, rich_table
+
+    if out_path is not None:
+        out_path.parent.mkdir(parents=True, exist_ok=True)
+        out_path.write_text(render(assembled, fmt))
+        err.print(f"wrote {out_path}", highlight=False)
+        if not print_too:
+            return
+    if fmt == "rich":
+        out.print(rich_table(assembled))
+    else:
+        sys.stdout.write(render(assembled, fmt))
