@@ -97,10 +97,10 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
         ctx: typer.Context,
         table: str = typer.Option("pointmass", "--table",
                                   help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
-        env: Optional[str] = typer.Option(None, "--env", help="gym:ID: reproduce a table for a gymnasium env instead"),
+        env: Optional[str] = typer.Option(None, "--env", help="reproduce a table for a gymnasium env (gym:ID) instead"),
         env_kwargs: Optional[list[str]] = env_kwargs_opt,
         transfer_kwargs: Optional[list[str]] = typer.Option(
-            None, "--transfer-kwargs", help="gym:ID: a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
+            None, "--transfer-kwargs", help="with --env gym:ID, a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
         methods: Optional[str] = typer.Option(
             None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
         seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),

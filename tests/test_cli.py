@@ -166,3 +166,28 @@ def test_bc_registers_a_policy_that_transfers_zero_shot_only(tmp_path):
     bad = bcirl("transfer", "--reward", "p1", "--dist", "train", registry=registry)
     assert bad.returncode == 2 and "--mode: artefact p1 is a bc policy with no reward: only zero-shot" in bad.stderr
     assert not (registry / "t2").exists()
+
+
+def _commands(group, path=()):
+    for name, cmd in group.commands.items():
+        yield (*path, name)
+        if hasattr(cmd, "commands"):
+            yield from _commands(cmd, (*path, name))
+
+
+def test_help_text_renders_as_written():
+    """Rich turns ``:name:`` into an emoji (``gym:ID:`` became an ID sign): every help page stays text."""
+    import typer
+    from typer.testing import CliRunner
+
+    from bcirl_cli.cli import app
+
+    group = typer.main.get_command(app)
+    paths = list(_commands(group))
+    assert {("learn-reward",), ("rewards", "verify"), ("reproduce",)} <= set(paths)
+    for path in paths:
+        res = CliRunner().invoke(app, [*path, "--help"], terminal_width=100)
+        assert res.exit_code == 0, (path, res.output)
+        # ASCII and rich's box drawing (U+2500..U+257F) only
+        odd = {c for c in res.output if ord(c) > 127 and not 0x2500 <= ord(c) <= 0x257F}
+        assert not odd, (path, odd)
