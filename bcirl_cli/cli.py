@@ -20,9 +20,11 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 from rich.table import Table
 
+from bcirl_cli.cli_style import Command, Group
 from bcirl_cli.errors import BcirlError
 
 app = typer.Typer(
+    cls=Group,
     name="bcirl",
     help="Learn reward functions from demonstrations that generalise (BC-IRL and baselines).",
     no_args_is_help=True,
@@ -124,7 +126,7 @@ def _metrics_table(title: str, rows: dict[str, Any]) -> Table:
     return table
 
 
-@app.command("collect-demos")
+@app.command("collect-demos", cls=Command)
 def collect_demos_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
@@ -151,7 +153,7 @@ def collect_demos_cmd(
     _emit(as_json, payload, _metrics_table(f"demos written to {target}", payload))
 
 
-@app.command("learn-reward")
+@app.command("learn-reward", cls=Command)
 def learn_reward_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
@@ -223,7 +225,7 @@ def learn_reward_cmd(
                   highlight=False, soft_wrap=True)
 
 
-@app.command("transfer")
+@app.command("transfer", cls=Command)
 def transfer_cmd(
     ctx: typer.Context,
     reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), or gt-dense / gt-sparse (the env's own reward)"),
@@ -280,8 +282,8 @@ def transfer_cmd(
 def _add_table_commands() -> None:
     from bcirl_cli.cli_tables import report_cmd, reproduce_command
 
-    app.command("report")(report_cmd)
-    app.command("reproduce")(reproduce_command(env_kwargs_opt=EnvKwargsOpt))
+    app.command("report", cls=Command)(report_cmd)
+    app.command("reproduce", cls=Command)(reproduce_command(env_kwargs_opt=EnvKwargsOpt))
 
 
 _add_table_commands()
@@ -308,7 +310,7 @@ _add_demos_group()
 def _add_sweep_command() -> None:
     from bcirl_cli.cli_sweep import sweep_command
 
-    app.command("sweep")(sweep_command(env_opt=EnvOpt, env_kwargs_opt=EnvKwargsOpt, json_opt=JsonOpt))
+    app.command("sweep", cls=Command)(sweep_command(env_opt=EnvOpt, env_kwargs_opt=EnvKwargsOpt, json_opt=JsonOpt))
 
 
 _add_sweep_command()

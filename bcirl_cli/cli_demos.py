@@ -9,13 +9,14 @@ from typing import Optional
 
 import typer
 
+from bcirl_cli.cli_style import Command, Group
 from bcirl_cli.errors import BcirlError
 
-demos_app = typer.Typer(no_args_is_help=True, help="Import demos from Minari or export them to it.")
+demos_app = typer.Typer(cls=Group, no_args_is_help=True, help="Import demos from Minari or export them to it.")
 FORMATS = ("minari",)
 
 
-@demos_app.command("import")
+@demos_app.command("import", cls=Command)
 def import_cmd(
     source: str = typer.Argument(..., help="minari:DATASET_ID (a locally installed Minari dataset)"),
     out_path: Path = typer.Option(..., "--out", help="HDF5 demos file to write"),
@@ -42,7 +43,7 @@ def import_cmd(
     sys.stdout.write(json.dumps({"path": str(out_path), "sha256": written.sha256, **report}) + "\n")
 
 
-@demos_app.command("export")
+@demos_app.command("export", cls=Command)
 def export_cmd(
     path: Path = typer.Argument(..., help="HDF5 demos file"),
     fmt: str = typer.Option("minari", "--format", help="minari"),

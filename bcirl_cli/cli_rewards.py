@@ -15,6 +15,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from bcirl_cli.cli_style import Command, Group
+
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the registry (and torch behind it) loads when a command runs, not for --help
@@ -22,6 +24,7 @@ if TYPE_CHECKING:  # the registry (and torch behind it) loads when a command run
     from bcirl_cli.registry import Registry
 
 rewards_app = typer.Typer(
+    cls=Group,
     name="rewards", help="Inspect and manage the artefact registry (rewards, transfer runs, policies).",
     no_args_is_help=True, add_completion=False,
 )
@@ -68,7 +71,7 @@ def _summary(m: ArtefactMeta) -> dict[str, Any]:
     }
 
 
-@rewards_app.command("list")
+@rewards_app.command("list", cls=Command)
 def list_cmd(
     ctx: typer.Context,
     kind: Optional[str] = typer.Option(None, "--kind", help="reward, transfer or policy"),
@@ -99,7 +102,7 @@ def list_cmd(
         err.print("no artefacts match")
 
 
-@rewards_app.command("show")
+@rewards_app.command("show", cls=Command)
 def show_cmd(ctx: typer.Context, artefact_id: str = typer.Argument(..., metavar="ID"), as_json: bool = JsonOpt) -> None:
     """Show one artefact: provenance, lineage, metrics, files and children."""
     with _layered(ctx) as reg:
@@ -129,7 +132,7 @@ def show_cmd(ctx: typer.Context, artefact_id: str = typer.Argument(..., metavar=
     out.print(ft)
 
 
-@rewards_app.command("export")
+@rewards_app.command("export", cls=Command)
 def export_cmd(
     ctx: typer.Context,
     artefact_id: str = typer.Argument(..., metavar="ID"),
@@ -145,7 +148,7 @@ def export_cmd(
         err.print(f"exported {artefact_id} to {written}", markup=False)
 
 
-@rewards_app.command("rm")
+@rewards_app.command("rm", cls=Command)
 def rm_cmd(
     ctx: typer.Context,
     artefact_id: str = typer.Argument(..., metavar="ID"),
@@ -162,7 +165,7 @@ def rm_cmd(
                   markup=False)
 
 
-@rewards_app.command("reindex")
+@rewards_app.command("reindex", cls=Command)
 def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
     """Rebuild the index from the artefact folders' own meta.json files (hashes checked first).
 
@@ -183,7 +186,7 @@ def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
         raise typer.Exit(1)
 
 
-@rewards_app.command("verify")
+@rewards_app.command("verify", cls=Command)
 def verify_cmd(
     ctx: typer.Context,
     clean: bool = typer.Option(False, "--clean", metavar="", help="adopt complete artefacts without an index row; delete "

@@ -176,7 +176,8 @@ def _commands(group, path=()):
 
 
 def test_help_text_renders_as_written():
-    """Rich turns ``:name:`` into an emoji (``gym:ID:`` became an ID sign): every help page stays text."""
+    """Rich turns ``:name:`` into an emoji (``gym:ID:`` became an ID sign): every help page stays
+    text; and flags, typer's own --help too, show bare, without a ``<bool>`` type."""
     import typer
     from typer.testing import CliRunner
 
@@ -191,3 +192,4 @@ def test_help_text_renders_as_written():
         # ASCII and rich's box drawing (U+2500..U+257F) only
         odd = {c for c in res.output if ord(c) > 127 and not 0x2500 <= ord(c) <= 0x257F}
         assert not odd, (path, odd)
+        assert "<bool>" not in res.output, path
