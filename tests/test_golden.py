@@ -2,7 +2,13 @@
 (and per reach task, and a transfer in each mode), whose artefact files' sha256 are recorded here.
 
 A refactoring must not change these. A deliberate change of numerics (a new default, a fix)
-updates the table in the same commit and says why; then the shipped registry is rerun too.
+updates the tables in the same commit and says why; then the shipped registry is rerun too.
+
+The bytes are those of one kind of CPU: MKL's and ATen's kernels differ between CPUs, so every
+file's sha256 differs between the earlier CI machines and the AMD EPYC (AVX-512) machines with
+the same code and the same torch. Each kind's hashes are recorded (``GOLDEN``, the earlier ones;
+``golden/*.json``, one file per later kind), and a run must give one kind's bytes exactly; on a
+new kind of CPU the failure prints the hashes to record.
 """
 
 from __future__ import annotations
@@ -139,12 +145,22 @@ def _learn(registry: Path, name: str) -> str:
     return _invoke(registry, *args)["id"]
 
 
+#: every recorded kind of CPU: its name -> its hashes, per run
+KINDS = {"earlier CI machines": GOLDEN,
+         **{p.stem: json.loads(p.read_text()) for p in sorted((ROOT / "tests" / "golden").glob("*.json"))}}
+
+
+def _check(name: str, got: dict) -> None:
+    recorded = {kind: hashes[name] for kind, hashes in KINDS.items()}
+    assert got in recorded.values(), f"{name}: {json.dumps(got)} is no recorded kind's bytes ({', '.join(recorded)})"
+
+
 @pytest.mark.parametrize("name", list(RUNS))
 def test_seeded_learning_run_gives_the_recorded_bytes(name: str, tmp_path: Path) -> None:
     aid = _learn(tmp_path, name)
     got = _hashes(tmp_path, aid)
     assert got, f"{aid} has no artefact files"
-    assert got == GOLDEN[name]
+    _check(name, got)
 
 
 def test_seeded_transfers_give_the_recorded_bytes(tmp_path: Path) -> None:
@@ -157,4 +173,4 @@ def test_seeded_transfers_give_the_recorded_bytes(tmp_path: Path) -> None:
     zero = _invoke(tmp_path, "transfer", "--reward", rid, "--dist", "test", "--mode", "policy", "--episodes", "4",
                    "--seed", "3")
     got["policy"] = {"distance": f"{zero['metrics']['distance']:.9g}"}
-    assert got == GOLDEN["transfers"]
+    _check("transfers", got)

@@ -31,7 +31,8 @@ def test_every_shipped_artefact_verifies(root):
     ("pointmass", "pointmass", "airl"),  # ~35-55 min on 2 busy cores (the paper's 5M steps)
 ])
 def test_a_rerun_from_scratch_gives_the_shipped_reward_bytes(tmp_path, layer, env, method):
-    """Seed 0 of the method at its preset and budget, from an empty registry."""
+    """Seed 0 of the method at its preset and budget, from an empty registry, on the kind of CPU
+    that made the shipped run (the earlier CI machines; another kind gives other bytes)."""
     if not (SHIPPED / layer / "registry.db").is_file():
         pytest.skip(f"no shipped registry {layer}")
     with ReadOnlyRegistry(SHIPPED / layer) as shipped:

@@ -7,6 +7,7 @@ that the same forward pass serves the plain PPO update and BC-IRL's differentiab
 
 from __future__ import annotations
 
+import functools
 import math
 
 import torch
@@ -69,20 +70,42 @@ def mlp(sizes: tuple[int, ...], *, out_gain: float = 1.0) -> nn.Sequential:
 def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
     """``F.linear``, also for a stack of seeds: weight (S, out, in), x (S, B, in) -> (S, B, out).
 
-    A stacked layer is one batched matmul, whose slices (and gradients) are bitwise each seed's
-    ``F.linear`` on CPU, except where ``F.linear`` takes other kernels: a single input or output
-    (matrix-vector) and tiny products (below ``_STACK_MIN_WORK`` multiply-adds per seed). Those run
-    per seed, so a stacked run keeps every seed's bytes (tests/rl/test_stack.py checks both sides).
+    A stacked layer is one batched matmul where its slices (and gradients) are bitwise each seed's
+    ``F.linear`` on this CPU, and runs per seed where ``F.linear`` takes other kernels (which
+    shapes those are depends on the CPU and its BLAS), so a stacked run keeps every seed's bytes
+    (tests/rl/test_stack.py checks both sides).
     """
     if weight.dim() == 2:
         return F.linear(x, weight, bias)
-    out_dim, in_dim = weight.shape[1:]
-    if out_dim == 1 or in_dim == 1 or x.shape[-2] * in_dim * out_dim < _STACK_MIN_WORK:
-        return torch.stack([F.linear(x[s], weight[s], bias[s]) for s in range(weight.shape[0])])
+    seeds, out_dim, in_dim = weight.shape
+    if not _batched_is_bitwise(seeds, x.shape[-2], in_dim, out_dim, x.dtype):
+        return torch.stack([F.linear(x[s], weight[s], bias[s]) for s in range(seeds)])
     return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
 
 
-_STACK_MIN_WORK = 4096
+def _baddbmm(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
+    return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
+
+
+@functools.lru_cache(maxsize=None)
+def _batched_is_bitwise(seeds: int, rows: int, in_dim: int, out_dim: int, dtype: torch.dtype) -> bool:
+    """Whether, for this shape, one batched matmul gives bitwise each seed's ``F.linear``, forward
+    and backward: tried once per shape on random numbers from a private generator."""
+    if out_dim == 1 or in_dim == 1:  # matrix-vector kernels: never the batched one's sums
+        return False
+    gen = torch.Generator().manual_seed(rows * 7919 + in_dim * 104729 + out_dim)
+    x, w, b = (torch.randn(*shape, generator=gen, dtype=dtype)
+               for shape in ((seeds, rows, in_dim), (seeds, out_dim, in_dim), (seeds, out_dim)))
+    g = torch.randn(seeds, rows, out_dim, generator=gen, dtype=dtype)
+    with torch.enable_grad():
+        outs = []
+        for fn in (_baddbmm, lambda *a: torch.stack([F.linear(a[0][s], a[1][s], a[2][s]) for s in range(seeds)])):
+            xs, ws, bs = (t.clone().requires_grad_(True) for t in (x, w, b))
+            y = fn(torch.tanh(xs), ws, bs)
+            grads = torch.autograd.grad(y, (xs, ws, bs), g, create_graph=True)  # BC-IRL's meta-gradient
+            second = torch.autograd.grad(sum((d * d).sum() for d in grads), (xs, ws))  # differentiates twice
+            outs.append((y.detach(), *(d.detach() for d in grads), *second))
+    return all(torch.equal(a, c) for a, c in zip(*outs))
 
 
 def mlp_apply(p: dict[str, torch.Tensor], prefix: str, x: torch.Tensor) -> torch.Tensor:

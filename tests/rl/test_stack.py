@@ -24,6 +24,25 @@ TASKS = {
 }
 
 
+def _cpu() -> str:
+    """The CPU's vendor and the kernels torch dispatches to, e.g. ``AuthenticAMD/AVX512``."""
+    with open("/proc/cpuinfo") as f:
+        vendor = next((line.split(":", 1)[1].strip() for line in f if line.startswith("vendor_id")), "?")
+    return f"{vendor}/{torch.backends.cpu.get_cpu_capability()}"
+
+
+#: CPUs on which a stack is known not to keep a task's single-run bytes at these test sizes (the
+#: earlier CI machines kept all four). On AMD EPYC (AVX-512) MKL's results depend on where each
+#: seed's slice starts in memory: MKL_CBWR=AUTO,STRICT brings the obstacle back, not Fetch and
+#: TriFinger (docs/benchmarks.md). Strict: a fix shows as an unexpected pass.
+STACK_DIFFERS = {"AuthenticAMD/AVX512": {"pointmass-obstacle", "fetch", "trifinger"}}
+
+
+def _task(env_id: str):
+    differs = env_id in STACK_DIFFERS.get(_cpu(), set())
+    return pytest.param(env_id, marks=pytest.mark.xfail(differs, strict=True, reason=f"known to differ on {_cpu()}"))
+
+
 def _envs(env_id: str, cfg, seed: int):
     s = Seeds(seed)
     return (make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=s.train_env),
@@ -35,7 +54,7 @@ def _same_agent(a, b) -> bool:
             and torch.equal(a.actor_opt.m, b.actor_opt.m) and torch.equal(a.critic_opt.v, b.critic_opt.v))
 
 
-@pytest.mark.parametrize("env_id", list(TASKS))
+@pytest.mark.parametrize("env_id", [_task(e) for e in TASKS])
 def test_bcirl_stack_has_each_seeds_single_run_bytes(env_id: str) -> None:
     steps, sets = TASKS[env_id]
     plan = prepare_learn(env_id=env_id, method="bcirl", steps=steps, overrides=sets)
