@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry import Registry
+from bcirl_cli.registry.core import Registry
 
 
 def load_reward(id: str, registry: str | Path | None = None) -> nn.Module:

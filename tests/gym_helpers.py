@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from bcirl_cli.demos import DemoSet, Episode, write_demos
+from bcirl_cli.demos.hdf5 import DemoSet, Episode, write_demos
 from bcirl_cli.envs import make_env
 
 ENV = "gym:Pendulum-v1"

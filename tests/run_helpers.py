@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from bcirl_cli import pipeline
-from bcirl_cli.registry import Registry
-from bcirl_cli.transfer import TransferOutcome, prepare_transfer, transfer
+from bcirl_cli.runs import pipeline
+from bcirl_cli.registry.core import Registry
+from bcirl_cli.runs.transfer import TransferOutcome, prepare_transfer, transfer
 
 
 def run_transfer(reg: Registry, *, seed: int = 0, progress: Any = None, resume: bool = False,

@@ -23,7 +23,7 @@ PRESETS: dict[str, dict[str, _Config]] = {
 def preset(env: str, method: str) -> _Config:
     """The paper's config for (env, method); a clear error when there is none."""
     if env.startswith("gym:"):  # a user's gymnasium env: the generic presets
-        from bcirl_cli.gym_presets import gym_preset
+        from bcirl_cli.presets.gym import gym_preset
 
         return gym_preset(env, method)
     try:

@@ -43,7 +43,7 @@ def _baselines(ppo_kw: dict, total_steps: int, reward_batch: int, lr_override: f
     common = dict(total_steps=total_steps, reward_batch=reward_batch)
     return {
         # AIRL and GCL as the paper ran them: the raw Gaussian log pi, policy-only importance weights;
-        # the corrections are named variants (bcirl_cli/variants.py: executed-logprob, mixture-proposal)
+        # the corrections are named variants (bcirl_cli/runs/variants.py: executed-logprob, mixture-proposal)
         "airl": AIRLConfig(ppo=ppo(1e-4, True), reward_lr=1e-3, logprob="raw", **common),
         "gcl": GCLConfig(ppo=ppo(3e-4, True), reward_lr=3e-4, proposal="policy", **common),
         "maxent": MaxEntConfig(reward_lr=1e-3, reward_batch=reward_batch),

@@ -22,7 +22,7 @@ from importlib import resources
 from typing import Any
 
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry import Registry
+from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.tables import PaperTable, build_table, table_def
 
 HOLDS, FAILS, TOO_FEW = "holds", "does not hold", "not enough runs"

@@ -26,11 +26,11 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
-from bcirl_cli.artefacts import ArtefactMeta
+from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.envs.pointmass import ARENA, OBSTACLE_ANGLE, OBSTACLE_CENTRE, OBSTACLE_SIZE
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry import Registry
+from bcirl_cli.registry.core import Registry
 
 POINTMASS_ENVS = ("pointmass", "pointmass-obstacle")
 FIGURES = ("reward", "rollouts", "curves", "frames")
@@ -78,7 +78,7 @@ def reward_grid(registry: Registry, reward_id: str, n: int = GRID) -> tuple[np.n
 def _demo_file(meta: ArtefactMeta) -> Path | None:
     """The artefact's demos file: the path it recorded, else the env's default file (a shipped
     run's recorded path is another machine's) if its sha256 is the one recorded."""
-    from bcirl_cli.pipeline import default_demos
+    from bcirl_cli.runs.pipeline import default_demos
     from bcirl_cli.util import sha256_file
 
     if meta.demos and Path(meta.demos).is_file():
@@ -94,7 +94,7 @@ def _demo_paths(meta: ArtefactMeta) -> list[np.ndarray]:
     path = _demo_file(meta)
     if path is None:
         return []
-    from bcirl_cli.demos import read_demos
+    from bcirl_cli.demos.hdf5 import read_demos
 
     try:
         ds = read_demos(path, env=meta.env)
@@ -181,7 +181,7 @@ def _cmap(name: str) -> Callable[[float], Any]:
 
 def rollouts_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
                     episodes: int = 24, seed: int = 0) -> list[Path]:
-    from bcirl_cli.policy_store import load_policy
+    from bcirl_cli.registry.policy_store import load_policy
 
     if transfer_id is not None:
         t = registry.get(transfer_id)
@@ -295,7 +295,7 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
 def frames_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
                   dist: str = "train", count: int = 5, seed: int = 0) -> list[Path]:
     """``count`` frames, evenly spaced over one episode, rendered by pybullet's camera."""
-    from bcirl_cli.policy_store import load_policy
+    from bcirl_cli.registry.policy_store import load_policy
 
     source = transfer_id or reward_id
     if source is None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Iterable
 
-from bcirl_cli.studies import TABLE_DEFS, Row, TableDef
+from bcirl_cli.runs.studies import TABLE_DEFS, Row, TableDef
 
 METRIC = "mean episode return of the env's own reward (higher is better)"
 

@@ -22,10 +22,10 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry import Registry
+from bcirl_cli.registry.core import Registry
 from bcirl_cli.report import figures as F
 from bcirl_cli.report.tables import PaperTable, build_table
-from bcirl_cli.studies import table_def
+from bcirl_cli.runs.studies import table_def
 
 #: the figures a point-mass table draws per column
 TABLE_FIGURES = ("reward", "rollouts", "curves")
@@ -129,7 +129,7 @@ def reward_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 
 
 
 def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 0, episodes: int = 24) -> list[Path]:
-    from bcirl_cli.policy_store import load_policy
+    from bcirl_cli.registry.policy_store import load_policy
 
     t, cols = _table(registry, table)
     fig, axes = _grid(len(cols), height=PANEL + 0.4)  # + a two-line title

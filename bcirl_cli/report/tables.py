@@ -24,14 +24,14 @@ from typing import Any, Iterable
 from rich.console import Console
 from rich.table import Table
 
-from bcirl_cli.artefacts import ArtefactMeta, config_hash
+from bcirl_cli.registry.artefacts import ArtefactMeta, config_hash
 from bcirl_cli.config import config_changes
 from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
-from bcirl_cli.registry import Registry
-from bcirl_cli.studies import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, table_def, variant_config
-from bcirl_cli.variants import describe, identify
+from bcirl_cli.registry.core import Registry
+from bcirl_cli.runs.studies import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, table_def, variant_config
+from bcirl_cli.runs.variants import describe, identify
 
 FORMATS = ("rich", "markdown", "latex", "csv", "json")
 #: the point-mass tables' rows, and the transfer distribution of each evaluation row

@@ -18,8 +18,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from bcirl_cli.demos import read_demos  # noqa: E402
-from bcirl_cli.registry import Registry  # noqa: E402
+from bcirl_cli.demos.hdf5 import read_demos  # noqa: E402
+from bcirl_cli.registry.core import Registry  # noqa: E402
 
 
 COLORS = {"BC-IRL": "tab:blue", "AIRL": "tab:orange"}

@@ -11,7 +11,7 @@ import torch
 
 from bcirl_cli.config import TrainConfig
 from bcirl_cli.presets import PRESETS
-from bcirl_cli.demos import ACTION_HANDLING, EPISODE_DATASETS, read_demos
+from bcirl_cli.demos.hdf5 import ACTION_HANDLING, EPISODE_DATASETS, read_demos
 from bcirl_cli.envs import make_env
 from bcirl_cli.envs.fetch import GOAL_CORNER, HOME, START_NOISE, TRAIN_SIDE, FetchReachEnv
 from bcirl_cli.envs.trifinger import S0_DEMO, TriFingerReachEnv

@@ -12,8 +12,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli import pipeline
-from bcirl_cli.registry import Registry
+from bcirl_cli.runs import pipeline
+from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.ppo import Agent, evaluate
 from bcirl_cli.rl.seeds import Seeds
 

@@ -10,7 +10,7 @@ from bcirl_cli.config import with_overrides
 from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl
-from bcirl_cli.pipeline import set_determinism
+from bcirl_cli.runs.pipeline import set_determinism
 from bcirl_cli.rl.seeds import Seeds
 
 

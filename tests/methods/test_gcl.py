@@ -13,7 +13,7 @@ from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.gcl import DemoDensity, GCLObjective, demo_trajectories, learn_gcl, trajectory_logq
-from bcirl_cli.pipeline import load_demos
+from bcirl_cli.runs.pipeline import load_demos
 from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
 from bcirl_cli.rl.seeds import Seeds
 

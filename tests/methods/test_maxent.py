@@ -14,7 +14,7 @@ from bcirl_cli.envs import make_env
 from bcirl_cli.envs.pointmass import ARENA, inside_obstacle
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.maxent import grid_states, learn_maxent, log_partition
-from bcirl_cli.pipeline import load_demos
+from bcirl_cli.runs.pipeline import load_demos
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.seeds import Seeds
 

@@ -16,11 +16,11 @@ from typer.testing import CliRunner
 from bcirl_cli.presets import preset
 from bcirl_cli.envs.pointmass import OBSTACLE_CENTRE, OBSTACLE_SIZE, inside_obstacle
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry import Registry
+from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.figures import make_figure, obstacle_corners, reward_grid
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Agent
-from bcirl_cli.transfer import transfer_config
+from bcirl_cli.runs.transfer import transfer_config
 from run_helpers import run_transfer
 
 
@@ -140,7 +140,7 @@ def test_figure_errors(root, tmp_path):
 
 
 def test_cli_report_figure(root, tmp_path):
-    from bcirl_cli.cli import app
+    from bcirl_cli.cli.app import app
 
     res = CliRunner().invoke(app, ["--registry", str(root), "report", "--figure", "reward", "--reward", "r1",
                                    "--out", str(tmp_path / "figs")])

@@ -13,7 +13,7 @@ import torch
 
 from bcirl_cli.config import with_overrides
 from bcirl_cli.presets import preset
-from bcirl_cli.registry import Registry
+from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.tables import FORMATS, build_table, render
 from hand_made import add_learned, add_transfer
 

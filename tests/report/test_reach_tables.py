@@ -13,8 +13,8 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from bcirl_cli.registry import Registry
-from bcirl_cli.studies import TABLE_DEFS
+from bcirl_cli.registry.core import Registry
+from bcirl_cli.runs.studies import TABLE_DEFS
 from bcirl_cli.report.tables import FORMATS, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.envs import env_class
@@ -125,7 +125,7 @@ def test_reach_paper_values_match_the_spec():
 
 
 def test_cli_report_reach(root):
-    from bcirl_cli.cli import app
+    from bcirl_cli.cli.app import app
 
     res = CliRunner().invoke(app, ["--registry", str(root), "report", "--table", "reach", "--format", "csv"])
     assert res.exit_code == 0, res.output
@@ -135,7 +135,7 @@ def test_cli_report_reach(root):
 
 
 def test_reach_lr_cells_come_from_runs_of_exactly_that_variant(tmp_path):
-    from bcirl_cli.studies import TABLE_DEFS, variant_config
+    from bcirl_cli.runs.studies import TABLE_DEFS, variant_config
 
     tdef = TABLE_DEFS["reach-lr"]
     row, col = tdef.rows[1], tdef.columns[2]  # policy lr 1e-3, reward lr 1e-2

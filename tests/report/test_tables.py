@@ -15,10 +15,10 @@ from typer.testing import CliRunner
 
 from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry import Registry
+from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.tables import FORMATS, PAPER, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.transfer import transfer_config
+from bcirl_cli.runs.transfer import transfer_config
 
 TRAIN = {0: 0.02, 1: 0.04, 2: 0.06}  # bcirl train_distance per seed
 EVAL_TRAIN = {0: 0.03, 1: 0.05, 2: 0.07}
@@ -137,7 +137,7 @@ def test_paper_values_match_the_spec():
 
 
 def test_cli_report_table(root, tmp_path):
-    from bcirl_cli.cli import app
+    from bcirl_cli.cli.app import app
 
     runner = CliRunner()
     res = runner.invoke(app, ["--registry", str(root), "report", "--table", "pointmass", "--format", "json"])
@@ -159,7 +159,7 @@ def test_cli_report_table(root, tmp_path):
     (["--table", "pointmass", "--figure", "frames"], "exactly one of"),  # reward/rollouts/curves draw a table
 ])
 def test_cli_report_errors(root, args, needle):
-    from bcirl_cli.cli import app
+    from bcirl_cli.cli.app import app
 
     res = CliRunner().invoke(app, ["--registry", str(root), "report", *args])
     assert isinstance(res.exception, BcirlError) and needle in str(res.exception)

@@ -1,0 +1,375 @@
+"""The `bcirl` command line: parse options, call bcirl_cli.runs.pipeline, present the result.
+
+Results go to stdout (a rich table, or one JSON object with --json); progress and logs go to
+stderr. Bad input raises BcirlError, which ``main`` turns into one line and exit code 2.
+"""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator, Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+from bcirl_cli.cli.style import Command, Group
+from bcirl_cli.errors import BcirlError
+
+app = typer.Typer(
+    cls=Group,
+    name="bcirl",
+    help="Learn reward functions from demonstrations that generalise (BC-IRL and baselines).",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+out = Console()
+err = Console(stderr=True)
+
+EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger | gym:ID (any gymnasium env)")
+EnvKwargsOpt = typer.Option(None, "--env-kwargs", help="KEY=VALUE passed to gymnasium.make for a gym:ID env; repeatable "
+                            "or comma-separated (g=15,m=1.5)")
+SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
+JsonOpt = typer.Option(False, "--json", metavar="", help="print one JSON object on stdout")
+
+
+def _env_name(env: str, env_kwargs: Optional[list[str]]) -> str:
+    from bcirl_cli.envs.gym_env import canonical_env
+
+    return canonical_env(env, env_kwargs or ())
+
+
+def _registry_root(ctx: typer.Context) -> Path:
+    return ctx.obj["registry"]
+
+
+@app.callback()
+def _main(
+    ctx: typer.Context,
+    registry: Path = typer.Option(
+        Path("rewards"), "--registry", envvar="BCIRL_HOME", help="registry root (env BCIRL_HOME)"
+    ),
+) -> None:
+    ctx.obj = {"registry": registry}
+
+
+def _emit(as_json: bool, payload: dict[str, Any], table: Table | None = None) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(payload, default=str) + "\n")
+    elif table is not None:
+        out.print(table)
+
+
+@contextmanager
+def _progress(description: str, total: int, *, quiet: bool = False) -> Iterator[Any]:
+    """A rich progress bar on stderr; yields a callback(completed, fields, steps)."""
+    progress = Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+        TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+        console=err, disable=quiet, transient=False,
+    )
+    with progress:
+        task = progress.add_task(description, total=total, info="")
+        start = time.perf_counter()
+        last: dict[str, float] = {}  # an evaluation's number stays shown until the next one
+
+        def update(completed: int, info: dict[str, float], steps: int) -> None:
+            rate = steps / max(time.perf_counter() - start, 1e-9)
+            last.update(info)
+            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items()) + f"  {rate:,.0f} steps/s"
+            progress.update(task, completed=completed, info=text)
+
+        yield update
+
+
+#: the stats a progress bar shows, and their labels: the training rollouts' own numbers (the
+#: registered metrics are a separate deterministic evaluation, printed at the end)
+_SHOWN = {"bc_loss": "bc loss", "loss": "loss", "train_distance": "rollout dist", "eval_distance": "eval dist"}
+
+
+def _shown(stats: dict[str, float]) -> dict[str, float]:
+    return {label: stats[k] for k, label in _SHOWN.items() if k in stats}
+
+
+def _final_eval_words(plan: Any) -> str:
+    episodes = getattr(plan.cfg, "eval_episodes", None)
+    return (f"of {episodes} deterministic train-distribution episodes after training" if episodes
+            else "those of the method's own final step")
+
+
+@contextmanager
+def _interrupted(*, resume_hint: bool) -> Iterator[None]:
+    """Ctrl-C: say what was kept (nothing half-registered; a resumable checkpoint if one was taken)."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        how = ("the last checkpoint is kept: rerun the same command with --resume to continue"
+               if resume_hint else "rerun the same command to start it again")
+        err.print(f"interrupted: nothing was registered; {how}", highlight=False, soft_wrap=True)
+        raise typer.Exit(130)
+
+
+def _metrics_table(title: str, rows: dict[str, Any]) -> Table:
+    table = Table(title=title)
+    table.add_column("field")
+    table.add_column("value")
+    for k, v in rows.items():
+        table.add_row(k, f"{v:.4f}" if isinstance(v, float) else str(v))
+    return table
+
+
+@app.command("collect-demos", cls=Command)
+def collect_demos_cmd(
+    ctx: typer.Context,
+    env: str = EnvOpt,
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
+    num: int = typer.Option(4, "--num", help="episodes to record"),
+    seed: int = SeedOpt,
+    out_path: Optional[Path] = typer.Option(None, "--out", help="HDF5 file (default demos/ENV.h5)"),
+    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks) | sync | async (gym:ID)"),
+    overrides: Optional[list[str]] = typer.Option(
+        None, "--set", help="KEY=VALUE: change one setting of the expert's preset (ppo.lr=1e-3); repeatable"),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
+    from bcirl_cli.runs import pipeline
+
+    pipeline.set_determinism()
+    env = _env_name(env, env_kwargs)
+    plan = pipeline.prepare_collect(env, num=num, seed=seed, out=out_path, cache_dir=_registry_root(ctx) / "experts",
+                                    backend=backend, overrides=overrides or ())
+    target = plan.out
+    with _progress(f"expert PPO on {env}", plan.iterations, quiet=as_json) as bar:
+        demo_set = pipeline.collect_demos(plan, progress=lambda it, n, steps, st: bar(it + 1, _shown(st), steps))
+    payload = {"path": str(target), "sha256": demo_set.sha256, **demo_set.attrs.model_dump(exclude={"expert"})}
+    _emit(as_json, payload, _metrics_table(f"demos written to {target}", payload))
+
+
+@app.command("learn-reward", cls=Command)
+def learn_reward_cmd(
+    ctx: typer.Context,
+    env: str = EnvOpt,
+    env_kwargs: Optional[list[str]] = EnvKwargsOpt,
+    method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | bcirl-mpc"),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5), or "
+                                         "minari:DATASET_ID (a locally installed Minari dataset)"),
+    steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
+    seed: int = SeedOpt,
+    inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="bcirl: K differentiable PPO updates per reward step"),
+    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
+    overrides: Optional[list[str]] = typer.Option(
+        None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"),
+    variant: Optional[str] = typer.Option(
+        None, "--variant", help="a named variant of the method (e.g. airl: executed-logprob; gcl: mixture-proposal); "
+                                "--set applies on top"),
+    resume: bool = typer.Option(False, "--resume", metavar="", help="continue the last checkpoint a killed run of this same run left"),
+    seeds: Optional[str] = typer.Option(
+        None, "--seeds", help="several seeds in one process, e.g. 0,1,2, each its own artefact (bcirl: side by "
+                              "side as one batched computation, with each seed's single-run bytes); replaces --seed"),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
+    from bcirl_cli.runs import pipeline
+    from bcirl_cli.registry.core import Registry
+
+    pipeline.set_determinism()
+    if variant is not None:
+        from bcirl_cli.runs.variants import variant as named_variant
+
+        overrides = [*named_variant(method, variant).settings, *(overrides or ())]
+    env = _env_name(env, env_kwargs)
+    from bcirl_cli.demos.minari_io import is_minari
+
+    if is_minari(demos):  # converted once into the registry's demos/ folder, then read like any file
+        from bcirl_cli.demos.minari_io import materialise
+
+        pipeline.prepare_learn(env_id=env, method=method, demos_path=pipeline.default_demos(env), steps=steps,
+                               seed=seed, inner_updates=inner_updates, overrides=overrides or (), backend=backend,
+                               check_demos=False)  # every other input first: a bad one writes nothing
+        demos = materialise(_registry_root(ctx), str(demos), env=env)
+    plan = pipeline.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
+                                  inner_updates=inner_updates, overrides=overrides or (), backend=backend)
+    if seeds is not None:
+        from bcirl_cli.cli.seeds import learn_seeds
+
+        return learn_seeds(ctx, plan, seeds, resume=resume, as_json=as_json)
+    with Registry(_registry_root(ctx)) as registry:
+        registry.preflight()  # a damaged or read-only index fails here, not after the training
+        if not resume:
+            left = pipeline.pending_checkpoint(registry, plan)
+            if left is not None:
+                err.print(f"note: a killed run of this same run left a checkpoint at iteration {left}; "
+                          "add --resume to continue it", highlight=False, soft_wrap=True)
+        with _interrupted(resume_hint=True), _progress(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
+            outcome = pipeline.learn_reward(
+                plan, registry=registry, resume=resume,
+                progress=lambda it, n, s, st: bar(it + 1, _shown(st), s),
+            )
+    if resume:
+        err.print("resumed from iteration {}".format(outcome.resumed_from) if outcome.resumed_from is not None
+                  else "no checkpoint to resume: ran from the start", highlight=False)
+    payload = {"id": outcome.meta.id, "kind": outcome.meta.kind, "env": env, "method": method, "seed": seed,
+               "metrics": outcome.metrics}
+    _emit(as_json, payload, _metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))
+    if not as_json:
+        err.print(f"{outcome.meta.id} is in {_registry_root(ctx) / outcome.meta.id} "
+                  f"(bcirl rewards show {outcome.meta.id}); its metrics are {_final_eval_words(plan)}",
+                  highlight=False, soft_wrap=True)
+
+
+@app.command("transfer", cls=Command)
+def transfer_cmd(
+    ctx: typer.Context,
+    reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), or gt-dense / gt-sparse (the env's own reward)"),
+    dist: Optional[str] = typer.Option(None, "--dist", help="distribution to transfer to (e.g. train, test); "
+                                       "required unless --env-kwargs gives it"),
+    env_kwargs: Optional[list[str]] = typer.Option(
+        None, "--env-kwargs", help="gym:ID envs: KEY=VALUE for gymnasium.make, the new distribution (e.g. g=15); "
+        "replaces --dist"),
+    mode: str = typer.Option("reward", "--mode", help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
+    env: Optional[str] = typer.Option(None, "--env", help="env of a gt-dense / gt-sparse reward"),
+    steps: Optional[int] = typer.Option(None, "--steps", help="env steps of PPO (default: the transfer preset)"),
+    episodes: int = typer.Option(100, "--episodes", help="deterministic evaluation episodes"),
+    backend: str = typer.Option("torch", "--backend", help="env backend for training"),
+    eval_backend: Optional[str] = typer.Option(None, "--eval-backend", help="env backend for evaluation (default: --backend)"),
+    seed: int = SeedOpt,
+    seeds: Optional[str] = typer.Option(
+        None, "--seeds", help="several seeds in one process, e.g. 0,1,2 (side by side as one batched computation "
+                              "where they can, each seed's single-run bytes); with --reward r1,r2,r3 the pairs "
+                              "(r1, 0), (r2, 1), (r3, 2); replaces --seed"),
+    as_json: bool = JsonOpt,
+) -> None:
+    """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
+    from bcirl_cli.runs import pipeline
+    from bcirl_cli.envs.gym_env import transfer_dist
+    from bcirl_cli.registry.shipped import open_layered
+    from bcirl_cli.runs.transfer import GT_REWARDS, prepare_transfer, transfer
+
+    pipeline.check_seed(seed)
+    pipeline.set_determinism()
+    env = None if env is None else _env_name(env, None)
+    dist = transfer_dist(dist, env_kwargs or ())
+
+    if seeds is not None:
+        from bcirl_cli.cli.seeds import transfer_seeds
+
+        return transfer_seeds(ctx, reward, seeds, as_json=as_json, dist=dist, mode=mode, steps=steps,
+                              episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
+    # a gt reward, or a shipped one (reach:r12), may start your registry; your own ids must be in it
+    with open_layered(_registry_root(ctx), create=reward in GT_REWARDS or ":" in reward) as registry:
+        plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
+                                episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
+        registry.preflight()  # bad input fails above, before the progress bar
+        with _interrupted(resume_hint=False), \
+                _progress(f"transfer {reward} -> {dist} ({mode})", plan.total_updates, quiet=as_json) as bar:
+            outcome = transfer(plan, registry=registry, seed=seed,
+                               progress=lambda u, n, s, st: bar(u + 1, _shown(st), s))
+    m = outcome.meta
+    payload = {"id": m.id, "parent": m.parent, "env": m.env, "method": m.method, "mode": mode, "dist": dist,
+               "seed": seed, "metrics": outcome.metrics}
+    _emit(as_json, payload, _metrics_table(f"registered {m.id}", {"id": m.id, "parent": m.parent or "-",
+                                                                   "mode": mode, "dist": dist, **outcome.metrics}))
+
+
+def _add_table_commands() -> None:
+    from bcirl_cli.cli.tables import report_cmd, reproduce_command
+
+    app.command("report", cls=Command)(report_cmd)
+    app.command("reproduce", cls=Command)(reproduce_command(env_kwargs_opt=EnvKwargsOpt))
+
+
+_add_table_commands()
+
+
+def _add_rewards_group() -> None:
+    from bcirl_cli.cli.rewards import rewards_app
+
+    app.add_typer(rewards_app, name="rewards", help="List, show, export, remove and verify artefacts.")
+
+
+_add_rewards_group()
+
+
+def _add_demos_group() -> None:
+    from bcirl_cli.cli.demos import demos_app
+
+    app.add_typer(demos_app, name="demos", help="Import demos from Minari or export them to it.")
+
+
+_add_demos_group()
+
+
+def _add_sweep_command() -> None:
+    from bcirl_cli.cli.sweep import sweep_command
+
+    app.command("sweep", cls=Command)(sweep_command(env_opt=EnvOpt, env_kwargs_opt=EnvKwargsOpt, json_opt=JsonOpt))
+
+
+_add_sweep_command()
+
+
+#: library field -> the option that sets it, for error messages
+FLAGS = {
+    "env": "--env", "method": "--method", "dist": "--dist", "mode": "--mode", "steps": "--steps", "seed": "--seed",
+    "seeds": "--seeds", "episodes": "--episodes", "backend": "--backend", "eval_backend": "--eval-backend",
+    "inner_updates": "--inner-updates", "num": "--num", "out": "--out", "reward": "--reward", "demos": "--demos",
+    "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
+    "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant", "reward_inputs": "--set reward_inputs",
+    "env_kwargs": "--env-kwargs", "stack": "--stack", "transfer_kwargs": "--transfer-kwargs", "id": "--id",
+    "grid": "--grid", "address": "--address", "num_cpus": "--num-cpus", "env_backend": "--env-backend",
+}
+
+
+def _worded(e: BcirlError) -> str:
+    """The error's line with its field replaced by the option that sets it."""
+    field = getattr(e, "field", None)
+    if field is None:
+        return str(e)
+    return f"{FLAGS.get(field, field)}: {e.message}"
+
+
+def main() -> None:
+    try:
+        rc = app(standalone_mode=False)  # a command's typer.Exit(code) comes back as the return value
+        sys.exit(rc if isinstance(rc, int) else 0)
+    except BcirlError as e:
+        err.print(f"[red]error:[/red] {_worded(e)}", highlight=False, soft_wrap=True)
+        sys.exit(e.exit_code)
+    except typer.Exit as e:
+        sys.exit(e.exit_code)
+    except sqlite3.Error as e:  # a registry method that missed its wrapper: still one line
+        err.print(f"[red]error:[/red] registry index: {e}; run `bcirl rewards verify`", highlight=False, soft_wrap=True)
+        sys.exit(2)
+    except typer.Abort:
+        err.print("aborted")
+        sys.exit(130)
+    except Exception as e:  # usage errors come through here in non-standalone mode
+        if not isinstance(e, _click_exceptions()):
+            raise
+        # one line, like every other bad input: what is wrong and where to look
+        ctx = getattr(e, "ctx", None)
+        where = f"; see '{ctx.command_path} --help'" if ctx is not None else ""
+        err.print(f"[red]error:[/red] {e.format_message()}{where}", highlight=False, soft_wrap=True)
+        sys.exit(e.exit_code)
+
+
+def _click_exceptions() -> tuple[type[Exception], ...]:
+    """Click's exception base, both the standalone package's and the copy newer Typer vendors."""
+    import click
+
+    classes: list[type[Exception]] = [click.ClickException]
+    try:
+        from typer._click.exceptions import ClickException as Vendored
+    except ImportError:
+        pass
+    else:
+        classes.append(Vendored)
+    return tuple(classes)
+

@@ -1,0 +1,410 @@
+"""The versioned artefact registry: a SQLite index (sqlite-utils) over one folder per artefact.
+
+The on-disk format is described in ``bcirl_cli.registry.artefacts``. Guarantees:
+
+* an artefact is visible (has an index row) only when complete: its files are written and hashed
+  in ``<root>/.tmp-<uuid>/``; then, inside one ``BEGIN IMMEDIATE`` transaction, the id is
+  allocated, ``meta.json`` written, the folder renamed to ``<root>/<id>/`` and the row inserted;
+* concurrent registrations (several processes) serialise on that transaction, so ids are distinct;
+* every read of a file an artefact lists checks its sha256 first; any problem is a one-line
+  ``BcirlError`` naming the id and the file;
+* a kill at any step leaves the artefact registered or invisible: a ``.tmp-*`` folder (its owner
+  holds a flock on it while alive; ``verify`` reports abandoned ones, ``--clean`` deletes them), or
+  a complete ``<id>/`` folder without a row, which the next registration (or ``verify --clean``)
+  adopts after checking its hashes;
+* the index can always be rebuilt from the folders (``reindex``, in ``bcirl_cli.registry.reindex``); a
+  missing or empty index beside artefact folders is refused, never silently started afresh;
+* every SQLite error is a one-line ``BcirlError`` naming the registry and what to do.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import hashlib
+import logging
+import os
+import shutil
+import sqlite3
+import uuid
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import sqlite_utils
+from pydantic import BaseModel, ValidationError
+
+from bcirl_cli.registry.artefacts import (
+    META_FILE, PREFIX, REWARD_FILES, REWARD_SPEC, REWARD_WEIGHTS,
+    ArtefactMeta, FileSource, Kind, Problem, check_name, check_writable, clean_metrics, config_hash, first_error, fsync,
+    git_revision, json_data, package_version, parse_id, sha256_file, utc_now, write_file, write_reward,
+)
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.faults import fault_point
+from bcirl_cli.registry.index import (  # noqa: F401 - DB_FILE is part of this module's interface
+    DB_FILE, artefact_folders, create_tables, index_row, sqlite_advice, sqlite_errors,
+)
+from bcirl_cli.registry.upkeep import Upkeep
+from bcirl_cli.rl.nets import RewardNet, RewardSpec
+
+log = logging.getLogger("bcirl.registry")
+
+
+
+def default_root() -> Path:
+    """``$BCIRL_HOME`` if set, else ``./rewards``."""
+    return Path(os.environ.get("BCIRL_HOME") or "rewards")
+
+
+class Registry(Upkeep):
+    """Artefacts (rewards, transfer runs, policies) under ``root``; see the module docstring."""
+
+    def __init__(self, root: str | Path | None = None, *, create: bool = True) -> None:
+        self.root = Path(root) if root is not None else default_root()
+        #: a parent in a read-only layer under this registry (layers.py: study:r12) is allowed
+        self._external: Any = lambda _parent: False
+        db_path = self.root / DB_FILE
+        has_index = db_path.is_file() and db_path.stat().st_size > 0
+        if not has_index and artefact_folders(self.root):
+            self._refuse_missing_index("missing" if not db_path.exists() else "empty")
+        if not create and not db_path.is_file():
+            raise BcirlError(f"no registry at {self.root} (nothing registered yet? use --registry DIR or BCIRL_HOME)")
+        try:
+            self.root.mkdir(parents=True, exist_ok=True)
+            conn = sqlite3.connect(db_path, timeout=60.0, isolation_level=None)
+            self.db = sqlite_utils.Database(conn, execute_plugins=False)
+            if not {"artefacts", "counters"} <= set(self.db.table_names()):
+                if artefact_folders(self.root):
+                    self.db.close()
+                    self._refuse_missing_index("empty")
+                with self._transaction():
+                    create_tables(self.db)
+        except sqlite3.Error as e:
+            raise BcirlError(sqlite_advice(self.root, e)) from None
+        except OSError as e:
+            raise BcirlError(f"registry {self.root} cannot be created: {e}") from None
+
+    def _refuse_missing_index(self, state: str) -> None:
+        n = len(artefact_folders(self.root))
+        raise BcirlError(
+            f"registry {self.root}: its index {DB_FILE} is {state} but {n} artefact folder(s) are beside it; "
+            f"nothing was changed: run `bcirl --registry {self.root} rewards reindex` to rebuild the index from them")
+
+    @sqlite_errors
+    def preflight(self, *, also_writable: Sequence[Path] = ()) -> None:
+        """Before a long run: the index passes ``PRAGMA quick_check`` and takes a write (rolled
+        back), and the registry folder (and ``also_writable``) accept a new file."""
+        check = self.db.execute("PRAGMA quick_check").fetchone()[0]
+        if check != "ok":
+            raise BcirlError(sqlite_advice(self.root, sqlite3.DatabaseError(f"database disk image is malformed: {check}")))
+        self.db.execute("BEGIN IMMEDIATE")
+        try:
+            self.db.execute("INSERT OR REPLACE INTO counters (kind, last) VALUES ('.preflight', 0)")
+        finally:
+            self.db.execute("ROLLBACK")
+        for folder in (self.root, *also_writable):
+            check_writable(folder, f"registry {self.root}")
+
+    def close(self) -> None:
+        self.db.close()
+
+    def __enter__(self) -> "Registry":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- transactions -----------------------------------------------------------------------
+    @contextmanager
+    def _transaction(self) -> Iterator[None]:
+        """A write transaction holding SQLite's write lock from the start (BEGIN IMMEDIATE)."""
+        try:
+            self.db.execute("BEGIN IMMEDIATE")
+        except sqlite3.OperationalError as e:
+            raise BcirlError(f"registry {self.root} is busy or read-only: {e}") from None
+        try:
+            yield
+            self.db.execute("COMMIT")
+        except BaseException:
+            self.db.rollback()
+            raise
+
+    def _row(self, artefact_id: str) -> dict[str, Any] | None:
+        rows = list(self.db["artefacts"].rows_where("id = ?", [artefact_id]))
+        return rows[0] if rows else None
+
+    def _next_num(self, kind: str) -> int:
+        counter = list(self.db["counters"].rows_where("kind = ?", [kind]))
+        top = self.db.execute("SELECT max(num) FROM artefacts WHERE kind = ?", [kind]).fetchone()[0]
+        n = max(counter[0]["last"] if counter else 0, top or 0) + 1
+        while (self.root / f"{PREFIX[kind]}{n}").exists():  # an orphan folder: never reuse its id
+            n += 1
+        return n
+
+    # -- writing ----------------------------------------------------------------------------
+    @sqlite_errors
+    def register(
+        self,
+        kind: Kind,
+        *,
+        env: str,
+        method: str,
+        config: BaseModel | Mapping[str, Any],
+        seed: int | None = None,
+        metrics: Mapping[str, float | None] | None = None,
+        curve: Sequence[Mapping[str, Any]] = (),
+        parent: str | None = None,
+        demos: str | Path | None = None,
+        demos_sha256: str | None = None,
+        info: Mapping[str, Any] | None = None,
+        reward: RewardNet | None = None,  # required for (and only for) kind="reward"
+        files: Mapping[str, FileSource] | None = None,
+    ) -> ArtefactMeta:
+        """Store a new artefact and return its metadata (with the allocated id)."""
+        if kind not in PREFIX:
+            raise BcirlError(f"unknown artefact kind {kind!r}; choose one of {', '.join(PREFIX)}")
+        if (kind == "reward") != (reward is not None):
+            raise BcirlError("a reward artefact needs reward=RewardNet" if kind == "reward"
+                             else f"a {kind} artefact cannot hold a reward network; register a reward")
+        files = dict(files or {})
+        for name in files:
+            check_name(name)
+            if reward is not None and name in REWARD_FILES:
+                raise BcirlError(f"file name {name!r} is reserved for the reward network")
+        cfg = config.model_dump(mode="json") if isinstance(config, BaseModel) else json_data(dict(config), "config")
+        if parent is not None and parse_id(parent) is None and not self._external(parent):
+            raise BcirlError(f"parent {parent!r} is not an artefact id")
+        if demos is not None and demos_sha256 is None:
+            if not Path(demos).is_file():
+                raise BcirlError(f"demos file {demos} does not exist")
+            demos_sha256 = sha256_file(Path(demos))
+        fields = dict(
+            kind=kind, env=env, method=method, seed=seed, config=cfg, config_hash=config_hash(cfg),
+            demos=None if demos is None else str(demos), demos_sha256=demos_sha256,
+            package_version=package_version(), git_revision=git_revision(),
+            metrics=clean_metrics(metrics or {}),
+            curve=json_data([dict(c) for c in curve], "curve"), parent=parent,
+            info=json_data(dict(info or {}), "info"),
+        )
+        try:  # validate everything before touching the disk
+            ArtefactMeta(id=f"{PREFIX[kind]}1", created_at=utc_now(), files={}, **fields)
+        except ValidationError as e:
+            raise BcirlError(f"invalid {kind} metadata: {first_error(e)}") from None
+
+        def write(tmp: Path) -> None:
+            if reward is not None:
+                write_reward(reward, tmp)
+            for name, source in files.items():
+                write_file(tmp / name, source, name)
+
+        return self._store(kind, fields, write)
+
+    @sqlite_errors
+    def ingest(self, meta: ArtefactMeta, files: Mapping[str, bytes], *, keep_id: bool = False) -> ArtefactMeta:
+        """Register an artefact made in another registry (a Ray worker's): its metadata and its
+        files' bytes, checked against each other. It gets the next id here (its own with
+        ``keep_id``, which must be free); everything else, lineage and creation time included, is kept."""
+        if set(files) != set(meta.files):
+            raise BcirlError(f"artefact {meta.id}: the files sent ({', '.join(sorted(files)) or 'none'}) are not "
+                             f"those its {META_FILE} lists ({', '.join(sorted(meta.files)) or 'none'})")
+        for name, data in files.items():
+            check_name(name)
+            if hashlib.sha256(data).hexdigest() != meta.files[name]:
+                raise BcirlError(f"artefact {meta.id}: file {name} does not match its sha256")
+        if config_hash(meta.config) != meta.config_hash:
+            raise BcirlError(f"artefact {meta.id}: its config does not match its config_hash")
+        if meta.parent is not None and parse_id(meta.parent) is None and not self._external(meta.parent):
+            raise BcirlError(f"parent {meta.parent!r} is not an artefact id")
+
+        def write(tmp: Path) -> None:
+            for name, data in files.items():
+                write_file(tmp / name, data, name)
+
+        fields = meta.model_dump(exclude={"format", "id", "created_at", "files"})
+        return self._store(meta.kind, fields, write, num=parse_id(meta.id)[1] if keep_id else None,
+                           created_at=meta.created_at)
+
+    def _store(self, kind: str, fields: dict[str, Any], write: Callable[[Path], None], *, num: int | None = None,
+               created_at: str | None = None) -> ArtefactMeta:
+        """Write an artefact's files with ``write`` into a private folder, hash them, then allocate
+        its id (or take ``num``), write meta.json, rename and index it in one transaction."""
+        tmp = self.root / f".tmp-{uuid.uuid4().hex}"
+        tmp.mkdir()
+        owner = os.open(tmp, os.O_RDONLY)  # held while this process lives: verify leaves it alone
+        fcntl.flock(owner, fcntl.LOCK_EX)
+        try:
+            try:
+                write(tmp)
+                hashes = {}
+                for p in sorted(tmp.rglob("*")):
+                    if p.is_file():
+                        fsync(p)
+                        hashes[p.relative_to(tmp).as_posix()] = sha256_file(p)
+            except OSError as e:
+                raise BcirlError(f"cannot write the files of a new {kind} in {tmp}: {e}") from None
+            fault_point("register-files-written")
+            final: Path | None = None
+            parent = fields.get("parent")
+            try:
+                with self._transaction():
+                    self._adopt_orphans()  # a killed registration's complete folder keeps its id
+                    if parent is not None and self._row(parent) is None and not self._external(parent):
+                        raise BcirlError(f"parent {parent} is not in the registry")
+                    taken = num is not None and f"{PREFIX[kind]}{num}"
+                    if taken and (self._row(taken) is not None or (self.root / taken).exists()):
+                        raise BcirlError(f"{taken} is already in registry {self.root}")
+                    n = self._next_num(kind) if num is None else num
+                    meta = ArtefactMeta(id=f"{PREFIX[kind]}{n}", created_at=created_at or utc_now(), files=hashes,
+                                        **fields)
+                    (tmp / META_FILE).write_text(meta.model_dump_json(indent=2) + "\n")
+                    fsync(tmp / META_FILE)
+                    meta_sha = sha256_file(tmp / META_FILE)
+                    fault_point("register-meta-written")
+                    os.rename(tmp, self.root / meta.id)
+                    final = self.root / meta.id
+                    fsync(self.root)
+                    fault_point("register-renamed")
+                    self.db["artefacts"].insert(index_row(meta, meta_sha))
+                    last = list(self.db["counters"].rows_where("kind = ?", [kind]))
+                    self.db["counters"].upsert({"kind": kind, "last": max(n, last[0]["last"] if last else 0)},
+                                               pk="kind")
+                    fault_point("register-inserted")
+                fault_point("register-committed")
+            except BaseException:
+                if final is not None and final.exists() and self._row(meta.id) is None:
+                    os.rename(final, tmp)  # the row was rolled back: take the folder out of sight again
+                raise
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+            os.close(owner)
+        return meta
+
+    # -- reading ----------------------------------------------------------------------------
+    def _require_row(self, artefact_id: str) -> dict[str, Any]:
+        if parse_id(artefact_id) is None:
+            raise BcirlError(f"{artefact_id!r} is not an artefact id (ids look like r1, t2, p3)")
+        row = self._row(artefact_id)
+        if row is None:
+            raise BcirlError(f"no artefact {artefact_id} in registry {self.root}")
+        return row
+
+    @sqlite_errors
+    def get(self, artefact_id: str) -> ArtefactMeta:
+        """The metadata of an artefact, checked against the index (BcirlError when damaged)."""
+        row = self._require_row(artefact_id)
+        folder = self.root / row["path"]
+        meta_path = folder / META_FILE
+        if not folder.is_dir():
+            raise BcirlError(f"artefact {artefact_id}: folder {folder} is missing")
+        if not meta_path.is_file():
+            raise BcirlError(f"artefact {artefact_id}: {META_FILE} is missing from {folder}")
+        if sha256_file(meta_path) != row["meta_sha256"]:
+            raise BcirlError(f"artefact {artefact_id}: {META_FILE} is damaged (sha256 does not match the index)")
+        try:
+            meta = ArtefactMeta.model_validate_json(meta_path.read_bytes())
+        except ValidationError as e:
+            raise BcirlError(f"artefact {artefact_id}: {META_FILE} is invalid: {first_error(e)}") from None
+        if meta.id != artefact_id:
+            raise BcirlError(f"artefact {artefact_id}: {META_FILE} describes {meta.id}")
+        return meta
+
+    def path(self, artefact_id: str, name: str, *, verify: bool = True) -> Path:
+        """Path of one file of an artefact, after checking its sha256 (unless ``verify=False``)."""
+        return self.file(self.get(artefact_id), name, verify=verify)
+
+    def file(self, meta: ArtefactMeta, name: str, *, verify: bool = True) -> Path:
+        """``path`` for an artefact whose metadata was already read (and checked) by ``get``."""
+        if name not in meta.files:
+            have = ", ".join(sorted(meta.files)) or "none"
+            raise BcirlError(f"artefact {meta.id} has no file {name!r} (has: {have})")
+        p = self.root / meta.id / name
+        if not p.is_file():
+            raise BcirlError(f"artefact {meta.id}: file {name} is missing")
+        if verify and sha256_file(p) != meta.files[name]:
+            raise BcirlError(f"artefact {meta.id}: file {name} is damaged (sha256 mismatch)")
+        return p
+
+    @sqlite_errors
+    def scan(
+        self, kind: str | None = None, env: str | None = None, method: str | None = None, *,
+        config_hash: str | None = None, seed: int | None = None,
+    ) -> tuple[list[ArtefactMeta], list[Problem]]:
+        """Artefacts matching the filters, and a problem for each matching one that cannot be read."""
+        if kind is not None and kind not in PREFIX:
+            raise BcirlError(f"unknown artefact kind {kind!r}; choose one of {', '.join(PREFIX)}")
+        where, args = [], []
+        for col, val in (("kind", kind), ("env", env), ("method", method), ("config_hash", config_hash), ("seed", seed)):
+            if val is not None:
+                where.append(f"{col} = ?")
+                args.append(val)
+        rows = self.db["artefacts"].rows_where(" and ".join(where) or None, args, order_by="kind, num")
+        metas, problems = [], []
+        for row in rows:
+            try:
+                metas.append(self.get(row["id"]))
+            except BcirlError as e:
+                problems.append(Problem(severity="error", id=row["id"], message=str(e)))
+        return metas, problems
+
+    def list(self, kind: str | None = None, env: str | None = None, method: str | None = None) -> list[ArtefactMeta]:
+        """Readable artefacts matching the filters (damaged ones are skipped with a log warning)."""
+        metas, problems = self.scan(kind, env, method)
+        for p in problems:
+            log.warning("skipping %s", p.message)
+        return metas
+
+    def find(
+        self, kind: str, *, env: str | None = None, method: str | None = None,
+        config: BaseModel | Mapping[str, Any] | None = None, config_hash: str | None = None, seed: int | None = None,
+    ) -> list[ArtefactMeta]:
+        """Artefacts of ``kind`` with the given env / method / config (or its hash) / seed."""
+        if config is not None:
+            config_hash = _config_hash(config if isinstance(config, BaseModel) else dict(config))
+        return self.scan(kind, env, method, config_hash=config_hash, seed=seed)[0]
+
+    @sqlite_errors
+    def unindexed(self) -> list[str]:
+        """Ids of artefact folders the index has no row for (``verify`` says what each one is)."""
+        return [p.name for p in artefact_folders(self.root) if self._row(p.name) is None]
+
+    @sqlite_errors
+    def children(self, artefact_id: str) -> list[str]:
+        rows = self.db["artefacts"].rows_where("parent = ?", [artefact_id], order_by="kind, num", select="id")
+        return [r["id"] for r in rows]
+
+    @sqlite_errors
+    def lineage(self, artefact_id: str) -> list[str]:
+        """``[id, parent, grandparent, ...]``; stops at a parent that is no longer registered."""
+        chain, cur = [artefact_id], self._require_row(artefact_id)
+        while cur["parent"] and cur["parent"] not in chain:
+            chain.append(cur["parent"])
+            nxt = self._row(cur["parent"])
+            if nxt is None:
+                break
+            cur = nxt
+        return chain
+
+    def load_reward(self, artefact_id: str) -> RewardNet:
+        """Rebuild the ``RewardNet`` of a reward artefact, verifying the files it reads."""
+        from safetensors.torch import load_file
+
+        meta = self.get(artefact_id)
+        if meta.kind != "reward":
+            raise BcirlError(f"artefact {artefact_id} is a {meta.kind}, not a reward")
+        spec_path, weights_path = self.file(meta, REWARD_SPEC), self.file(meta, REWARD_WEIGHTS)
+        try:
+            net = RewardNet(RewardSpec.model_validate_json(spec_path.read_bytes()))
+        except ValidationError as e:
+            raise BcirlError(f"artefact {artefact_id}: file {REWARD_SPEC} is invalid: {first_error(e)}") from None
+        except ValueError as e:  # a reward-input map this version does not have, or a size mismatch
+            raise BcirlError(f"artefact {artefact_id}: file {REWARD_SPEC} is invalid: {e}") from None
+        try:
+            net.load_state_dict(load_file(weights_path), strict=True)
+        except Exception as e:  # a mismatched or unreadable state dict
+            raise BcirlError(f"artefact {artefact_id}: file {REWARD_WEIGHTS} cannot be loaded: {e}") from None
+        return net.eval()
+
+
+
+def _config_hash(config: BaseModel | dict[str, Any]) -> str:
+    return config_hash(config if isinstance(config, BaseModel) else json_data(config, "config"))

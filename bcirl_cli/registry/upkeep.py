@@ -1,0 +1,187 @@
+"""The registry's upkeep: removing artefacts, copying them out, checking every file against the
+index, and recovering from a kill (adopting a complete folder without a row, finishing a removal).
+
+A mixin of ``bcirl_cli.registry.core.Registry``, whose transactions and reads it uses; the guarantees
+it keeps are listed there.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shutil
+import uuid
+from pathlib import Path
+from typing import Any
+
+from bcirl_cli.registry.artefacts import META_FILE, REWARD_PT2, Problem, parse_id, sha256_file
+from bcirl_cli.errors import BcirlError
+from bcirl_cli.faults import fault_point
+from bcirl_cli.registry.index import artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
+
+log = logging.getLogger("bcirl.registry")
+
+
+class Upkeep:
+    """Removal, export, verification and recovery over a ``Registry``'s index and folders."""
+
+    root: Path
+    db: Any
+
+    def _adopt_orphans(self) -> tuple[list[str], list[Problem]]:
+        """Inside a write transaction: index every complete, verified artefact folder without a row
+        (a registration killed between its rename and its COMMIT), finish interrupted removals, and
+        return the adopted ids and a problem for each id folder that is not a complete artefact."""
+        adopted, problems = [], []
+        for folder in artefact_folders(self.root):
+            aid = folder.name
+            if self._row(aid) is not None:
+                (self.root / f".removing-{aid}").unlink(missing_ok=True)  # a removal that rolled back
+                continue
+            if (self.root / f".removing-{aid}").exists():  # its row was deleted: finish the removal
+                self._trash(aid, folder)
+                continue
+            meta, why = check_folder(self.root, aid)
+            if meta is None:
+                problems.append(Problem(severity="error", id=aid, message=(
+                    f"folder {folder} has no index row and is not a complete artefact: {why}")))
+                continue
+            num = parse_id(aid)[1]
+            self.db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
+            last = list(self.db["counters"].rows_where("kind = ?", [meta.kind]))
+            self.db["counters"].upsert({"kind": meta.kind, "last": max(num, last[0]["last"] if last else 0)}, pk="kind")
+            adopted.append(aid)
+            log.warning("adopted %s: a complete artefact whose registration was interrupted", aid)
+        for marker in self.root.glob(".removing-*"):  # a removal killed after its folder went
+            if not (self.root / marker.name.removeprefix(".removing-")).exists():
+                marker.unlink(missing_ok=True)
+        return adopted, problems
+
+    def _trash(self, aid: str, folder: Path) -> None:
+        trash = self.root / f".trash-{aid}-{uuid.uuid4().hex}"
+        try:
+            os.rename(folder, trash)
+        except OSError as e:  # the index no longer lists it; verify reports the leftover folder
+            log.warning("removed %s from the index but could not move %s away: %s", aid, folder, e)
+            return
+        fault_point("remove-trashed")
+        (self.root / f".removing-{aid}").unlink(missing_ok=True)
+        shutil.rmtree(trash, ignore_errors=True)
+
+    @sqlite_errors
+    def remove(self, artefact_id: str, *, force: bool = False) -> list[str]:
+        """Delete an artefact; refuses one that has children unless ``force``. Returns the children.
+
+        A marker ``.removing-<id>`` is written before the row goes, so a kill after the COMMIT
+        leaves a folder that is finished off (not re-adopted) by the next write."""
+        marker = self.root / f".removing-{artefact_id}"
+        with self._transaction():
+            row = self._require_row(artefact_id)
+            kids = self.children(artefact_id)
+            if kids and not force:
+                raise BcirlError(f"{artefact_id} has children {', '.join(kids)}; remove them first or use --force")
+            marker.write_bytes(b"")
+            fault_point("remove-marked")
+            self.db["artefacts"].delete(artefact_id)
+        fault_point("remove-committed")
+        folder = self.root / row["path"]  # the row is gone: the folder is now just garbage
+        if folder.exists():
+            self._trash(artefact_id, folder)
+        marker.unlink(missing_ok=True)
+        return kids
+
+
+    def export(self, artefact_id: str, dest: str | Path) -> Path:
+        """Copy the artefact's folder to ``dest`` (into it, if it is a folder), or its reward.pt2
+        when ``dest`` ends with ``.pt2``. Verifies every file copied. Returns the path written."""
+        dest = Path(dest)
+        meta = self.get(artefact_id)
+        if dest.suffix == ".pt2":
+            if meta.kind != "reward":
+                raise BcirlError(f"artefact {artefact_id} is a {meta.kind}; only rewards have a {REWARD_PT2}")
+            sources = {dest.name: self.path(artefact_id, REWARD_PT2)}
+            target = dest
+        else:
+            target = dest / artefact_id if dest.is_dir() else dest
+            sources = {name: self.path(artefact_id, name) for name in meta.files}
+            sources[META_FILE] = self.root / artefact_id / META_FILE
+        if target.exists():
+            raise BcirlError(f"export: {target} already exists")
+        if not target.parent.is_dir():
+            raise BcirlError(f"export: folder {target.parent} does not exist")
+        tmp = target.parent / f".tmp-export-{uuid.uuid4().hex}"
+        try:
+            if dest.suffix == ".pt2":
+                shutil.copyfile(sources[dest.name], tmp)
+            else:
+                for name, src in sources.items():
+                    (tmp / name).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(src, tmp / name)
+            os.rename(tmp, target)
+        except OSError as e:
+            raise BcirlError(f"export: cannot write {target}: {e.strerror or e}") from None
+        finally:
+            if tmp.is_dir():
+                shutil.rmtree(tmp, ignore_errors=True)
+            elif tmp.exists():
+                tmp.unlink()
+        return target
+
+    # -- checking ---------------------------------------------------------------------------
+    @sqlite_errors
+    def verify(self, *, clean: bool = False) -> list[Problem]:
+        """Re-hash every file of every artefact; report damaged or missing files, rows without
+        folders, folders without rows and abandoned temporary folders. With ``clean``: adopt the
+        complete folders without rows, delete incomplete ones and the abandoned temporary folders."""
+        problems: list[Problem] = []
+        if clean:
+            with self._transaction():
+                adopted, broken = self._adopt_orphans()
+                for p in broken:
+                    self._trash(p.id or "", self.root / (p.id or ""))
+            problems += [Problem(severity="warning", id=a, message="complete artefact without an index row: adopted")
+                         for a in adopted]
+            problems += [Problem(severity="warning", id=p.id, message=p.message.split(": ", 1)[-1] + "; deleted")
+                         for p in broken]
+        rows = {r["id"]: r for r in self.db["artefacts"].rows_where(order_by="kind, num")}
+        for aid in rows:
+            try:
+                meta = self.get(aid)
+            except BcirlError as e:
+                problems.append(Problem(severity="error", id=aid, message=str(e)))
+                continue
+            folder = self.root / aid
+            for name, sha in meta.files.items():
+                p = folder / name
+                if not p.is_file():
+                    problems.append(Problem(severity="error", id=aid, file=name, message="file is missing"))
+                elif sha256_file(p) != sha:
+                    problems.append(Problem(severity="error", id=aid, file=name, message="file is damaged (sha256 mismatch)"))
+            for p in sorted(folder.rglob("*")):
+                name = p.relative_to(folder).as_posix()
+                if p.is_file() and name != META_FILE and name not in meta.files:
+                    problems.append(Problem(severity="warning", id=aid, file=name, message="file is not listed in meta.json"))
+            if meta.parent and meta.parent not in rows and ":" not in meta.parent:  # reach:r1 is a shipped one
+                problems.append(Problem(severity="warning", id=aid, message=f"parent {meta.parent} is no longer registered"))
+        for entry in sorted(self.root.iterdir()):
+            if parse_id(entry.name) and entry.is_dir() and entry.name not in rows:
+                if (self.root / f".removing-{entry.name}").exists():
+                    problems.append(Problem(severity="warning", id=entry.name, message=(
+                        "left by an interrupted removal; `rewards verify --clean` finishes it")))
+                    continue
+                meta, why = check_folder(self.root, entry.name)
+                problems.append(Problem(severity="warning", id=entry.name, message=(
+                    "complete artefact without an index row (an interrupted registration); "
+                    "`rewards verify --clean` adopts it" if meta is not None else
+                    f"folder without an index row that is not a complete artefact ({why}); "
+                    "`rewards verify --clean` deletes it")))
+            elif entry.name.startswith((".tmp-", ".trash-")) and entry.is_dir():
+                if entry.name.startswith(".tmp-") and owner_alive(entry):
+                    continue  # a registration in progress
+                size = sum(p.stat().st_size for p in entry.rglob("*") if p.is_file())
+                if clean:
+                    shutil.rmtree(entry, ignore_errors=True)
+                problems.append(Problem(severity="warning", file=entry.name, message=(
+                    f"abandoned temporary folder ({size} bytes, from an interrupted run) "
+                    + ("deleted" if clean else "(harmless; `rewards verify --clean` deletes it)"))))
+        return problems
