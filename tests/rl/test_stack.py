@@ -7,7 +7,7 @@ import torch
 
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl, learn_bcirl_seeds
-from bcirl_cli.pipeline import prepare_learn
+from bcirl_cli.runs.pipeline import prepare_learn
 from bcirl_cli.rl.nets import linear
 from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
 from bcirl_cli.rl.seeds import Seeds
@@ -32,10 +32,12 @@ def _cpu() -> str:
 
 
 #: CPUs on which a stack is known not to keep a task's single-run bytes at these test sizes (the
-#: earlier CI machines kept all four). On AMD EPYC (AVX-512) MKL's results depend on where each
-#: seed's slice starts in memory: MKL_CBWR=AUTO,STRICT brings the obstacle back, not Fetch and
-#: TriFinger (docs/benchmarks.md). Strict: a fix shows as an unexpected pass.
-STACK_DIFFERS = {"AuthenticAMD/AVX512": {"pointmass-obstacle", "fetch", "trifinger"}}
+#: earlier CI machines kept all four). On AMD EPYC (AVX-512, and AVX2-only ones alike) MKL's
+#: results depend on where each seed's slice starts in memory: MKL_CBWR=AUTO,STRICT brings the
+#: obstacle back, not Fetch and TriFinger (docs/benchmarks.md). Strict: a fix shows as an
+#: unexpected pass.
+_AMD_DIFFERS = {"pointmass-obstacle", "fetch", "trifinger"}
+STACK_DIFFERS = {"AuthenticAMD/AVX512": _AMD_DIFFERS, "AuthenticAMD/AVX2": _AMD_DIFFERS}
 
 
 def _task(env_id: str):
