@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 from typer.testing import CliRunner
 
-from bcirl_cli.cli.app import app
+from bcirl_cli.cli import app
 
 ROOT = Path(__file__).resolve().parents[1]
 TINY = ["ppo.num_envs=16", "eval_episodes=4"]
