@@ -17,6 +17,38 @@ from bcirl_cli.errors import BcirlError
 class _Config(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
+    #: settings added after runs were registered: left out of the dump (so of the config's hash)
+    #: while at these defaults, so those runs keep their hashes and are still found and reused
+    _LATER: ClassVar[dict[str, Any]] = {}
+
+    @model_serializer(mode="wrap")
+    def _omit_later_defaults(self, handler: Any) -> dict[str, Any]:
+        data = handler(self)
+        for key, default in self._LATER.items():
+            if key in data and data[key] == default:
+                del data[key]
+        return data
+
+
+#: settings that only observe a run (what is measured, never what is learnt): a run's identity
+#: (``registry.artefacts.config_hash``) leaves them out, and so does a variant's (``runs.variants``)
+OBSERVING_KEYS = ("probe_every", "probe_steps", "probe_episodes")
+_PROBE_DEFAULTS: dict[str, Any] = {"probe_every": None, "probe_steps": 100_000, "probe_episodes": 100}
+
+
+class _Probed(_Config):
+    """The reward probe every reward learner takes (``rl/probe.py``): every ``probe_every`` outer
+    iterations a new policy is trained from a fresh init on a frozen copy of the current reward
+    (train distribution, ``probe_steps`` env steps, the policy settings a transfer of the reward
+    uses, the run's seed) and its final metric goes on the curve beside the learner's own. It
+    observes: the reward and policy learnt are the same bytes with or without it."""
+
+    _LATER: ClassVar[dict[str, Any]] = dict(_PROBE_DEFAULTS)
+
+    probe_every: int | None = Field(None, ge=1, description="outer iterations between reward probes (None: off)")
+    probe_steps: int = Field(100_000, ge=1, description="env steps of each probe's new policy")
+    probe_episodes: int = Field(100, ge=1, description="evaluation episodes of each probe")
+
 
 def _known_reward_input(name: str) -> str:
     from bcirl_cli.rl.reward_inputs import reward_input
@@ -70,24 +102,14 @@ class TrainConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
 
 
-class _LearnConfig(_Config):
+class _LearnConfig(_Probed):
     """Settings every reward learner from demos shares."""
 
-    #: settings added after runs were registered: left out of the dump (so of the config's hash)
-    #: while at these defaults, so those runs keep their hashes and are still found and reused
-    _LATER: ClassVar[dict[str, Any]] = {"num_demos": None}
+    _LATER: ClassVar[dict[str, Any]] = {**_Probed._LATER, "num_demos": None}
 
     # Learn from the first N episodes of the demo file only (None: all of them); the appendix
     # study of the number of demos (`report --table reach-demos`). Checked against the file.
     num_demos: int | None = Field(None, ge=1, strict=True)
-
-    @model_serializer(mode="wrap")
-    def _omit_later_defaults(self, handler: Any) -> dict[str, Any]:
-        data = handler(self)
-        for key, default in self._LATER.items():
-            if key in data and data[key] == default:
-                del data[key]
-        return data
 
 
 class BCIRLConfig(_LearnConfig):
@@ -117,8 +139,17 @@ class BCIRLConfig(_LearnConfig):
     eval_every: int = Field(100, ge=1, description="outer iterations between evaluations")
     eval_episodes: int = Field(100, ge=1)
     checkpoint_every: int = Field(500, ge=1, description="outer iterations between checkpoints")
+    # A population of inner learners that share the one reward (methods/bcirl.py): the BC loss is
+    # taken after each one's differentiable update and the reward steps on their summed gradient,
+    # so it must teach learners of every age, not steer one warm-started policy. 1: the paper's.
+    population: int = Field(1, ge=1, description="K: inner policies sharing the reward")
+    # Outer iterations a member lives before it restarts from a fresh init: members 1..K-1 on a
+    # staggered schedule, so the population spans young and old learners; member 0, the policy
+    # registered with the reward, never restarts. None: no member restarts.
+    population_lifetime: int | None = Field(None, ge=1, description="outer iterations between a member's restarts")
 
-    _LATER: ClassVar[dict[str, Any]] = {**_LearnConfig._LATER, "reward_lr_decay_fraction": 1.0}
+    _LATER: ClassVar[dict[str, Any]] = {**_LearnConfig._LATER, "reward_lr_decay_fraction": 1.0, "population": 1,
+                                        "population_lifetime": None}
     _inputs = field_validator("reward_inputs")(_known_reward_input)
 
 
@@ -191,7 +222,7 @@ class FIRLConfig(IRLConfig):
     disc_hidden: tuple[int, ...] = (128,)
 
 
-class MaxEntConfig(_Config):
+class MaxEntConfig(_Probed):
     """Exact MaxEnt IRL over the state marginal: p(s) = exp r(s) / Z with Z summed on a grid; no
     policy, no env steps."""
 
@@ -215,7 +246,7 @@ class BCConfig(_Config):
     eval_episodes: int = Field(100, ge=1)
 
 
-class BCIRLMPCConfig(_Config):
+class BCIRLMPCConfig(_Probed):
     """BC-IRL whose inner loop is gradient-based MPC through the known point-mass dynamics
     (paper appendix; after Das et al. 2020): plan actions by ``plan_steps`` gradient steps on the
     reward, then step the reward by the BC loss of the planned first actions."""

@@ -17,7 +17,7 @@ def learn_seeds(ctx: typer.Context, plan: Any, seeds_text: str, *, resume: bool,
     from bcirl_cli.registry.core import Registry
 
     seeds = pipeline.parse_seeds(seeds_text)
-    stacked = plan.method.learn_seeds is not None and len(seeds) > 1
+    stacked = plan.method.stacks(plan.cfg) and len(seeds) > 1
     if resume and stacked:
         raise BcirlError("a stack of seeds keeps no checkpoints; resume a killed seed on its own with --seed",
                          field="seeds")

@@ -93,6 +93,12 @@ class BatchedEnv(gym.vector.VectorEnv):
         raise NotImplementedError
 
     # -- shared -----------------------------------------------------------------------------
+    def sibling(self, *, num_envs: int | None = None, seed: int | None = None) -> "BatchedEnv":
+        """A new env of this task, distribution and backend with its own copies and start stream
+        (a population's members, a reward probe's envs)."""
+        return type(self)(num_envs=self.num_envs if num_envs is None else num_envs, dist=self.dist, seed=seed,
+                          backend=self.backend)
+
     def task_reward(self, next_obs: torch.Tensor, kind: str = "dense") -> torch.Tensor:
         """Hand-engineered reward of the state reached: dense = -distance, sparse = success."""
         d = self.distance(next_obs)

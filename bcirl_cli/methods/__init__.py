@@ -66,6 +66,12 @@ class MethodSpec:
     #: ``learn_seeds(*, envs, eval_envs, demos, cfg, seeds, progress=None) -> list[MethodResult]``;
     #: None: several seeds run one after another
     learn_seeds: Callable[..., list[MethodResult]] | None = None
+    #: whether ``learn_seeds`` can stack seeds of ``cfg`` (a population, or a reward probe, runs alone)
+    stackable: Callable[[Any], bool] = lambda cfg: True
+
+    def stacks(self, cfg: Any) -> bool:
+        """Several seeds of ``cfg`` train side by side as one computation (else one after another)."""
+        return self.learn_seeds is not None and self.stackable(cfg)
 
     @property
     def budget_field(self) -> str:
@@ -96,7 +102,8 @@ METHODS: dict[str, MethodSpec] = {
     for s in (
         MethodSpec("bcirl", "BC-IRL", C.BCIRLConfig, learn_bcirl, "reward",
                    "BC loss of the PPO-updated policy, differentiated through the update",
-                   per_iteration=lambda cfg: cfg.ppo.batch_size * cfg.inner_updates, learn_seeds=learn_bcirl_seeds),
+                   per_iteration=lambda cfg: cfg.ppo.batch_size * cfg.inner_updates, learn_seeds=learn_bcirl_seeds,
+                   stackable=lambda cfg: cfg.population == 1 and cfg.probe_every is None),
         MethodSpec("airl", "AIRL", C.AIRLConfig, learn_airl, "reward",
                    "adversarial IRL; the state-only term g is registered", per_iteration=_ppo_batch),
         MethodSpec("gail", "GAIL", C.GAILConfig, learn_gail, "reward",

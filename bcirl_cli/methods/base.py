@@ -15,6 +15,7 @@ from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.nets import RewardNet
 from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 
@@ -67,4 +68,5 @@ class Method(Protocol):
         seeds: Seeds,
         progress: Progress | None = None,
         checkpoint: Checkpoint | None = None,
+        probe: Probe | None = None,
     ) -> MethodResult: ...

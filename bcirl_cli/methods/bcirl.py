@@ -20,6 +20,8 @@ from bcirl_cli.rl.nets import Params, RewardNet, RewardSpec
 from bcirl_cli.rl.optim import AdamState
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
+from bcirl_cli.rl.population import Restarts, counted_per_member, fresh_agent, members, restart
+from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.stack import Generator, generators, per_seed, randperm, stack_envs, stack_rewards
@@ -77,10 +79,12 @@ def learn_bcirl(
     seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
+    probe: Probe | None = None,
 ) -> MethodResult:
-    """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from."""
+    """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from;
+    ``probe`` measures the reward as it is learnt (``rl.probe``)."""
     (result,) = learn_bcirl_seeds(envs=[env], eval_envs=[eval_env], demos=demos, cfg=cfg, seeds=[seeds],
-                                  progress=progress, checkpoint=checkpoint)
+                                  progress=progress, checkpoint=checkpoint, probe=probe)
     return result
 
 
@@ -93,39 +97,59 @@ def learn_bcirl_seeds(
     seeds: Sequence[Seeds],
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
+    probe: Probe | None = None,
 ) -> list[MethodResult]:
     """BC-IRL for several seeds side by side (``rl.stack``): one env, eval env and result per
-    seed, each seed's bytes those of its own run. One seed is exactly ``learn_bcirl``."""
+    seed, each seed's bytes those of its own run. One seed is exactly ``learn_bcirl``.
+
+    With ``cfg.population`` > 1 the one seed's learner is a population (``rl.population``): its
+    members are stacked like seeds, but share the one reward, whose gradient is the sum of their
+    BC losses'. Populations of several seeds run one after another."""
     if not (len(envs) == len(eval_envs) == len(seeds) >= 1):
         raise ValueError(f"one env and eval env per seed: {len(envs)} envs, {len(eval_envs)} eval envs, "
                          f"{len(seeds)} seeds")
+    if cfg.population > 1 and len(seeds) > 1:
+        return [learn_bcirl(env=e, eval_env=v, demos=demos, cfg=cfg, seeds=s, progress=progress)
+                for e, v, s in zip(envs, eval_envs, seeds)]
     demos.check_env(envs[0])
     ppo = cfg.ppo
+    size = cfg.population
+    # the learners side by side: the seeds of a stack, or the members of one seed's population
+    learners = list(seeds) if size == 1 else members(seeds[0], size)
+    learner_envs = list(envs) if size == 1 else [envs[0]] + [envs[0].sibling(seed=m.train_env) for m in learners[1:]]
     agents, rewards = [], []
-    for s in seeds:  # each seed's initial weights from its own streams, as in a single run
+    for i, s in enumerate(learners):  # each learner's initial weights from its own streams, as in a single run
         agents.append(Agent.create(obs_dim=envs[0].obs_dim, act_dim=envs[0].act_dim, cfg=ppo, seed=s.policy_init))
-        s.seed_reward_init()
-        spec = RewardSpec(obs_dim=envs[0].obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs)
-        rewards.append(RewardNet(spec, out_gain=cfg.reward_init_gain, in_gain=cfg.reward_feature_gain))
+        if size == 1 or i == 0:  # a population has one reward
+            s.seed_reward_init()
+            spec = RewardSpec(obs_dim=envs[0].obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs)
+            rewards.append(RewardNet(spec, out_gain=cfg.reward_init_gain, in_gain=cfg.reward_feature_gain))
     agent, reward = Agent.stack(agents), stack_rewards(rewards)
+    restarts = Restarts(size, cfg.population_lifetime)
+    if size > 1 and cfg.population_lifetime is not None:
+        counted_per_member(agent)
     reward_opt = torch.optim.Adam(reward.parameters(), lr=cfg.reward_lr)
     psi = list(reward.parameters())
-    gen = generators([s.updates for s in seeds])
-    env, eval_env = stack_envs(envs), stack_envs(eval_envs)
-    env.reset_torch(seeds[0].train_env if len(seeds) == 1 else [s.train_env for s in seeds])
+    gen = generators([s.updates for s in learners])
+    env, eval_env = stack_envs(learner_envs), stack_envs(eval_envs)
+    env.reset_torch(learners[0].train_env if len(learners) == 1 else [s.train_env for s in learners])
+    lead = (lambda x: x) if size == 1 else (lambda x: x[0])  # the registered learner's row of a population's stat
 
-    steps_per_iter = ppo.batch_size * cfg.inner_updates
-    iterations = iterations_for(cfg.total_steps, steps_per_iter)
+    steps_per_iter = ppo.batch_size * cfg.inner_updates * size
+    iterations = iterations_for(cfg.total_steps, ppo.batch_size * cfg.inner_updates)
     total_updates = iterations * cfg.inner_updates
 
     def iteration(it: int) -> dict[str, float | list[float]]:
+        for k, generation in restarts.due(it):
+            restart(agent, k, fresh_agent(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seeds=learners[k],
+                                          generation=generation))
         if cfg.inner_adam == "fresh":
             agent.actor_opt = AdamState.zeros_like(agent.actor_params)
         for k in range(cfg.inner_updates):
             ro = rollout(env, agent, generator=gen)
             lr = learning_rate(ppo.lr, decay=ppo.lr_decay, update=it * cfg.inner_updates + k, total_updates=total_updates)
             stats = differentiable_inner_update(agent, reward, ro, ppo, lr=lr, generator=gen)
-        train_distance = per_seed(ro.final_distance.mean(-1))
+        train_distance = per_seed(lead(ro.final_distance.mean(-1)))
 
         idx = randperm(len(demos), gen)[..., : cfg.reward_batch]
         loss = bc_loss(agent, agent.actor_params, demos.obs[idx], demos.actions[idx], clip_aware=cfg.clip_aware_bc)
@@ -138,17 +162,23 @@ def learn_bcirl_seeds(
                 group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=min(it, decay_its), total_updates=decay_its)
         reward_opt.step()
         agent.detach_()
-        return {**stats, "bc_loss": per_seed(loss), "train_distance": train_distance}
+        out = {**stats, "bc_loss": per_seed(lead(loss)), "train_distance": train_distance}
+        if size > 1:
+            out = {k: (v[0] if isinstance(v, list) else v) for k, v in out.items()}
+            out["population_bc_loss"] = float(loss.detach().mean())
+        return out
 
+    registered = (lambda: agent) if size == 1 else (lambda: agent.member(0))
     parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env)
     loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds[0] if len(seeds) == 1 else seeds,
-                    eval_every=cfg.eval_every, evaluate=lambda seed: evaluate(eval_env, agent, seed=seed),
-                    steps_per_iteration=steps_per_iter, curve_stats=("bc_loss",), progress=progress,
-                    checkpoint=checkpoint)
+                    eval_every=cfg.eval_every, evaluate=lambda seed: evaluate(eval_env, registered(), seed=seed),
+                    steps_per_iteration=steps_per_iter,
+                    curve_stats=("bc_loss",) + (("population_bc_loss",) if size > 1 else ()), progress=progress,
+                    checkpoint=checkpoint, probe=None if probe is None else probe.on(envs[0], reward))
 
-    members = [agent] if len(seeds) == 1 else [agent.member(i) for i in range(len(seeds))]
+    members_ = [registered()] if len(seeds) == 1 else [agent.member(i) for i in range(len(seeds))]
     results = []
-    for one, net, curve, final in zip(members, rewards, loop.curves, loop.finals):
+    for one, net, curve, final in zip(members_, rewards, loop.curves, loop.finals):
         with torch.no_grad():
             final_bc = float(bc_loss(one, one.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware_bc))
         metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,

@@ -23,6 +23,7 @@ from bcirl_cli.methods.bcirl import action_loss
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Evaluation, evaluate_controller
 from bcirl_cli.rl.loop import Progress, run_loop
+from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 
@@ -108,6 +109,7 @@ def learn_bcirl_mpc(
     seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
+    probe: Probe | None = None,
 ) -> MethodResult:
     """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from."""
     check_env(env)
@@ -132,7 +134,8 @@ def learn_bcirl_mpc(
     loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(reward=reward, opt=opt, generator=gen,
                     eval_env=eval_env), seeds=seeds, eval_every=cfg.eval_every,
                     evaluate=lambda seed: evaluate_planner(reward, eval_env, cfg, seed=seed), curve_stats=("bc_loss",),
-                    progress=progress, checkpoint=checkpoint)
+                    progress=progress, checkpoint=checkpoint,
+                    probe=None if probe is None else probe.on(env, reward))
     final = loop.final
     final_bc = float(demo_bc_loss(reward, env, demos, torch.arange(len(demos)), cfg, create_graph=False))
     metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,

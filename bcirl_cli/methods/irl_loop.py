@@ -19,6 +19,7 @@ from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.rl.nets import RewardNet
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
+from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 
@@ -84,12 +85,12 @@ def irl_learner(make_objective: Callable[[BatchedEnv, Demos, IRLConfig], Objecti
 
     def learn(
         *, env: BatchedEnv, eval_env: BatchedEnv, demos: Demos, cfg: IRLConfig, seeds: Seeds,
-        progress: Progress | None = None, checkpoint: Checkpoint | None = None,
+        progress: Progress | None = None, checkpoint: Checkpoint | None = None, probe: Probe | None = None,
     ) -> MethodResult:
         seeds.seed_reward_init()  # the nets the objective builds
         objective = make_objective(env, demos, cfg)
         return learn_with_objective(env=env, eval_env=eval_env, demos=demos, cfg=cfg, objective=objective,
-                                    seeds=seeds, progress=progress, checkpoint=checkpoint)
+                                    seeds=seeds, progress=progress, checkpoint=checkpoint, probe=probe)
 
     return learn
 
@@ -104,6 +105,7 @@ def learn_with_objective(
     seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
+    probe: Probe | None = None,
 ) -> MethodResult:
     demos.check_env(env)
     ppo = cfg.ppo
@@ -128,7 +130,8 @@ def learn_with_objective(
     parts = dict(agent=agent, objective=objective, generator=gen, env=env, eval_env=eval_env)
     loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds, eval_every=cfg.eval_every,
                     evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=ppo.batch_size,
-                    curve_stats=("loss",), progress=progress, checkpoint=checkpoint)
+                    curve_stats=("loss",), progress=progress, checkpoint=checkpoint,
+                    probe=None if probe is None else probe.on(env, objective.reward))
     final = loop.final
     metrics = {"train_distance": final.mean, "train_distance_se": final.stderr, "train_success": final.success_rate,
                "loss": loop.stats.get("loss")}

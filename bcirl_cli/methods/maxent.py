@@ -20,6 +20,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.loop import Progress, run_loop
+from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 
@@ -122,6 +123,7 @@ def learn_maxent(
     seeds: Seeds,
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
+    probe: Probe | None = None,
 ) -> MethodResult:
     """Adam on the exact negative log-likelihood; ``eval_env`` is unused (no policy).
 
@@ -145,7 +147,8 @@ def learn_maxent(
 
     loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(reward=reward, opt=opt, generator=gen),
                     seeds=seeds, eval_every=cfg.eval_every, curve_stats=("loss", "log_partition"), progress=progress,
-                    checkpoint=checkpoint)
+                    checkpoint=checkpoint,
+                    probe=None if probe is None else probe.on(env, reward))
 
     with torch.no_grad():
         # The loss cannot see a constant offset of r, and Adam's normalised steps on its ~0

@@ -65,9 +65,18 @@ def canonical_json(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
 
-def config_hash(config: BaseModel | dict[str, Any]) -> str:
-    """sha256 of the canonical JSON of a config: equal configs give equal hashes."""
+def config_hash(config: BaseModel | dict[str, Any], *, observing: bool = False) -> str:
+    """sha256 of the canonical JSON of a config: equal configs give equal hashes.
+
+    A run's identity leaves out the settings that only observe it (``config.OBSERVING_KEYS``, the
+    reward probe): runs that differ in them learn the same bytes, so either is found and reused as
+    the other. ``observing=True`` hashes them too (a checkpoint resumes only the same curve).
+    """
+    from bcirl_cli.config import OBSERVING_KEYS
+
     data = config.model_dump(mode="json") if isinstance(config, BaseModel) else config
+    if not observing:
+        data = {k: v for k, v in data.items() if k not in OBSERVING_KEYS}
     return hashlib.sha256(canonical_json(data).encode()).hexdigest()
 
 

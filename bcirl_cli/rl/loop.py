@@ -11,13 +11,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Protocol, Sequence
 
 from bcirl_cli.rl.resume import Checkpoint, resume, save
 from bcirl_cli.rl.seeds import Seeds
 
 #: progress(iteration, total_iterations, env_steps, stats) after every iteration
 Progress = Callable[[int, int, int, dict[str, float]], None]
+
+
+class Probe(Protocol):
+    """What the loop needs of a reward probe: when it is due, and a run on the current reward."""
+
+    def due(self, iteration: int) -> bool: ...
+
+    def run(self) -> Any: ...  # an Evaluation: .mean and .success_rate
 
 
 @dataclass
@@ -48,6 +56,7 @@ def run_loop(
     curve_stats: Sequence[str] = (),
     progress: Progress | None = None,
     checkpoint: Checkpoint | None = None,
+    probe: Probe | None = None,
 ) -> LoopResult:
     """Run ``step(it)`` for every iteration not yet done (a checkpoint may hold some).
 
@@ -56,6 +65,10 @@ def run_loop(
     ``evaluate``, the point holds only the stats). ``parts`` is everything a snapshot must hold;
     the curve is added to it. After the loop, ``evaluate`` runs once more on the final-evaluation
     seed (``LoopResult.final``).
+
+    ``probe``: (``due(it)``, ``run()``), a reward probe (``rl.probe``) whose final metric goes on
+    the curve as ``probe_distance`` and ``probe_success`` after each iteration it is due (a point
+    of its own, or beside that iteration's evaluation).
 
     For a stack of seeds (``rl.stack``) ``seeds`` is their list: ``evaluate`` then takes one seed
     per member and returns one evaluation each, ``step``'s stats may hold one value per member,
@@ -96,6 +109,15 @@ def run_loop(
                     curve.append({"step": x, "distance": ev.mean, "success": ev.success_rate,
                                   **{k: member_stat(stats, k, i) for k in curve_stats}})
                 stats["eval_distance"] = [ev.mean for ev in evs] if stacked else evs[0].mean
+        if probe is not None and probe.due(it):
+            if stacked:
+                raise ValueError("a stack of seeds takes no reward probe")
+            x = steps if steps_per_iteration else it + 1
+            if not curves[0] or curves[0][-1]["step"] != x:
+                curves[0].append({"step": x})
+            ev = probe.run()
+            curves[0][-1].update(probe_distance=ev.mean, probe_success=ev.success_rate)
+            stats["probe_distance"] = ev.mean
         if progress is not None:
             progress(it, iterations, steps, _mean_over_members(stats) if stacked else stats)
         save(checkpoint, parts, it + 1, iterations, steps=steps)

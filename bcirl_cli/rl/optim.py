@@ -17,7 +17,9 @@ _SQRT_FLOOR = 1e-20
 
 @dataclass(frozen=True)
 class AdamState:
-    step: int
+    #: steps taken; a stack whose members restart at different times (a population of learners)
+    #: counts per member, as a float64 tensor (S,)
+    step: int | torch.Tensor
     m: torch.Tensor
     v: torch.Tensor
 
@@ -43,8 +45,13 @@ def adam_step(
     step = state.step + 1
     m = b1 * state.m + (1 - b1) * grad
     v = b2 * state.v + (1 - b2) * grad * grad
-    denom = (v / (1 - b2**step) + _SQRT_FLOOR).sqrt() + eps
-    new = params - (lr / (1 - b1**step)) * m / denom
+    if isinstance(step, torch.Tensor):  # per member (S,): the scalars below, one row each
+        scale = (lr / (1 - b1**step)).unsqueeze(-1).to(params.dtype)
+        c2 = (1 - b2**step).unsqueeze(-1).to(params.dtype)
+        new = params - scale * m / ((v / c2 + _SQRT_FLOOR).sqrt() + eps)
+    else:
+        denom = (v / (1 - b2**step) + _SQRT_FLOOR).sqrt() + eps
+        new = params - (lr / (1 - b1**step)) * m / denom
     if not differentiable:
         return new.detach().requires_grad_(True), AdamState(step, m.detach(), v.detach())
     return new, AdamState(step, m, v)

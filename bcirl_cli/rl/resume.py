@@ -24,6 +24,7 @@ import torch
 
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.optim import AdamState
+from bcirl_cli.rl.stack import EnvStack, GeneratorStack
 
 FORMAT = 1
 
@@ -44,7 +45,13 @@ class Checkpoint:
 
 
 def _adam(s: AdamState) -> dict[str, Any]:
-    return {"step": s.step, "m": s.m.detach().clone(), "v": s.v.detach().clone()}
+    step = s.step.clone() if isinstance(s.step, torch.Tensor) else s.step
+    return {"step": step, "m": s.m.detach().clone(), "v": s.v.detach().clone()}
+
+
+def _adam_state(state: dict[str, Any]) -> AdamState:
+    step = state["step"]  # a count, or a population's counts per member
+    return AdamState(step.clone() if isinstance(step, torch.Tensor) else int(step), state["m"], state["v"])
 
 
 def _capture(obj: Any) -> Any:
@@ -63,6 +70,10 @@ def _capture(obj: Any) -> Any:
     if isinstance(obj, BatchedEnv):
         return {"generator": obj.generator.get_state(), "t": obj.t, "needs_reset": obj._needs_reset,
                 "state": None if obj.state is None else obj.state.detach().clone()}
+    if isinstance(obj, EnvStack):  # a population's members' envs
+        return [_capture(e) for e in obj.envs]
+    if isinstance(obj, GeneratorStack):
+        return [g.get_state() for g in obj.generators]
     if isinstance(obj, list):
         return [dict(x) if isinstance(x, dict) else x for x in obj]
     # an objective (irl_loop): its networks, optimisers and generators, by attribute
@@ -78,14 +89,17 @@ def _restore(obj: Any, state: Any) -> None:
         with torch.no_grad():
             obj.actor_params.copy_(state["actor_params"])
             obj.critic_params.copy_(state["critic_params"])
-        obj.actor_opt = AdamState(int(state["actor_opt"]["step"]), state["actor_opt"]["m"], state["actor_opt"]["v"])
-        obj.critic_opt = AdamState(int(state["critic_opt"]["step"]), state["critic_opt"]["m"], state["critic_opt"]["v"])
+        obj.actor_opt = _adam_state(state["actor_opt"])
+        obj.critic_opt = _adam_state(state["critic_opt"])
     elif isinstance(obj, torch.nn.Module):
         obj.load_state_dict(state, strict=True)
     elif isinstance(obj, torch.optim.Optimizer):
         obj.load_state_dict(state)
     elif isinstance(obj, torch.Generator):
         obj.set_state(state)
+    elif isinstance(obj, (EnvStack, GeneratorStack)):
+        for part, s in zip(obj.envs if isinstance(obj, EnvStack) else obj.generators, state, strict=True):
+            _restore(part, s)
     elif isinstance(obj, BatchedEnv):
         obj.generator.set_state(state["generator"])
         obj.t, obj._needs_reset, obj.state = int(state["t"]), bool(state["needs_reset"]), state["state"]

@@ -26,6 +26,13 @@ OFFSETS: dict[str, int] = {
 }
 
 
+#: a population's member k takes the streams of seed + k * MEMBER_STRIDE, and its g-th restart the
+#: initial weights of policy_init + g * GENERATION_STRIDE (both far past every offset above)
+MEMBER_STRIDE = 1_000_000
+GENERATION_STRIDE = 1_000
+SEED_SPACE = 2**63  # seeds are SQLite INTEGERs
+
+
 @dataclass(frozen=True)
 class Seeds:
     """The named streams of seed ``seed``: each field is ``seed + OFFSETS[field]``."""
@@ -52,6 +59,15 @@ class Seeds:
     def generator(self) -> torch.Generator:
         """The run's own generator (stream ``updates``): everything the loop samples."""
         return torch.Generator().manual_seed(self.updates)
+
+    def member(self, k: int) -> "Seeds":
+        """The streams of member ``k`` of a population of learners (``methods/bcirl.py``); member 0
+        is the run itself."""
+        return self if k == 0 else Seeds((self.seed + k * MEMBER_STRIDE) % SEED_SPACE)
+
+    def restart_init(self, generation: int) -> int:
+        """The initial weights of this learner's ``generation``-th fresh policy (0: its first)."""
+        return (self.policy_init + generation * GENERATION_STRIDE) % SEED_SPACE
 
     def seed_reward_init(self) -> None:
         """Seed the global torch RNG that ``nn.Module`` init draws from, for the reward nets."""

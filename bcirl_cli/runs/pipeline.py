@@ -217,7 +217,7 @@ class LearnPlan:
         from bcirl_cli.registry.checkpoints import run_key
 
         return run_key(env=self.env_id, backend=self.backend, method=self.method.name, seed=self.seed,
-                       config_hash=config_hash(self.cfg), demos_sha256=self.demo_set.sha256)
+                       config_hash=config_hash(self.cfg, observing=True), demos_sha256=self.demo_set.sha256)
 
 
 def prepare_learn(
@@ -295,9 +295,10 @@ def learn_reward(
     checkpoint = store.checkpoint(every, state)
 
     start = time.perf_counter()
+    probe = reward_probe(plan)
     try:
         result = spec.learn(env=env, eval_env=eval_env, demos=plan.demos, cfg=cfg, seeds=seeds, progress=progress,
-                            checkpoint=checkpoint)
+                            checkpoint=checkpoint, **({} if probe is None else {"probe": probe}))
     except BaseException:
         store.release()  # the snapshots stay for --resume
         raise
@@ -318,11 +319,11 @@ def learn_rewards(
     from bcirl_cli.registry.artefacts import config_hash
 
     first = plans[0]
-    run = lambda p: (p.env_id, p.method.name, config_hash(p.cfg), p.backend, p.demo_set.sha256)  # noqa: E731
+    run = lambda p: (p.env_id, p.method.name, config_hash(p.cfg, observing=True), p.backend, p.demo_set.sha256)  # noqa: E731
     if any(run(p) != run(first) for p in plans) or len({p.seed for p in plans}) != len(plans):
         raise ValueError("learn_rewards takes plans that differ in their seeds only, each seed once")
     spec = first.method
-    if spec.learn_seeds is None or len(plans) == 1:
+    if not spec.stacks(first.cfg) or len(plans) == 1:
         return [learn_reward(p, registry=registry, progress=progress) for p in plans]
     registry.preflight()
     seeds = [Seeds(p.seed) for p in plans]
@@ -334,6 +335,20 @@ def learn_rewards(
     stacked_with = [p.seed for p in plans]
     return [LearnOutcome(meta=_register(p, r, registry=registry, wall_seconds=wall, stacked_with=stacked_with),
                          metrics=r.metrics, result=r) for p, r in zip(plans, results)]
+
+
+def reward_probe(plan: LearnPlan) -> Any:
+    """The run's reward probe (``rl.probe``), or None when its config has none: ``bcirl transfer
+    --dist train`` of the reward as it is, with the plan's seed and the PPO settings a transfer of
+    the reward takes (the method's own, or the env's transfer preset)."""
+    cfg = plan.cfg
+    if getattr(cfg, "probe_every", None) is None:
+        return None
+    from bcirl_cli.rl.probe import Probe
+    from bcirl_cli.runs.transfer import method_ppo, train_config
+
+    ppo = method_ppo(plan.method.name, cfg.model_dump(mode="json")) or train_config(plan.env_id).ppo
+    return Probe(every=cfg.probe_every, steps=cfg.probe_steps, episodes=cfg.probe_episodes, ppo=ppo, seed=plan.seed)
 
 
 def _learning_envs(plan: LearnPlan, seeds: Seeds) -> tuple[Any, Any]:

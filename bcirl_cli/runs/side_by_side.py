@@ -22,9 +22,9 @@ def stack_key(job: Any, registry: Registry) -> Hashable | None:
         from bcirl_cli.registry.artefacts import config_hash
         from bcirl_cli.methods import method_spec
 
-        if method_spec(job.method).learn_seeds is None:
+        if not method_spec(job.method).stacks(job.cfg):
             return None
-        return ("learn", job.env_id, job.method, config_hash(job.cfg), str(job.demos_path), job.demos_sha256,
+        return ("learn", job.env_id, job.method, config_hash(job.cfg, observing=True), str(job.demos_path), job.demos_sha256,
                 job.backend)
     if isinstance(job, TransferJob) and job.mode != "policy":
         parent = registry.get(job.reward_id)  # one reward per seed, all of one method and config
