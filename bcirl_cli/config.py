@@ -36,14 +36,42 @@ OBSERVING_KEYS = ("probe_every", "probe_steps", "probe_episodes")
 _PROBE_DEFAULTS: dict[str, Any] = {"probe_every": None, "probe_steps": 100_000, "probe_episodes": 100}
 
 
-class _Probed(_Config):
+class _Learner(_Config):
+    """What the pipeline asks of every learning method's config: the demos it learns from, how many
+    env copies it rolls out and evaluates on, and how often it is checkpointed."""
+
+    _LATER: ClassVar[dict[str, Any]] = {"num_demos": None}
+
+    # Learn from the first N episodes of the demo file only (None: all of them); the appendix
+    # study of the number of demos (`report --table reach-demos`). Checked against the file.
+    num_demos: int | None = Field(None, ge=1, strict=True)
+
+    @property
+    def rollout_envs(self) -> int:
+        """Env copies of one rollout (1: the method rolls out no policy)."""
+        ppo = getattr(self, "ppo", None)
+        return 1 if ppo is None else ppo.num_envs
+
+    @property
+    def curve_episodes(self) -> int:
+        """Episodes of each curve evaluation (1: the method evaluates no policy)."""
+        return getattr(self, "eval_episodes", 1)
+
+    @property
+    def checkpoint_interval(self) -> int:
+        """Outer iterations between checkpoints: ``checkpoint_every`` where a config has it, else at
+        every curve point."""
+        return getattr(self, "checkpoint_every", None) or self.eval_every  # type: ignore[attr-defined]
+
+
+class _Probed(_Learner):
     """The reward probe every reward learner takes (``rl/probe.py``): every ``probe_every`` outer
     iterations a new policy is trained from a fresh init on a frozen copy of the current reward
     (train distribution, ``probe_steps`` env steps, the policy settings a transfer of the reward
     uses, the run's seed) and its final metric goes on the curve beside the learner's own. It
     observes: the reward and policy learnt are the same bytes with or without it."""
 
-    _LATER: ClassVar[dict[str, Any]] = dict(_PROBE_DEFAULTS)
+    _LATER: ClassVar[dict[str, Any]] = {**_Learner._LATER, **_PROBE_DEFAULTS}
 
     probe_every: int | None = Field(None, ge=1, description="outer iterations between reward probes (None: off)")
     probe_steps: int = Field(100_000, ge=1, description="env steps of each probe's new policy")
@@ -101,15 +129,22 @@ class TrainConfig(_Config):
     eval_every: int = Field(100, ge=1, description="updates between evaluations on the curve")
     eval_episodes: int = Field(100, ge=1)
 
+    @property
+    def budget_per_iteration(self) -> int:
+        return self.ppo.batch_size
+
+    @property
+    def outer_iterations(self) -> int:
+        return outer_iterations(self.total_steps, self.budget_per_iteration)
+
+
+def outer_iterations(total_steps: int, per_iteration: int) -> int:
+    """Outer iterations an env-step budget buys (at least one): the one place a budget becomes a count."""
+    return max(1, total_steps // per_iteration)
+
 
 class _LearnConfig(_Probed):
-    """Settings every reward learner from demos shares."""
-
-    _LATER: ClassVar[dict[str, Any]] = {**_Probed._LATER, "num_demos": None}
-
-    # Learn from the first N episodes of the demo file only (None: all of them); the appendix
-    # study of the number of demos (`report --table reach-demos`). Checked against the file.
-    num_demos: int | None = Field(None, ge=1, strict=True)
+    """Settings every reward learner from demos that trains a policy by PPO shares."""
 
 
 class BCIRLConfig(_LearnConfig):
@@ -152,6 +187,20 @@ class BCIRLConfig(_LearnConfig):
                                         "population_lifetime": None}
     _inputs = field_validator("reward_inputs")(_known_reward_input)
 
+    @property
+    def budget_per_iteration(self) -> int:
+        """Env steps of the budget one outer iteration uses: K inner updates of one learner (a
+        population's budget is per learner: it takes ``population`` times as many env steps)."""
+        return self.ppo.batch_size * self.inner_updates
+
+    @property
+    def env_steps_per_iteration(self) -> int:
+        return self.budget_per_iteration * self.population
+
+    @property
+    def outer_iterations(self) -> int:
+        return outer_iterations(self.total_steps, self.budget_per_iteration)
+
 
 class IRLConfig(_LearnConfig):
     """The MaxEnt-family loop (AIRL, GAIL, GCL, f-IRL): each iteration rolls out the policy, takes
@@ -177,6 +226,18 @@ class IRLConfig(_LearnConfig):
     checkpoint_every: int = Field(500, ge=1)
 
     _inputs = field_validator("reward_inputs")(_known_reward_input)
+
+    @property
+    def budget_per_iteration(self) -> int:
+        return self.ppo.batch_size  # one PPO update an iteration
+
+    @property
+    def env_steps_per_iteration(self) -> int:
+        return self.budget_per_iteration
+
+    @property
+    def outer_iterations(self) -> int:
+        return outer_iterations(self.total_steps, self.budget_per_iteration)
 
 
 class AIRLConfig(IRLConfig):
@@ -234,7 +295,7 @@ class MaxEntConfig(_Probed):
     eval_every: int = Field(500, ge=1)
 
 
-class BCConfig(_Config):
+class BCConfig(_Learner):
     """Behaviour cloning of the policy mean onto demo actions (the policy architecture is ppo's)."""
 
     ppo: PPOConfig = PPOConfig()

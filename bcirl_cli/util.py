@@ -29,3 +29,14 @@ def package_version() -> str:
         return version("bcirl")
     except PackageNotFoundError:  # running from a source tree without an install
         return "0.0.0+source"
+
+
+#: an env name ``gym:ID[kwargs]`` names a gymnasium env (``envs/gym_env.py``); any other, one of the
+#: package's own tasks. Here, not in ``envs/``, so that the CLI and the presets read it without
+#: importing an env.
+GYM_PREFIX = "gym:"
+
+
+def is_gym(name: object) -> bool:
+    """Whether ``name`` names a gymnasium env (``gym:ID``, with or without kwargs)."""
+    return isinstance(name, str) and name.startswith(GYM_PREFIX)

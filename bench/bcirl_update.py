@@ -10,7 +10,10 @@ Rows, each in a fresh subprocess (so that its peak resident memory is its own), 
 * BC-IRL on TriFinger's preset (8 envs x 5 steps, 2 x 4, evaluations at the preset's interval, so
   its rate is a whole run's), one seed and 3 stacked, with the one-seed run's phases timed apart;
 * AIRL on point mass (its preset's PPO and discriminator steps), and PPO on point mass's own
-  reward, one seed and 3 stacked (``train_ppo_seeds``).
+  reward, one seed and 3 stacked (``train_ppo_seeds``);
+* BC-IRL on every task (point mass, obstacle, Fetch, TriFinger, gym:Pendulum-v1) at its preset
+  and as its population variant of 4 learners, the same outer iterations each: "time x" is the
+  population's wall time over the one learner's (it does 4 times the work).
 
 Prints a table and writes bench/results/bcirl_update.json.
 
@@ -45,6 +48,14 @@ ROWS: dict[str, tuple[str, dict, str]] = {
     "ppo pointmass (4 x 4)": ("ppo", {"seeds": 1}, "auto"),
     "ppo pointmass (4 x 4), 3 seeds stacked": ("ppo", {"seeds": STACK}, "auto"),
 }
+#: BC-IRL's preset and its population variant (runs/variants.py) on every task, at the same number of
+#: outer iterations: the population's x is its wall time over the one learner's (K times the work)
+POPULATION = 4
+TASK_ITERATIONS = {"pointmass": 100, "pointmass-obstacle": 20, "fetch": 20, "trifinger": 500, "gym:Pendulum-v1": 4}
+for _env, _its in TASK_ITERATIONS.items():
+    ROWS[f"bcirl {_env}, one learner"] = ("task", {"env": _env, "population": 1, "iterations": _its}, "auto")
+    ROWS[f"bcirl {_env}, population of {POPULATION}"] = ("task", {"env": _env, "population": POPULATION,
+                                                                   "iterations": _its}, "auto")
 
 
 def _pointmass_demos():
@@ -90,11 +101,13 @@ def run_row(kind: str, params: dict, iterations: int) -> dict:
     from bcirl_cli.methods.airl import learn_airl
     from bcirl_cli.methods.bcirl import learn_bcirl_seeds
     from bcirl_cli.presets import preset
-    from bcirl_cli.rl.train import train_ppo_seeds
     from bcirl_cli.rl.seeds import Seeds
+    from bcirl_cli.rl.train import train_ppo_seeds
 
     n = params.get("seeds", 1)
     seeds = [Seeds(s) for s in range(n)]
+    if kind == "task":
+        return task_row(params)
     if kind in ("bcirl", "trifinger"):
         env_id = "pointmass" if kind == "bcirl" else "trifinger"
         cfg = preset(env_id, "bcirl")
@@ -140,6 +153,43 @@ def run_row(kind: str, params: dict, iterations: int) -> dict:
         if n == 1:
             row["phases_ms"] = trifinger_phases(envs[0], eval_envs[0], demos, cfg, n=min(iterations, 500))
     return row
+
+
+def task_row(params: dict) -> dict:
+    """BC-IRL on ``params["env"]`` at its preset (population 1) or its population variant, for a
+    fixed number of outer iterations after a warm-up of 2; no evaluations, no probe."""
+    import torch
+
+    from bcirl_cli.envs import make_env
+    from bcirl_cli.methods.base import Demos
+    from bcirl_cli.methods.bcirl import learn_bcirl
+    from bcirl_cli.rl.seeds import Seeds
+    from bcirl_cli.runs.learn import load_demos
+    from bcirl_cli.runs.variants import variant_config
+
+    env_id, its = params["env"], params["iterations"]
+    cfg = variant_config(env_id, "bcirl", "population")
+    if params["population"] == 1:
+        cfg = cfg.model_copy(update={"population": 1, "population_lifetime": None})
+    per_iteration = cfg.ppo.batch_size * cfg.inner_updates
+    env = make_env(env_id, num_envs=cfg.ppo.num_envs, seed=0)
+    if env_id.startswith("gym:"):  # synthetic demos of the env's shapes: the timing does not depend on them
+        gen = torch.Generator().manual_seed(0)
+        obs = torch.randn(400, env.obs_dim, generator=gen)
+        demos = Demos(obs=obs, actions=torch.rand(400, env.act_dim, generator=gen) * 2 - 1, next_obs=obs)
+    else:
+        demos = load_demos(Path(__file__).resolve().parents[1] / "demos" / f"{env_id}.h5", env_id)[1]
+
+    def learn(iterations: int):
+        c = cfg.model_copy(update={"total_steps": per_iteration * iterations, "eval_every": 10**9,
+                                   "probe_every": None})
+        return learn_bcirl(env=env, eval_env=make_env(env_id, num_envs=1, seed=1), demos=demos, cfg=c, seeds=Seeds(0))
+
+    result, elapsed = _timed(lambda: learn(its), lambda: learn(2))
+    return {"kind": "task", **params, "seconds": elapsed, "env_steps": result.env_steps,
+            "env_steps_per_s": result.env_steps / elapsed, "iterations_per_s": its / elapsed,
+            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+            "critic_thread": os.environ.get("BCIRL_CRITIC_THREAD", "auto")}
 
 
 def trifinger_phases(env, eval_env, demos, cfg, *, n: int) -> dict[str, float]:
@@ -197,9 +247,12 @@ def main() -> None:
     if args.one is not None:
         import torch
 
+        from bcirl_cli.rl.ppo import set_critic_thread
+
         torch.set_num_threads(args.threads)
+        set_critic_thread(os.environ.get("BCIRL_CRITIC_THREAD", "auto"))
         kind, params, _ = ROWS[args.one]
-        iterations = args.trifinger_iterations if kind == "trifinger" else args.iterations
+        iterations = args.trifinger_iterations if kind == "trifinger" else params.get("iterations", args.iterations)
         print(json.dumps(run_row(kind, params, iterations)))
         return
 
@@ -209,6 +262,9 @@ def main() -> None:
 
         torch.set_num_threads(args.threads)
         kind, params, critic = ROWS[args.profile]
+        from bcirl_cli.rl.ppo import set_critic_thread
+
+        set_critic_thread(critic)
         os.environ["BCIRL_CRITIC_THREAD"] = critic
         with profile(activities=[ProfilerActivity.CPU]) as prof:
             row = run_row(kind, params, args.trifinger_iterations if kind == "trifinger" else args.iterations)
@@ -242,6 +298,9 @@ def main() -> None:
     for name, r in rows.items():
         single = rows.get(name.split(", 3 seeds")[0].split(", critic")[0])
         ratio = f"{r['env_steps_per_s'] / single['env_steps_per_s']:.2f}" if single and single is not r else "-"
+        if r["kind"] == "task":  # the population's wall time over the one learner's, same iterations
+            one = rows.get(name.split(", population")[0] + ", one learner")
+            ratio = f"time x {r['seconds'] / one['seconds']:.2f}" if one and one is not r else "-"
         budget = f"{r['budget_minutes'] / r.get('seeds', 1):.1f}" if "budget_minutes" in r else "-"
         table.add_row(name, f"{r['env_steps_per_s']:,.0f}", ratio, f"{r['seconds']:.1f}", f"{r['peak_rss_mb']:.0f}",
                       budget)

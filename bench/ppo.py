@@ -25,13 +25,12 @@ def main() -> None:
     args = ap.parse_args()
 
     import torch
-
-    from bcirl_cli.rl.seeds import Seeds
     from rich.console import Console
     from rich.table import Table
 
     from bcirl_cli.config import PPOConfig
     from bcirl_cli.envs import make_env
+    from bcirl_cli.rl.seeds import Seeds
     from bcirl_cli.rl.train import train_ppo
 
     torch.set_num_threads(args.threads)

@@ -8,7 +8,6 @@ from typing import Callable
 
 import pytest
 import torch
-
 from demo_helpers import write_proportional_demos
 
 # the shipped registries (rewards/study/) stay out of every test's registry, subprocesses included;

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from bcirl_cli.runs import pipeline
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.runs import learn
 from bcirl_cli.runs.transfer import TransferOutcome, prepare_transfer, transfer
 
 
@@ -17,7 +17,7 @@ def run_transfer(reg: Registry, *, seed: int = 0, progress: Any = None, resume: 
 
 
 def run_learn(reg: Registry, *, progress: Any = None, resume: bool = False, checkpoint_every: int | None = None,
-              **request: Any) -> pipeline.LearnOutcome:
-    plan = pipeline.prepare_learn(**request)
-    return pipeline.learn_reward(plan, registry=reg, progress=progress, resume=resume,
+              **request: Any) -> learn.LearnOutcome:
+    plan = learn.prepare_learn(**request)
+    return learn.learn_reward(plan, registry=reg, progress=progress, resume=resume,
                                  checkpoint_every=checkpoint_every)

@@ -14,8 +14,8 @@ from typer.testing import CliRunner
 
 import bcirl_cli
 from bcirl_cli.cli.rewards import rewards_app
-from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 

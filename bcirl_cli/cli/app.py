@@ -1,4 +1,4 @@
-"""The `bcirl` command line: parse options, call bcirl_cli.runs.pipeline, present the result.
+"""The `bcirl` command line: parse options, build a plan (bcirl_cli.runs), run it, present the result.
 
 Results go to stdout (a rich table, or one JSON object with --json); progress and logs go to
 stderr. Bad input raises BcirlError, which ``main`` turns into one line and exit code 2.
@@ -6,21 +6,31 @@ stderr. Bad input raises BcirlError, which ``main`` turns into one line and exit
 
 from __future__ import annotations
 
-import json
 import sqlite3
 import sys
-import time
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Optional
+from typing import Optional
 
 import typer
-from rich.console import Console
-from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-from rich.table import Table
 
+from bcirl_cli.cli.common import (
+    EnvKwargsOpt,
+    EnvOpt,
+    JsonOpt,
+    SeedOpt,
+    emit,
+    env_name,
+    err,
+    final_eval_words,
+    interrupted,
+    metrics_table,
+    progress_bar,
+    registry_root,
+    shown,
+)
 from bcirl_cli.cli.style import Command, Group
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.methods import method_choices
 
 app = typer.Typer(
     cls=Group,
@@ -30,26 +40,6 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
-out = Console()
-err = Console(stderr=True)
-
-EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger | gym:ID (any gymnasium env)")
-EnvKwargsOpt = typer.Option(None, "--env-kwargs", help="KEY=VALUE passed to gymnasium.make for a gym:ID env; repeatable "
-                            "or comma-separated (g=15,m=1.5)")
-SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
-JsonOpt = typer.Option(False, "--json", metavar="", help="print one JSON object on stdout")
-
-
-def _env_name(env: str, env_kwargs: Optional[list[str]]) -> str:
-    from bcirl_cli.envs.gym_env import canonical_env
-
-    return canonical_env(env, env_kwargs or ())
-
-
-def _registry_root(ctx: typer.Context) -> Path:
-    return ctx.obj["registry"]
-
-
 @app.callback()
 def _main(
     ctx: typer.Context,
@@ -58,71 +48,6 @@ def _main(
     ),
 ) -> None:
     ctx.obj = {"registry": registry}
-
-
-def _emit(as_json: bool, payload: dict[str, Any], table: Table | None = None) -> None:
-    if as_json:
-        sys.stdout.write(json.dumps(payload, default=str) + "\n")
-    elif table is not None:
-        out.print(table)
-
-
-@contextmanager
-def _progress(description: str, total: int, *, quiet: bool = False) -> Iterator[Any]:
-    """A rich progress bar on stderr; yields a callback(completed, fields, steps)."""
-    progress = Progress(
-        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-        TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TimeRemainingColumn(),
-        console=err, disable=quiet, transient=False,
-    )
-    with progress:
-        task = progress.add_task(description, total=total, info="")
-        start = time.perf_counter()
-        last: dict[str, float] = {}  # an evaluation's number stays shown until the next one
-
-        def update(completed: int, info: dict[str, float], steps: int) -> None:
-            rate = steps / max(time.perf_counter() - start, 1e-9)
-            last.update(info)
-            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items()) + f"  {rate:,.0f} steps/s"
-            progress.update(task, completed=completed, info=text)
-
-        yield update
-
-
-#: the stats a progress bar shows, and their labels: the training rollouts' own numbers (the
-#: registered metrics are a separate deterministic evaluation, printed at the end)
-_SHOWN = {"bc_loss": "bc loss", "loss": "loss", "train_distance": "rollout dist", "eval_distance": "eval dist"}
-
-
-def _shown(stats: dict[str, float]) -> dict[str, float]:
-    return {label: stats[k] for k, label in _SHOWN.items() if k in stats}
-
-
-def _final_eval_words(plan: Any) -> str:
-    episodes = getattr(plan.cfg, "eval_episodes", None)
-    return (f"of {episodes} deterministic train-distribution episodes after training" if episodes
-            else "those of the method's own final step")
-
-
-@contextmanager
-def _interrupted(*, resume_hint: bool) -> Iterator[None]:
-    """Ctrl-C: say what was kept (nothing half-registered; a resumable checkpoint if one was taken)."""
-    try:
-        yield
-    except KeyboardInterrupt:
-        how = ("the last checkpoint is kept: rerun the same command with --resume to continue"
-               if resume_hint else "rerun the same command to start it again")
-        err.print(f"interrupted: nothing was registered; {how}", highlight=False, soft_wrap=True)
-        raise typer.Exit(130)
-
-
-def _metrics_table(title: str, rows: dict[str, Any]) -> Table:
-    table = Table(title=title)
-    table.add_column("field")
-    table.add_column("value")
-    for k, v in rows.items():
-        table.add_row(k, f"{v:.4f}" if isinstance(v, float) else str(v))
-    return table
 
 
 @app.command("collect-demos", cls=Command)
@@ -139,17 +64,17 @@ def collect_demos_cmd(
     as_json: bool = JsonOpt,
 ) -> None:
     """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
-    from bcirl_cli.runs import pipeline
+    from bcirl_cli.runs import checks, collect
 
-    pipeline.set_determinism()
-    env = _env_name(env, env_kwargs)
-    plan = pipeline.prepare_collect(env, num=num, seed=seed, out=out_path, cache_dir=_registry_root(ctx) / "experts",
+    checks.set_determinism()
+    env = env_name(env, env_kwargs)
+    plan = collect.prepare_collect(env, num=num, seed=seed, out=out_path, cache_dir=registry_root(ctx) / "experts",
                                     backend=backend, overrides=overrides or ())
     target = plan.out
-    with _progress(f"expert PPO on {env}", plan.iterations, quiet=as_json) as bar:
-        demo_set = pipeline.collect_demos(plan, progress=lambda it, n, steps, st: bar(it + 1, _shown(st), steps))
+    with progress_bar(f"expert PPO on {env}", plan.iterations, quiet=as_json) as bar:
+        demo_set = collect.collect_demos(plan, progress=lambda it, n, steps, st: bar(it + 1, shown(st), steps))
     payload = {"path": str(target), "sha256": demo_set.sha256, **demo_set.attrs.model_dump(exclude={"expert"})}
-    _emit(as_json, payload, _metrics_table(f"demos written to {target}", payload))
+    emit(as_json, payload, metrics_table(f"demos written to {target}", payload))
 
 
 @app.command("learn-reward", cls=Command)
@@ -157,7 +82,7 @@ def learn_reward_cmd(
     ctx: typer.Context,
     env: str = EnvOpt,
     env_kwargs: Optional[list[str]] = EnvKwargsOpt,
-    method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | bcirl-mpc"),
+    method: str = typer.Option("bcirl", "--method", help=method_choices()),
     demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5), or "
                                          "minari:DATASET_ID (a locally installed Minari dataset)"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
@@ -176,51 +101,51 @@ def learn_reward_cmd(
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
-    from bcirl_cli.runs import pipeline
     from bcirl_cli.registry.core import Registry
+    from bcirl_cli.runs import checks, collect, learn
 
-    pipeline.set_determinism()
+    checks.set_determinism()
+    env = env_name(env, env_kwargs)
     if variant is not None:
         from bcirl_cli.runs.variants import variant as named_variant
 
-        overrides = [*named_variant(method, variant).settings, *(overrides or ())]
-    env = _env_name(env, env_kwargs)
+        overrides = [*named_variant(method, variant).settings_on(env), *(overrides or ())]
     from bcirl_cli.demos.minari_io import is_minari
 
     if is_minari(demos):  # converted once into the registry's demos/ folder, then read like any file
         from bcirl_cli.demos.minari_io import materialise
 
-        pipeline.prepare_learn(env_id=env, method=method, demos_path=pipeline.default_demos(env), steps=steps,
+        learn.prepare_learn(env_id=env, method=method, demos_path=collect.default_demos(env), steps=steps,
                                seed=seed, inner_updates=inner_updates, overrides=overrides or (), backend=backend,
                                check_demos=False)  # every other input first: a bad one writes nothing
-        demos = materialise(_registry_root(ctx), str(demos), env=env)
-    plan = pipeline.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
+        demos = materialise(registry_root(ctx), str(demos), env=env)
+    plan = learn.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
                                   inner_updates=inner_updates, overrides=overrides or (), backend=backend)
     if seeds is not None:
         from bcirl_cli.cli.seeds import learn_seeds
 
         return learn_seeds(ctx, plan, seeds, resume=resume, as_json=as_json)
-    with Registry(_registry_root(ctx)) as registry:
+    with Registry(registry_root(ctx)) as registry:
         registry.preflight()  # a damaged or read-only index fails here, not after the training
         if not resume:
-            left = pipeline.pending_checkpoint(registry, plan)
+            left = learn.pending_checkpoint(registry, plan)
             if left is not None:
                 err.print(f"note: a killed run of this same run left a checkpoint at iteration {left}; "
                           "add --resume to continue it", highlight=False, soft_wrap=True)
-        with _interrupted(resume_hint=True), _progress(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
-            outcome = pipeline.learn_reward(
+        with interrupted(resume_hint=True), progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
+            outcome = learn.learn_reward(
                 plan, registry=registry, resume=resume,
-                progress=lambda it, n, s, st: bar(it + 1, _shown(st), s),
+                progress=lambda it, n, s, st: bar(it + 1, shown(st), s),
             )
     if resume:
         err.print("resumed from iteration {}".format(outcome.resumed_from) if outcome.resumed_from is not None
                   else "no checkpoint to resume: ran from the start", highlight=False)
     payload = {"id": outcome.meta.id, "kind": outcome.meta.kind, "env": env, "method": method, "seed": seed,
                "metrics": outcome.metrics}
-    _emit(as_json, payload, _metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))
+    emit(as_json, payload, metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))
     if not as_json:
-        err.print(f"{outcome.meta.id} is in {_registry_root(ctx) / outcome.meta.id} "
-                  f"(bcirl rewards show {outcome.meta.id}); its metrics are {_final_eval_words(plan)}",
+        err.print(f"{outcome.meta.id} is in {registry_root(ctx) / outcome.meta.id} "
+                  f"(bcirl rewards show {outcome.meta.id}); its metrics are {final_eval_words(plan)}",
                   highlight=False, soft_wrap=True)
 
 
@@ -247,14 +172,14 @@ def transfer_cmd(
     as_json: bool = JsonOpt,
 ) -> None:
     """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
-    from bcirl_cli.runs import pipeline
     from bcirl_cli.envs.gym_env import transfer_dist
     from bcirl_cli.registry.shipped import open_layered
+    from bcirl_cli.runs import checks
     from bcirl_cli.runs.transfer import GT_REWARDS, prepare_transfer, transfer
 
-    pipeline.check_seed(seed)
-    pipeline.set_determinism()
-    env = None if env is None else _env_name(env, None)
+    checks.check_seed(seed)
+    checks.set_determinism()
+    env = None if env is None else env_name(env, None)
     dist = transfer_dist(dist, env_kwargs or ())
 
     if seeds is not None:
@@ -263,18 +188,18 @@ def transfer_cmd(
         return transfer_seeds(ctx, reward, seeds, as_json=as_json, dist=dist, mode=mode, steps=steps,
                               episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
     # a gt reward, or a shipped one (reach:r12), may start your registry; your own ids must be in it
-    with open_layered(_registry_root(ctx), create=reward in GT_REWARDS or ":" in reward) as registry:
+    with open_layered(registry_root(ctx), create=reward in GT_REWARDS or ":" in reward) as registry:
         plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
                                 episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
         registry.preflight()  # bad input fails above, before the progress bar
-        with _interrupted(resume_hint=False), \
-                _progress(f"transfer {reward} -> {dist} ({mode})", plan.total_updates, quiet=as_json) as bar:
+        with interrupted(resume_hint=False), \
+                progress_bar(f"transfer {reward} -> {dist} ({mode})", plan.total_updates, quiet=as_json) as bar:
             outcome = transfer(plan, registry=registry, seed=seed,
-                               progress=lambda u, n, s, st: bar(u + 1, _shown(st), s))
+                               progress=lambda u, n, s, st: bar(u + 1, shown(st), s))
     m = outcome.meta
     payload = {"id": m.id, "parent": m.parent, "env": m.env, "method": m.method, "mode": mode, "dist": dist,
                "seed": seed, "metrics": outcome.metrics}
-    _emit(as_json, payload, _metrics_table(f"registered {m.id}", {"id": m.id, "parent": m.parent or "-",
+    emit(as_json, payload, metrics_table(f"registered {m.id}", {"id": m.id, "parent": m.parent or "-",
                                                                    "mode": mode, "dist": dist, **outcome.metrics}))
 
 

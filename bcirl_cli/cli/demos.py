@@ -24,16 +24,16 @@ def import_cmd(
     env_kwargs: Optional[list[str]] = typer.Option(None, "--env-kwargs", help="KEY=VALUE for gymnasium.make"),
 ) -> None:
     """Convert a Minari dataset to the HDF5 layout, with the layout's checks (shapes, finite values, action box)."""
-    from bcirl_cli.registry.artefacts import check_writable
     from bcirl_cli.demos.hdf5 import read_demos, write_demos
     from bcirl_cli.demos.minari_io import dataset_id, import_minari, is_minari
+    from bcirl_cli.registry.artefacts import check_writable
 
     if not is_minari(source):
         raise BcirlError(f"demos import {source!r}: expected minari:DATASET_ID")
     if env is not None:
-        from bcirl_cli.cli.app import _env_name
+        from bcirl_cli.cli.common import env_name
 
-        env = _env_name(env, env_kwargs)
+        env = env_name(env, env_kwargs)
     elif env_kwargs:
         raise BcirlError("--env-kwargs needs --env gym:ID")
     check_writable(out_path.parent, "out")

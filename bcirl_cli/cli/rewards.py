@@ -9,15 +9,13 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import typer
 from rich.console import Console
 from rich.table import Table
 
 from bcirl_cli.cli.style import Command, Group
-
-from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:  # the registry (and torch behind it) loads when a command runs, not for --help
     from bcirl_cli.registry.artefacts import ArtefactMeta
@@ -56,7 +54,7 @@ def _layered(ctx: typer.Context) -> Any:
     return open_layered(Path(root) if root is not None else _default_root(), create=False)
 
 
-def _emit(data: dict[str, Any]) -> None:
+def emit(data: dict[str, Any]) -> None:
     typer.echo(json.dumps(data, sort_keys=False))
 
 
@@ -89,7 +87,7 @@ def list_cmd(
         err.print(f"warning: folder(s) {', '.join(unindexed)} have no index row (an interrupted run?); "
                   "`bcirl rewards verify` says what they are and `verify --clean` adopts the complete ones", markup=False)
     if as_json:
-        _emit({"registry": str(reg.root), "artefacts": [_summary(m) for m in metas],
+        emit({"registry": str(reg.root), "artefacts": [_summary(m) for m in metas],
                "problems": [p.model_dump() for p in problems]})
         return
     table = Table("id", "kind", "env", "method", "seed", "parent", "created (UTC)", "metrics", title=str(reg.root))
@@ -109,7 +107,7 @@ def show_cmd(ctx: typer.Context, artefact_id: str = typer.Argument(..., metavar=
         meta, lineage, children = reg.get(artefact_id), reg.lineage(artefact_id), reg.children(artefact_id)
         folder = reg.folder(artefact_id)
     if as_json:
-        _emit({"artefact": meta.model_dump(mode="json"), "lineage": lineage, "children": children, "path": str(folder)})
+        emit({"artefact": meta.model_dump(mode="json"), "lineage": lineage, "children": children, "path": str(folder)})
         return
     head = Table.grid(padding=(0, 2))
     for k, v in [
@@ -143,7 +141,7 @@ def export_cmd(
     with _layered(ctx) as reg:
         written = reg.export(artefact_id, path)
     if as_json:
-        _emit({"id": artefact_id, "path": str(written)})
+        emit({"id": artefact_id, "path": str(written)})
     else:
         err.print(f"exported {artefact_id} to {written}", markup=False)
 
@@ -159,7 +157,7 @@ def rm_cmd(
     with _registry(ctx) as reg:
         orphans = reg.remove(artefact_id, force=force)
     if as_json:
-        _emit({"removed": artefact_id, "orphaned_children": orphans})
+        emit({"removed": artefact_id, "orphaned_children": orphans})
     else:
         err.print(f"removed {artefact_id}" + (f" (children left without parent: {', '.join(orphans)})" if orphans else ""),
                   markup=False)
@@ -175,7 +173,7 @@ def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
     root = ctx.obj.get("registry") if isinstance(ctx.obj, dict) else None
     result = reindex(Path(root) if root is not None else _default_root())
     if as_json:
-        _emit({"indexed": result.indexed, "previous_index": None if result.previous is None else str(result.previous),
+        emit({"indexed": result.indexed, "previous_index": None if result.previous is None else str(result.previous),
                "problems": [p.model_dump() for p in result.problems]})
     else:
         for p in result.problems:
@@ -201,7 +199,7 @@ def verify_cmd(
         checked = reg.db["artefacts"].count
     errors = [p for p in problems if p.severity == "error"]
     if as_json:
-        _emit({"registry": str(reg.root), "checked": checked, "ok": not errors,
+        emit({"registry": str(reg.root), "checked": checked, "ok": not errors,
                "problems": [p.model_dump() for p in problems]})
     else:
         for p in problems:

@@ -13,6 +13,8 @@ from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
 
+from bcirl_cli.methods import method_choices
+
 BackendOpt = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray")
 AddressOpt = typer.Option(None, "--address", help="ray: address of an existing Ray cluster (default: start a "
                           "local Ray); its nodes need bcirl installed, not a shared filesystem")
@@ -53,7 +55,7 @@ class RunBoard:
             row["state"], row["t0"] = "running", now
         if ev.event == "progress":
             row["steps"] = ev.steps
-            row["info"] = "  ".join(f"{k} {v:.3f}" for k, v in ev.stats.items() if k in _SHOWN)
+            row["info"] = "  ".join(f"{k} {v:.3f}" for k, v in ev.stats.items() if k in SHOWN)
         elif ev.event == "done":
             row.update(state="reused" if ev.reused else "done", steps=ev.total, info=ev.artefact_id or "", t1=now)
         elif ev.event == "failed":
@@ -94,7 +96,7 @@ class RunBoard:
 
     def reproduce_event(self, ev: Any) -> None:
         """A ``reproduce.ReproduceEvent``: its run's event, or a message."""
-        from bcirl_cli.runs.backends import RunEvent
+        from bcirl_cli.runs.jobs import RunEvent
 
         if ev.run is None:
             if ev.message:
@@ -105,7 +107,7 @@ class RunBoard:
 
 
 #: the training stats a board row shows
-_SHOWN = ("bc_loss", "loss", "train_distance", "eval_distance")
+SHOWN = ("bc_loss", "loss", "train_distance", "eval_distance")
 
 
 def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callable[..., None]:
@@ -116,8 +118,7 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         ctx: typer.Context,
         env: str = env_opt,
         env_kwargs: Optional[list[str]] = env_kwargs_opt,
-        method: str = typer.Option("bcirl", "--method", help="bcirl | airl | gail | gcl | maxent | firl | bc | "
-                                   "bcirl-mpc"),
+        method: str = typer.Option("bcirl", "--method", help=method_choices()),
         grid: Optional[list[str]] = typer.Option(None, "--grid", help="KEY=V1,V2,...: one axis of the grid (the runs "
                                                  "are every combination of the axes, times the seeds); repeatable"),
         seeds: str = typer.Option("0", "--seeds", help="comma-separated seeds, each point run once per seed"),
@@ -133,20 +134,21 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         as_json: bool = json_opt,
     ) -> None:
         """Learn a reward at every point of a grid of settings (x seeds); rerun to resume."""
-        from bcirl_cli.runs import pipeline
-        from bcirl_cli.runs.backends import RunEvent, make_backend
-        from bcirl_cli.cli.app import _emit, _env_name, _registry_root, err
+        from bcirl_cli.cli.common import emit, env_name, err, registry_root
         from bcirl_cli.registry.core import Registry
+        from bcirl_cli.runs import checks
+        from bcirl_cli.runs.backends import make_backend
+        from bcirl_cli.runs.jobs import RunEvent
         from bcirl_cli.runs.sweep import plan_sweep, sweep
 
-        pipeline.set_determinism()
+        checks.set_determinism()
         runner = make_backend(backend, address=address, num_cpus=num_cpus, stack=stack)
-        env = _env_name(env, env_kwargs)
+        env = env_name(env, env_kwargs)
         # every point planned and checked before anything is written
-        plan = plan_sweep(env_id=env, method=method, grid=grid or (), seeds=pipeline.parse_seeds(seeds),
+        plan = plan_sweep(env_id=env, method=method, grid=grid or (), seeds=checks.parse_seeds(seeds),
                           overrides=overrides or (), steps=steps, demos_path=demos, backend=env_backend)
         title = f"sweep {method} on {env}: {len(plan.points)} runs ({runner.name})"
-        with runner, Registry(_registry_root(ctx)) as registry:  # ray: Ray starts before the registry opens
+        with runner, Registry(registry_root(ctx)) as registry:  # ray: Ray starts before the registry opens
             registry.preflight()
             try:
                 with RunBoard(err, title, quiet=as_json) as board:
@@ -170,7 +172,7 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
                           "reused" if row["reused"] else "made",
                           *("-" if row["metrics"].get(k) is None else f"{row['metrics'][k]:.4f}" for k in shown))
         made = sum(not r.reused for r in outcome.runs)
-        _emit(as_json, {"env": env, "method": method, "runs": rows, "made": made, "reused": len(rows) - made}, table)
+        emit(as_json, {"env": env, "method": method, "runs": rows, "made": made, "reused": len(rows) - made}, table)
         if not as_json:
             err.print(f"{made} runs made, {len(rows) - made} reused", highlight=False)
 

@@ -11,6 +11,8 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.methods import method_choices
+from bcirl_cli.util import is_gym
 
 
 def report_cmd(
@@ -27,7 +29,7 @@ def report_cmd(
                                                         "(with --table: that table's claims)"),
 ) -> None:
     """The paper's tables, claims and figures from what the registry holds."""
-    from bcirl_cli.cli.app import _env_name, _registry_root, err
+    from bcirl_cli.cli.common import env_name, err, registry_root
 
     if claims and figure is not None:
         raise BcirlError("report: --claims and --figure do not go together")
@@ -40,7 +42,7 @@ def report_cmd(
         raise BcirlError("report: --figure table draws the table named by --table NAME")
     from bcirl_cli.registry.shipped import open_layered
 
-    with open_layered(_registry_root(ctx), create=False) as registry:
+    with open_layered(registry_root(ctx), create=False) as registry:
         if claims:
             from bcirl_cli.report.claims import check_claims, render_claims
             from bcirl_cli.report.tables import FORMATS
@@ -55,10 +57,10 @@ def report_cmd(
             else:
                 sys.stdout.write(text)
             return
-        if table is not None and table.startswith("gym:"):  # a gym env's table, from its transfers
+        if table is not None and is_gym(table):  # a gym env's table, from its transfers
             from bcirl_cli.report.gym_table import register_from_registry
 
-            table = register_from_registry(registry, _env_name(table, None))
+            table = register_from_registry(registry, env_name(table, None))
         if table is not None and figure is None:
             from bcirl_cli.report.tables import FORMATS, build_table
 
@@ -102,7 +104,7 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
         transfer_kwargs: Optional[list[str]] = typer.Option(
             None, "--transfer-kwargs", help="with --env gym:ID, a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
         methods: Optional[str] = typer.Option(
-            None, "--methods", help="comma-separated (default: the table's; point mass: bcirl,airl,gcl,maxent,firl)"),
+            None, "--methods", help="comma-separated, from " + method_choices("reward") + " (default: the table's)"),
         seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
         steps_scale: float = typer.Option(1.0, "--steps-scale", help="multiply every run's env-step budget"),
         demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5; recorded if missing)"),
@@ -116,21 +118,21 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
                                    "computation (the same bytes; a stack keeps no checkpoints)"),
     ) -> None:
         """Run (or reuse) every run a paper table needs, then print the table. Rerun to resume."""
-        from bcirl_cli.cli.app import _env_name, _registry_root, err
-        from bcirl_cli.runs import pipeline
-        from bcirl_cli.runs.backends import make_backend
+        from bcirl_cli.cli.common import env_name, err, registry_root
         from bcirl_cli.registry.core import Registry
         from bcirl_cli.report.tables import FORMATS, build_table
+        from bcirl_cli.runs import checks
+        from bcirl_cli.runs.backends import make_backend
         from bcirl_cli.runs.reproduce import ReproduceEvent, reproduce
 
         if fmt not in FORMATS:
             raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
-        pipeline.set_determinism()
+        checks.set_determinism()
         runner = make_backend(backend, address=address, num_cpus=num_cpus, stack=stack)
         if env is not None:  # a gym env's table: Train, Eval (train) and a row per --transfer-kwargs
             from bcirl_cli.report.gym_table import plan_gym_table
 
-            table = plan_gym_table(_env_name(env, env_kwargs), transfer_kwargs or ())
+            table = plan_gym_table(env_name(env, env_kwargs), transfer_kwargs or ())
         elif env_kwargs or transfer_kwargs:
             raise BcirlError("--env-kwargs and --transfer-kwargs need --env gym:ID")
         wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None
@@ -162,7 +164,7 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
             display = board = RunBoard(err, f"reproduce {table} on ray")
             events = board.reproduce_event
         try:
-            with runner, Registry(_registry_root(ctx)) as registry, display:
+            with runner, Registry(registry_root(ctx)) as registry, display:
                 registry.preflight()
                 outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds, steps_scale=steps_scale,
                                     demos_path=demos, episodes=episodes, progress=events, backend=runner)
@@ -179,7 +181,7 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
 
 def _output_table(assembled: Any, fmt: str, out_path: Optional[Path], *, print_too: bool) -> None:
     """The table to ``out_path`` (if given) and to stdout (if not, or ``print_too``)."""
-    from bcirl_cli.cli.app import err, out
+    from bcirl_cli.cli.common import err, out
     from bcirl_cli.report.tables import render, rich_table
 
     if out_path is not None:

@@ -25,8 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from bcirl_cli.demos.hdf5 import DemoSet, Episode
+from bcirl_cli.demos.layout import DemoSet, Episode
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.util import GYM_PREFIX
 
 PREFIX = "minari:"
 
@@ -125,7 +126,7 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
     if env is None:
         raise BcirlError(f"{where}: the dataset names no env; give one (gym:ID)", field="env")
     cls = env_class(env)
-    if recorded is not None and hasattr(cls, "make_id") and recorded.split("[")[0] != f"gym:{cls.make_id}":
+    if recorded is not None and hasattr(cls, "make_id") and recorded.split("[")[0] != f"{GYM_PREFIX}{cls.make_id}":
         raise BcirlError(f"{where} was recorded on {recorded}, not {env}", field="env")
     low, high = getattr(cls, "action_low", None), getattr(cls, "action_high", None)
     episodes: list[Episode] = []

@@ -9,6 +9,7 @@ from bcirl_cli.envs.fetch import FetchReachEnv
 from bcirl_cli.envs.pointmass import PointMassEnv, PointMassObstacleEnv
 from bcirl_cli.envs.trifinger import TriFingerReachEnv
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.util import is_gym
 
 ENVS: dict[str, type[BatchedEnv]] = {
     cls.env_id: cls for cls in (PointMassEnv, PointMassObstacleEnv, FetchReachEnv, TriFingerReachEnv)
@@ -16,7 +17,7 @@ ENVS: dict[str, type[BatchedEnv]] = {
 
 
 def env_class(name: str) -> type[BatchedEnv]:
-    if name.startswith("gym:"):  # any gymnasium id with Box spaces (envs/gym_env.py)
+    if is_gym(name):  # any gymnasium id with Box spaces (envs/gym_env.py)
         from bcirl_cli.envs.gym_env import gym_env_class
 
         return gym_env_class(name)

@@ -46,6 +46,12 @@ class BatchedEnv(gym.vector.VectorEnv):
     #: envs whose start distribution has several modes (pointmass's angles) use them in turn
     #: when True, instead of at random; the shipped demos are recorded this way
     stratified: bool = False
+    #: the env's own reward reads the step (state and action), not only the state reached, so it
+    #: has no sparse form and ``task_reward`` does not apply (a gym env's)
+    own_reward: ClassVar[bool] = False
+    #: episodes may end before the horizon (termination), so demo lengths vary; ``ended_at`` and
+    #: ``terminated`` then say where each copy's did
+    variable_length: ClassVar[bool] = False
     metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
     def __init__(
@@ -59,9 +65,7 @@ class BatchedEnv(gym.vector.VectorEnv):
         if dist not in self.distributions:
             raise BcirlError(f"unknown distribution {dist!r} for env {self.env_id!r}; "
                              f"choose one of {', '.join(self.distributions)}", field="dist")
-        if backend not in self.backends:
-            raise BcirlError(f"env {self.env_id!r} has no backend {backend!r}; "
-                             f"choose one of {', '.join(self.backends)}", field="backend")
+        self.check_backend(backend)
         if num_envs < 1:
             raise BcirlError(f"num_envs must be at least 1, got {num_envs}")
         self.num_envs = num_envs
@@ -93,6 +97,13 @@ class BatchedEnv(gym.vector.VectorEnv):
         raise NotImplementedError
 
     # -- shared -----------------------------------------------------------------------------
+    @classmethod
+    def check_backend(cls, backend: str, field: str = "backend") -> None:
+        """The one check of a backend's name: planning calls it before any env is made."""
+        if backend not in cls.backends:
+            raise BcirlError(f"env {cls.env_id!r} has no backend {backend!r}; choose one of {', '.join(cls.backends)}",
+                             field=field)
+
     def sibling(self, *, num_envs: int | None = None, seed: int | None = None) -> "BatchedEnv":
         """A new env of this task, distribution and backend with its own copies and start stream
         (a population's members, a reward probe's envs)."""

@@ -33,13 +33,13 @@ from gymnasium.vector.utils import batch_space
 
 from bcirl_cli.envs.base import BatchedEnv, StepResult
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.util import GYM_PREFIX, is_gym
 
-PREFIX = "gym:"
+PREFIX = GYM_PREFIX
 _NAME = re.compile(r"^gym:([^\[\]]+)(?:\[(.*)\])?$")
 
 
-def is_gym_name(name: str) -> bool:
-    return isinstance(name, str) and name.startswith(PREFIX)
+is_gym_name = is_gym  # the name this module has always exported
 
 
 # -- kwargs <-> labels ----------------------------------------------------------------------------
@@ -211,9 +211,7 @@ class GymEnv(BatchedEnv):
     variable_length = True
 
     def __init__(self, *, num_envs: int, dist: str = "train", seed: int | None = None, backend: str = "torch") -> None:
-        if backend not in self.backends:
-            raise BcirlError(f"env {self.env_id!r} has no backend {backend!r}; "
-                             f"choose one of {', '.join(self.backends)}", field="backend")
+        self.check_backend(backend)
         if num_envs < 1:
             raise BcirlError(f"num_envs must be at least 1, got {num_envs}")
         self.kwargs = self.check_dist(dist)

@@ -9,6 +9,7 @@ iterations: the graph is cut, the parameters are kept.
 
 from __future__ import annotations
 
+import contextlib
 from typing import Sequence
 
 import torch
@@ -16,11 +17,11 @@ import torch
 from bcirl_cli.config import BCIRLConfig, PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos, MethodResult
-from bcirl_cli.rl.nets import Params, RewardNet, RewardSpec
+from bcirl_cli.rl.loop import Progress, run_loop
+from bcirl_cli.rl.nets import Params, RewardNet, RewardSpec, shared_arithmetic
 from bcirl_cli.rl.optim import AdamState
-from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
-from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
 from bcirl_cli.rl.population import Restarts, counted_per_member, fresh_agent, members, restart
+from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
@@ -135,8 +136,7 @@ def learn_bcirl_seeds(
     env.reset_torch(learners[0].train_env if len(learners) == 1 else [s.train_env for s in learners])
     lead = (lambda x: x) if size == 1 else (lambda x: x[0])  # the registered learner's row of a population's stat
 
-    steps_per_iter = ppo.batch_size * cfg.inner_updates * size
-    iterations = iterations_for(cfg.total_steps, ppo.batch_size * cfg.inner_updates)
+    iterations = cfg.outer_iterations
     total_updates = iterations * cfg.inner_updates
 
     def iteration(it: int) -> dict[str, float | list[float]]:
@@ -147,7 +147,8 @@ def learn_bcirl_seeds(
             agent.actor_opt = AdamState.zeros_like(agent.actor_params)
         for k in range(cfg.inner_updates):
             ro = rollout(env, agent, generator=gen)
-            lr = learning_rate(ppo.lr, decay=ppo.lr_decay, update=it * cfg.inner_updates + k, total_updates=total_updates)
+            lr = restarts.learning_rates(ppo.lr, decay=ppo.lr_decay, it=it, update=k,
+                                         updates_per_iteration=cfg.inner_updates, total_updates=total_updates)
             stats = differentiable_inner_update(agent, reward, ro, ppo, lr=lr, generator=gen)
         train_distance = per_seed(lead(ro.final_distance.mean(-1)))
 
@@ -170,11 +171,14 @@ def learn_bcirl_seeds(
 
     registered = (lambda: agent) if size == 1 else (lambda: agent.member(0))
     parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env)
-    loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds[0] if len(seeds) == 1 else seeds,
-                    eval_every=cfg.eval_every, evaluate=lambda seed: evaluate(eval_env, registered(), seed=seed),
-                    steps_per_iteration=steps_per_iter,
-                    curve_stats=("bc_loss",) + (("population_bc_loss",) if size > 1 else ()), progress=progress,
-                    checkpoint=checkpoint, probe=None if probe is None else probe.on(envs[0], reward))
+    # a population's members have no single runs whose bytes to keep: its layers batch every shape
+    with shared_arithmetic() if size > 1 else contextlib.nullcontext():
+        loop = run_loop(iterations=iterations, step=iteration, parts=parts,
+                        seeds=seeds[0] if len(seeds) == 1 else seeds, eval_every=cfg.eval_every,
+                        evaluate=lambda seed: evaluate(eval_env, registered(), seed=seed),
+                        steps_per_iteration=cfg.env_steps_per_iteration,
+                        curve_stats=("bc_loss",) + (("population_bc_loss",) if size > 1 else ()), progress=progress,
+                        checkpoint=checkpoint, probe=None if probe is None else probe.on(envs[0], reward))
 
     members_ = [registered()] if len(seeds) == 1 else [agent.member(i) for i in range(len(seeds))]
     results = []

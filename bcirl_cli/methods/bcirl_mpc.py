@@ -18,18 +18,19 @@ import torch
 from bcirl_cli.config import BCIRLMPCConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.methods import MPC_ENVS
 from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.methods.bcirl import action_loss
+from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Evaluation, evaluate_controller
-from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 
 #: envs whose ``dynamics`` is torch, known to the learner and differentiable in the action.
 #: (The obstacle's rejected steps have zero action gradient, which is why the method fails there.)
-SUPPORTED = ("pointmass", "pointmass-obstacle")
+SUPPORTED = MPC_ENVS
 
 
 def check_env(env: BatchedEnv) -> None:

@@ -11,6 +11,7 @@ the covariance step cannot push it without bound on states the policy never leav
 from __future__ import annotations
 
 import math
+
 import torch
 import torch.nn.functional as F
 

@@ -16,9 +16,9 @@ import torch.nn.functional as F
 from bcirl_cli.config import IRLConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos, MethodResult
+from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.nets import RewardNet
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
-from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
 from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
@@ -112,7 +112,7 @@ def learn_with_objective(
     agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seed=seeds.policy_init)
     gen = seeds.generator()
     env.reset_torch(seeds.train_env)
-    iterations = iterations_for(cfg.total_steps, ppo.batch_size)
+    iterations = cfg.outer_iterations
 
     def iteration(it: int) -> dict[str, float]:
         ro = rollout(env, agent, generator=gen)
@@ -129,7 +129,7 @@ def learn_with_objective(
 
     parts = dict(agent=agent, objective=objective, generator=gen, env=env, eval_env=eval_env)
     loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds, eval_every=cfg.eval_every,
-                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=ppo.batch_size,
+                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=cfg.env_steps_per_iteration,
                     curve_stats=("loss",), progress=progress, checkpoint=checkpoint,
                     probe=None if probe is None else probe.on(env, objective.reward))
     final = loop.final

@@ -18,8 +18,8 @@ from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.envs.pointmass import ARENA, inside_obstacle
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.base import Demos, MethodResult
-from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.loop import Progress, run_loop
+from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds

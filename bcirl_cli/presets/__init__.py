@@ -10,6 +10,7 @@ from __future__ import annotations
 from bcirl_cli.config import _Config
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import fetch, pointmass, trifinger
+from bcirl_cli.util import is_gym
 
 #: env -> method (or "expert", "transfer") -> config
 PRESETS: dict[str, dict[str, _Config]] = {
@@ -22,7 +23,7 @@ PRESETS: dict[str, dict[str, _Config]] = {
 
 def preset(env: str, method: str) -> _Config:
     """The paper's config for (env, method); a clear error when there is none."""
-    if env.startswith("gym:"):  # a user's gymnasium env: the generic presets
+    if is_gym(env):  # a user's gymnasium env: the generic presets
         from bcirl_cli.presets.gym import gym_preset
 
         return gym_preset(env, method)

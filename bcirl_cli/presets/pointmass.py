@@ -2,8 +2,19 @@
 
 from __future__ import annotations
 
-from bcirl_cli.config import (AIRLConfig, BCConfig, BCIRLConfig, BCIRLMPCConfig, FIRLConfig, GAILConfig, GCLConfig,
-                              MaxEntConfig, PPOConfig, TrainConfig, _Config)
+from bcirl_cli.config import (
+    AIRLConfig,
+    BCConfig,
+    BCIRLConfig,
+    BCIRLMPCConfig,
+    FIRLConfig,
+    GAILConfig,
+    GCLConfig,
+    MaxEntConfig,
+    PPOConfig,
+    TrainConfig,
+    _Config,
+)
 
 # Policy batch 1280 = 256 envs x 5 steps, 4 minibatches x 4 epochs (the release uses 2 epochs for
 # BC-IRL), entropy 1e-4.

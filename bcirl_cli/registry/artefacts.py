@@ -30,8 +30,8 @@ import re
 import shutil
 import subprocess
 from collections.abc import Callable, Mapping
-from pathlib import Path
 from datetime import datetime
+from pathlib import Path
 from typing import Any, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator

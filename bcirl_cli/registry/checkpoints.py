@@ -16,6 +16,7 @@ import os
 import shutil
 import uuid
 from pathlib import Path
+
 import torch
 
 from bcirl_cli.errors import BcirlError

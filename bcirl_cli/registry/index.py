@@ -18,8 +18,8 @@ from typing import Any
 import sqlite_utils
 from pydantic import ValidationError
 
-from bcirl_cli.registry.artefacts import INDEX_COLUMNS, META_FILE, ArtefactMeta, first_error, parse_id, sha256_file
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry.artefacts import INDEX_COLUMNS, META_FILE, ArtefactMeta, first_error, parse_id, sha256_file
 
 DB_FILE = "registry.db"
 

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import sqlite_utils
 
-from bcirl_cli.registry.artefacts import META_FILE, Problem, parse_id, sha256_file
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry.artefacts import META_FILE, Problem, parse_id, sha256_file
 from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, create_tables, index_row
 
 

@@ -20,10 +20,10 @@ from typing import Any, Iterable
 
 import sqlite_utils
 
-from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.index import DB_FILE
+from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.registry.index import DB_FILE
 
 SHIPPED = Path(__file__).resolve().parents[2] / "rewards" / "study"
 

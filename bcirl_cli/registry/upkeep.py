@@ -14,9 +14,9 @@ import uuid
 from pathlib import Path
 from typing import Any
 
-from bcirl_cli.registry.artefacts import META_FILE, REWARD_PT2, Problem, parse_id, sha256_file
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.faults import fault_point
+from bcirl_cli.registry.artefacts import META_FILE, REWARD_PT2, Problem, parse_id, sha256_file
 from bcirl_cli.registry.index import artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
 
 log = logging.getLogger("bcirl.registry")

@@ -132,14 +132,16 @@ def _higher_is_better(t: PaperTable) -> bool:
 
 
 def check_claim(claim: dict[str, Any], table: PaperTable) -> list[Verdict]:
-    """One verdict per comparison: ``than`` and each variant column of its method in ``table``."""
+    """One verdict per comparison: ``better`` and each variant column of it in ``table`` (a key
+    ``better/NAME``), against ``than`` and each variant column of it."""
     keys = table.methods
     if claim["better"] not in keys or claim["than"] not in keys:
         raise BcirlError(f"claims.json: claim {claim['id']!r} names a column {table.table!r} does not have")
     sign = 1.0 if _higher_is_better(table) else -1.0
     out = []
-    for other in [claim["than"], *(k for k in keys if k.startswith(claim["than"] + "/"))]:
-        a, b = table.cell(claim["row"], claim["better"]), table.cell(claim["row"], other)
+    with_variants = lambda key: [key, *(k for k in keys if k.startswith(key + "/"))]  # noqa: E731
+    for better, other in ((b, o) for b in with_variants(claim["better"]) for o in with_variants(claim["than"])):
+        a, b = table.cell(claim["row"], better), table.cell(claim["row"], other)
         diff = low = high = None
         if a.n < 2 or b.n < 2:
             verdict, detail = TOO_FEW, f"needs 2 seeds on each side (has {a.n} and {b.n})"
@@ -154,10 +156,11 @@ def check_claim(claim: dict[str, Any], table: PaperTable) -> list[Verdict]:
                 verdict, detail = FAILS, "the 95% interval contains zero"
         paper = claim.get("paper", {})
         out.append(Verdict(
-            claim=claim["id"], text=claim["text"], table=table.table, row=claim["row"], better=claim["better"],
-            than=other, better_label=table.label(claim["better"]), than_label=table.label(other), verdict=verdict,
+            claim=claim["id"], text=claim["text"], table=table.table, row=claim["row"], better=better,
+            than=other, better_label=table.label(better), than_label=table.label(other), verdict=verdict,
             better_mean=a.mean, than_mean=b.mean, better_seeds=a.n, than_seeds=b.n, diff=diff, low=low, high=high,
-            paper_better=paper.get("better"), paper_than=paper.get("than") if other == claim["than"] else None,
+            paper_better=paper.get("better") if better == claim["better"] else None,
+            paper_than=paper.get("than") if (better, other) == (claim["better"], claim["than"]) else None,
             source=paper.get("source", ""), detail=detail, digits=table.digits, paper_digits=table.paper_digits))
     return out
 

@@ -26,10 +26,10 @@ from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
-from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.envs.pointmass import ARENA, OBSTACLE_ANGLE, OBSTACLE_CENTRE, OBSTACLE_SIZE
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
 
 POINTMASS_ENVS = ("pointmass", "pointmass-obstacle")
@@ -78,7 +78,7 @@ def reward_grid(registry: Registry, reward_id: str, n: int = GRID) -> tuple[np.n
 def _demo_file(meta: ArtefactMeta) -> Path | None:
     """The artefact's demos file: the path it recorded, else the env's default file (a shipped
     run's recorded path is another machine's) if its sha256 is the one recorded."""
-    from bcirl_cli.runs.pipeline import default_demos
+    from bcirl_cli.runs.collect import default_demos
     from bcirl_cli.util import sha256_file
 
     if meta.demos and Path(meta.demos).is_file():

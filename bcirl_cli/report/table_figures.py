@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
+from bcirl_cli.envs import env_class
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.report import figures as F
@@ -28,7 +29,7 @@ from bcirl_cli.report.tables import PaperTable, build_table
 from bcirl_cli.runs.studies import table_def
 
 #: the figures a point-mass table draws per column
-TABLE_FIGURES = ("reward", "rollouts", "curves")
+TABLE_FIGURES = ("reward", "rollouts", "curves", "probes")
 PANEL = 3.3  # inches per arena panel
 PANELS_PER_ROW = 2  # readable at a docs page's width
 #: colours of the rollouts per distribution (the start regions' colours in ``figures._arena``)
@@ -206,8 +207,71 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
     return F._save(fig, out_dir, f"curves-{table}")
 
 
+def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
+    """Does each learner's reward train a new policy while it is learnt: per reward-learning run of
+    the table (columns that share one are drawn once), the policy learnt alongside the reward
+    (left) and the reward probe's new policy (right, ``rl/probe.py``), mean over seeds +- 1 s.e.,
+    against the env steps each learner took (a population's steps divided by its size)."""
+    t, tdef = build_table(registry, table), table_def(table)
+    columns = {c.key: c for c in tdef.columns or tdef.method_columns(list(dict.fromkeys(k.split("/")[0]
+                                                                                      for k in t.methods)))}
+    learners: dict[tuple[str, str], tuple[str, set[str]]] = {}  # (method, variant) -> (label, reward ids)
+    for key in t.methods:
+        col = columns[key]
+        for row in t.rows:
+            for id_ in t.cell(row, key).ids:
+                if id_ is None:
+                    continue
+                meta = registry.get(id_)
+                rid = meta.id if meta.kind == "reward" else meta.parent
+                if rid is not None and registry.get(rid).kind == "reward":
+                    label = col.label.replace(" (Reward)", "").replace(" (Policy)", "").replace(", pybullet", "")
+                    learners.setdefault((col.method, col.variant), (label, set()))[1].add(rid)
+    if not learners:
+        raise BcirlError(f"table {table!r} has no reward-learning runs in this registry yet "
+                         f"(bcirl reproduce --table {table})", field="table")
+    metric = env_class(t.env).metric_name
+    key = "success" if metric == "success rate" else "distance"
+    fig = Figure(figsize=(11, 4.6))
+    axes = [fig.add_subplot(1, 2, 1)]
+    axes.append(fig.add_subplot(1, 2, 2, sharey=axes[0]))
+    for j, (label, ids) in enumerate(learners.values()):
+        metas = [registry.get(i) for i in sorted(ids)]
+        colour, counts = f"C{j % 10}", []
+        for ax, k in zip(axes, (key, f"probe_{key}")):
+            curves = [[{**pt, "step": pt["step"] / m.config.get("population", 1)} for pt in m.curve] for m in metas
+                      if any(pt.get(k) is not None for pt in m.curve)]
+            counts.append(len(curves))
+            band = F._mean_band(curves, k)
+            if band is None:
+                continue
+            steps, mean, se = band
+            ax.plot(steps / 1e6, mean, "-" if k == key else "--", marker="o", ms=3, color=colour, lw=1.5)
+            if len(curves) > 1:
+                ax.fill_between(steps / 1e6, mean - se, mean + se, color=colour, alpha=0.2)
+        axes[0].plot([], [], "-", color=colour, lw=1.5, label=f"{label}: seeds {counts[0]} / probed {counts[1]}")
+    titles = ("the policy learnt alongside the reward (train)",
+              "probe: a new policy trained on the reward so far (train)")
+    for ax, title in zip(axes, titles):
+        ax.set_title(title, fontsize=10)
+        ax.set_xlabel("reward learning: env steps per learner (millions)")
+        ax.grid(alpha=0.3)
+        if not ax.lines:
+            ax.text(0.5, 0.5, "no curves recorded", transform=ax.transAxes, ha="center")
+    if key == "distance" and t.env in F.POINTMASS_ENVS + ("trifinger",):
+        axes[0].set_yscale("log")
+    axes[0].set_ylabel(metric)
+    _legend_below(fig, axes, 2)
+    fig.suptitle(f"{t.title}: does the reward train a new policy while it is learnt? Mean over seeds, "
+                 f"band = ±1 s.e.", fontsize=11)
+    fig.tight_layout()
+    return F._save(fig, out_dir, f"probes-{table}")
+
+
 def table_figure(name: str, *, registry: Registry, table: str, out_dir: Path) -> list[Path]:
     """Figure ``name`` of ``table``'s columns, PNG and PDF in ``out_dir``."""
+    if name == "probes":
+        return probe_panels(registry, table, out_dir)
     if name == "reward":
         return reward_panels(registry, table, out_dir)
     if name == "rollouts":

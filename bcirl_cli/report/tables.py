@@ -24,11 +24,11 @@ from typing import Any, Iterable
 from rich.console import Console
 from rich.table import Table
 
-from bcirl_cli.registry.artefacts import ArtefactMeta, config_hash
-from bcirl_cli.config import config_changes
-from bcirl_cli.presets import preset
+from bcirl_cli.config import OBSERVING_KEYS, config_changes
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
+from bcirl_cli.presets import preset
+from bcirl_cli.registry.artefacts import ArtefactMeta, config_hash
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.runs.studies import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, table_def, variant_config
 from bcirl_cli.runs.variants import describe, identify
@@ -135,7 +135,8 @@ def _preset_changes(env: str, method: str, runs: list[ArtefactMeta], limit: int 
     changed: dict[str, set[str]] = {}
     for r in runs:
         for key, value in config_changes(base, r.config).items():
-            changed.setdefault(key, set()).add(json.dumps(value))
+            if key not in OBSERVING_KEYS:  # a probe observes a run; it never makes it a variant
+                changed.setdefault(key, set()).add(json.dumps(value))
     shown = [f"{k}={' | '.join(sorted(v))}" for k, v in sorted(changed.items())[:limit]]
     return shown + ([f"and {len(changed) - limit} more"] if len(changed) > limit else [])
 

@@ -39,11 +39,6 @@ class LoopResult:
     finals: list[Any] = field(default_factory=list)
 
 
-def iterations_for(total_steps: int, steps_per_iteration: int) -> int:
-    """Outer iterations an env-step budget buys (at least one)."""
-    return max(1, total_steps // steps_per_iteration)
-
-
 def run_loop(
     *,
     iterations: int,

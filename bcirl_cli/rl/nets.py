@@ -7,14 +7,16 @@ that the same forward pass serves the plain PPO update and BC-IRL's differentiab
 
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import functools
 import math
+from dataclasses import dataclass
+from typing import Iterator
 
 import torch
-from dataclasses import dataclass
-
-from pydantic import BaseModel, ConfigDict
 import torch.nn.functional as F
+from pydantic import BaseModel, ConfigDict
 from torch import nn
 from torch.func import functional_call
 
@@ -67,18 +69,33 @@ def mlp(sizes: tuple[int, ...], *, out_gain: float = 1.0) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
+#: whether a stack's members must keep the bytes of their own single runs (a stack of seeds); a
+#: population of learners sharing one reward has no single runs to match (``shared_arithmetic``)
+_MEMBER_BYTES: contextvars.ContextVar[bool] = contextvars.ContextVar("member_bytes", default=True)
+
+
+@contextlib.contextmanager
+def shared_arithmetic() -> Iterator[None]:
+    """Inside: every stacked layer is one batched matmul, whatever its members' single-run bytes."""
+    token = _MEMBER_BYTES.set(False)
+    try:
+        yield
+    finally:
+        _MEMBER_BYTES.reset(token)
+
+
 def linear(x: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor) -> torch.Tensor:
     """``F.linear``, also for a stack of seeds: weight (S, out, in), x (S, B, in) -> (S, B, out).
 
     A stacked layer is one batched matmul where its slices (and gradients) are bitwise each seed's
     ``F.linear`` on this CPU, and runs per seed where ``F.linear`` takes other kernels (which
     shapes those are depends on the CPU and its BLAS), so a stacked run keeps every seed's bytes
-    (tests/rl/test_stack.py checks both sides).
+    (tests/rl/test_stack.py checks both sides); under ``shared_arithmetic`` always batched.
     """
     if weight.dim() == 2:
         return F.linear(x, weight, bias)
     seeds, out_dim, in_dim = weight.shape
-    if not _batched_is_bitwise(seeds, x.shape[-2], in_dim, out_dim, x.dtype):
+    if _MEMBER_BYTES.get() and not _batched_is_bitwise(seeds, x.shape[-2], in_dim, out_dim, x.dtype):
         return torch.stack([F.linear(x[s], weight[s], bias[s]) for s in range(seeds)])
     return torch.baddbmm(bias.unsqueeze(1), x, weight.transpose(1, 2))
 

@@ -36,7 +36,7 @@ def adam_step(
     grad: torch.Tensor,
     state: AdamState,
     *,
-    lr: float,
+    lr: float | torch.Tensor,
     betas: tuple[float, float] = (0.9, 0.999),
     eps: float = 1e-5,
     differentiable: bool = False,
@@ -45,11 +45,13 @@ def adam_step(
     step = state.step + 1
     m = b1 * state.m + (1 - b1) * grad
     v = b2 * state.v + (1 - b2) * grad * grad
-    if isinstance(step, torch.Tensor):  # per member (S,): the scalars below, one row each
+    if isinstance(step, torch.Tensor):  # per member (S,): the scalars below, one row each (and lr too, if given so)
         scale = (lr / (1 - b1**step)).unsqueeze(-1).to(params.dtype)
         c2 = (1 - b2**step).unsqueeze(-1).to(params.dtype)
         new = params - scale * m / ((v / c2 + _SQRT_FLOOR).sqrt() + eps)
     else:
+        if isinstance(lr, torch.Tensor):
+            raise ValueError("a learning rate per member needs a step count per member")
         denom = (v / (1 - b2**step) + _SQRT_FLOOR).sqrt() + eps
         new = params - (lr / (1 - b1**step)) * m / denom
     if not differentiable:

@@ -4,7 +4,8 @@ from fresh inits on a staggered schedule so that at any time it spans young and 
 Member 0 is the run's own learner (its seed's streams, never restarted: the policy registered with
 the reward). Members 1..K-1 take their own streams (``Seeds.member``) and restart every
 ``lifetime`` outer iterations, member k first at iteration ``(k - 1) * lifetime // (K - 1)``, so
-their ages spread evenly over a lifetime. A population of one is the learner itself.
+their ages spread evenly over a lifetime; a decaying policy lr decays over each member's own life.
+A population of one is the learner itself.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import torch
 
 from bcirl_cli.config import PPOConfig
 from bcirl_cli.rl.optim import AdamState
-from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.ppo import Agent, learning_rate
 from bcirl_cli.rl.seeds import Seeds
 
 
@@ -28,6 +29,32 @@ class Restarts:
         """The iteration of member k's first restart (k >= 1); 0 means its first is at ``lifetime``."""
         assert self.lifetime is not None and 1 <= k < self.size
         return (k - 1) * self.lifetime // (self.size - 1)
+
+    def life(self, k: int, it: int) -> tuple[int, int]:
+        """(age, length) of member k's current life at iteration ``it``: iterations since its last
+        start and how long that life lasts (member 0, and every member without restarts: the run)."""
+        if self.lifetime is None or k == 0:
+            return it, 0
+        off = self.offset(k)
+        if it < off:  # its first life ends early, at its first restart: the ages spread from the start
+            return it, off
+        since = (it - off) % self.lifetime
+        return since, self.lifetime
+
+    def learning_rates(self, base: float, *, decay: bool, it: int, update: int, updates_per_iteration: int,
+                       total_updates: int) -> float | torch.Tensor:
+        """The policy lr of every member at inner update ``update`` of iteration ``it``: member 0's
+        on the run's schedule, each restarting member's on its own life's (decaying to 0 at its end,
+        as a transfer's does over its budget), so that a member born late still learns."""
+        run = learning_rate(base, decay=decay, update=it * updates_per_iteration + update, total_updates=total_updates)
+        if self.lifetime is None or self.size == 1 or not decay:
+            return run
+        rates = [run]
+        for k in range(1, self.size):
+            age, length = self.life(k, it)
+            rates.append(learning_rate(base, decay=True, update=age * updates_per_iteration + update,
+                                       total_updates=length * updates_per_iteration))
+        return torch.tensor(rates, dtype=torch.float64)
 
     def due(self, it: int) -> list[tuple[int, int]]:
         """(member, generation) of every member that restarts at the start of iteration ``it``;

@@ -10,9 +10,9 @@ it is updated with plain Adam steps in the same minibatch loop.
 
 from __future__ import annotations
 
+import contextvars
 import io
 import math
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from functools import partial
@@ -248,12 +248,14 @@ def ppo_update(
     batch: Batch,
     cfg: PPOConfig,
     *,
-    lr: float,
+    lr: float | torch.Tensor,
     generator: Generator,
     differentiable: bool = False,
     update_critic: bool = True,
 ) -> dict[str, float | list[float]]:
-    """``epochs`` x ``minibatches`` clipped-surrogate steps; updates ``agent`` in place.
+    """``epochs`` x ``minibatches`` clipped-surrogate steps; updates ``agent`` in place. ``lr`` is
+    one rate, or one per member of a stacked agent (a population's members learn on their own
+    schedules).
 
     With ``differentiable=True`` the actor's new parameters keep the graph through every
     minibatch step (including the Adam moments), so d(new params)/d(advantages) is exact. A
@@ -266,7 +268,9 @@ def ppo_update(
     # below _CRITIC_THREAD_MIN_BATCH the hand-off and GIL contention cost more than they save
     perms = [randperm(B, generator) for _ in range(cfg.epochs)]
     run_critic = partial(_critic_steps, agent, batch, cfg, perms, mb_size, lr, torch.get_num_threads())
-    critic_job = _CRITIC_POOL.submit(run_critic) if update_critic and critic_on_thread(B) else None
+    # the pool thread runs in this thread's context (``nets.shared_arithmetic`` holds there too)
+    critic_job = (_CRITIC_POOL.submit(contextvars.copy_context().run, run_critic)
+                  if update_critic and critic_on_thread(B) else None)
     stats: dict[str, torch.Tensor] = {}
     for perm in perms:
         # one gather per field per epoch; minibatches are then views (returns are the critic's)
@@ -297,19 +301,25 @@ _CRITIC_POOL = ThreadPoolExecutor(max_workers=1, thread_name_prefix="ppo-critic"
 _CRITIC_THREAD_MIN_BATCH = 1024
 #: where the critic's steps run: "auto" (a thread for batches of at least _CRITIC_THREAD_MIN_BATCH),
 #: "on" (always a thread) or "off" (always in line). Results are bitwise the same either way, so
-#: it is a setting of the machine, not of a run's config: BCIRL_CRITIC_THREAD in the environment.
+#: it is a setting of the machine, not of a run's config: the process sets it once
+#: (``set_critic_thread``; the CLI from BCIRL_CRITIC_THREAD, ``runs.checks.set_determinism``).
 CRITIC_THREAD_MODES = ("auto", "on", "off")
+_critic_thread = "auto"
+
+
+def set_critic_thread(mode: str) -> None:
+    global _critic_thread
+    if mode not in CRITIC_THREAD_MODES:
+        raise ValueError(f"critic thread mode {mode!r}; choose one of {', '.join(CRITIC_THREAD_MODES)}")
+    _critic_thread = mode
 
 
 def critic_on_thread(batch_size: int) -> bool:
-    mode = os.environ.get("BCIRL_CRITIC_THREAD", "auto")
-    if mode not in CRITIC_THREAD_MODES:
-        raise ValueError(f"BCIRL_CRITIC_THREAD={mode!r}; choose one of {', '.join(CRITIC_THREAD_MODES)}")
-    return mode == "on" or (mode == "auto" and batch_size >= _CRITIC_THREAD_MIN_BATCH)
+    return _critic_thread == "on" or (_critic_thread == "auto" and batch_size >= _CRITIC_THREAD_MIN_BATCH)
 
 
 def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.Tensor], mb_size: int,
-                  lr: float, threads: int) -> torch.Tensor:
+                  lr: float | torch.Tensor, threads: int) -> torch.Tensor:
     """The critic's minibatch steps of one update (plain Adam; its targets carry no graph).
 
     ``threads``: the caller's intra-op thread count. A pool thread otherwise keeps OpenMP's

@@ -11,9 +11,9 @@ from typing import Sequence
 
 import torch
 
-from bcirl_cli.config import PPOConfig
+from bcirl_cli.config import PPOConfig, outer_iterations
 from bcirl_cli.envs.base import BatchedEnv
-from bcirl_cli.rl.loop import Progress, iterations_for, run_loop
+from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.ppo import Agent, Batch, Evaluation, RewardFn, evaluate, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
@@ -86,7 +86,7 @@ def train_ppo_seeds(
     fns = list(reward_fns)
     reward_fn = fns[0] if n == 1 or fns[0] is None else (
         lambda next_obs: torch.stack([f(next_obs[:, i]) for i, f in enumerate(fns)], dim=1))  # (T, S, N)
-    total_updates = iterations_for(total_steps, cfg.batch_size)
+    total_updates = outer_iterations(total_steps, cfg.batch_size)
 
     def update(it: int) -> dict[str, float | list[float]]:
         ro = rollout(env, agent, generator=gen)

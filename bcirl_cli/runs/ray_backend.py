@@ -17,9 +17,9 @@ from typing import Any, Hashable, Sequence
 
 import ray
 
-from bcirl_cli.runs.backends import Emit, Finished, Job, Packed, RunEvent, Step, check_order, failure, pack
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.runs.jobs import Emit, Finished, Job, Packed, RunEvent, Step, check_order, failure, pack
 
 #: seconds between a worker's progress reports, and between the driver's looks at them
 REPORT_EVERY = 0.5
@@ -41,9 +41,9 @@ class ProgressBoard:
 
 def run_in_worker(job: Job, inputs: Sequence[Packed], demos: bytes | None, board: Any, index: int) -> Packed:
     """One run on a worker: into a registry of its own (``inputs`` ingested under their ids)."""
-    from bcirl_cli.runs import pipeline
+    from bcirl_cli.runs import checks
 
-    pipeline.set_determinism()  # one torch thread, as in a serial run: the same bytes
+    checks.set_determinism()  # one torch thread, as in a serial run: the same bytes
     folder = Path(tempfile.mkdtemp(prefix="bcirl-worker-"))
     board.report.remote(index, 0, {})  # running
     last = [time.monotonic()]

@@ -1,7 +1,7 @@
 """Reproduce a paper table: every reward-learning and transfer run it needs, resumable.
 
 The runs come from the table's definition (``studies.py``): for each method of its
-columns and each seed, learn the reward (:func:`bcirl_cli.runs.pipeline.learn_reward`, which also
+columns and each seed, learn the reward (:func:`bcirl_cli.runs.learn.learn_reward`, which also
 trains the policy of a ``Train`` row; BC registers a policy instead), then one transfer
 (:func:`bcirl_cli.runs.transfer.transfer`) per (row, column) that is not the learning run's own metric,
 in the column's mode on the row's distribution, evaluated on the column's backend. A run whose
@@ -20,15 +20,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable
 
-from bcirl_cli.runs.backends import LearnJob, RunEvent, SerialBackend, Step, TransferJob
-from bcirl_cli.config import TrainConfig
+from bcirl_cli.config import TrainConfig, outer_iterations
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.presets import PRESETS, preset
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.rl.loop import iterations_for
+from bcirl_cli.runs.backends import SerialBackend
+from bcirl_cli.runs.jobs import LearnJob, RunEvent, Step, TransferJob
 from bcirl_cli.runs.studies import table_def, variant_config
-
+from bcirl_cli.util import is_gym
 
 #: demonstrations per task (SPEC: 4 for point mass, 100 with the obstacle and on Fetch, 1 on TriFinger)
 DEMOS_PER_ENV = {"pointmass": 4, "pointmass-obstacle": 100, "fetch": 100, "trifinger": 1}
@@ -124,7 +124,7 @@ def reproduce(
     backend: Any = None,
 ) -> ReproduceOutcome:
     """Run (or reuse) every run ``table`` needs on ``backend`` (default: serial, in this process)."""
-    from bcirl_cli.runs import pipeline
+    from bcirl_cli.runs import collect, learn
 
     tdef = table_def(table)
     if seeds < 1:
@@ -137,7 +137,7 @@ def reproduce(
         default = tdef.methods
     else:  # a column per method: every reward-learning method with a preset for the env
         presets = PRESETS.get(env, {})
-        if env.startswith("gym:"):  # a user's gymnasium env: every method that runs on it has a generic preset
+        if is_gym(env):  # a user's gymnasium env: every method that runs on it has a generic preset
             from bcirl_cli.envs import env_class
 
             presets = {m: None for m, s in METHODS.items() if s.unsupported(env, env_class(env).obs_dim) is None}
@@ -160,7 +160,7 @@ def reproduce(
     tcfg = preset(env, "transfer")
     assert isinstance(tcfg, TrainConfig)
     transfer_steps = scaled(tcfg, steps_scale, tcfg.ppo.batch_size).total_steps
-    transfer_run_steps = iterations_for(transfer_steps, tcfg.ppo.batch_size) * tcfg.ppo.batch_size
+    transfer_run_steps = outer_iterations(transfer_steps, tcfg.ppo.batch_size) * tcfg.ppo.batch_size
     transfer_steps_of = {"reward": transfer_run_steps, "policy+reward": transfer_run_steps, "policy": 0}
     for method in methods:
         # the learning runs this method's cells come from: its preset, or one per grid variant
@@ -185,15 +185,15 @@ def reproduce(
     steps_total = sum(r.steps for r, _ in plan)
 
     # -- demos (shared by every method)
-    demos_path = (Path(demos_path) if demos_path is not None else pipeline.default_demos(env)).absolute()
+    demos_path = (Path(demos_path) if demos_path is not None else collect.default_demos(env)).absolute()
     if plan and not demos_path.is_file():
         emit(ReproduceEvent("demos", message=f"no demos at {demos_path}: training an expert and recording them"))
         demos_path.parent.mkdir(parents=True, exist_ok=True)
-        pipeline.collect_demos(pipeline.prepare_collect(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
+        collect.collect_demos(collect.prepare_collect(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
                                                         cache_dir=registry.root / "experts"))
-    demo_sha = pipeline.load_demos(demos_path, env)[0].sha256 if plan else None
-    for n in sorted({getattr(cfg, "num_demos", None) or 0 for _, cfg in plan} - {0}):
-        pipeline.load_demos(demos_path, env, num_demos=n)  # a subset past the file's end fails before any run
+    demo_sha = learn.load_demos(demos_path, env)[0].sha256 if plan else None
+    for n in sorted({(cfg.num_demos or 0) for _, cfg in plan if cfg is not None} - {0}):
+        learn.load_demos(demos_path, env, num_demos=n)  # a subset past the file's end fails before any run
 
     # -- the runs, as steps of a backend: a transfer once its reward (and any twin whose policy it
     # evaluates elsewhere) is registered; registered runs are reused, so a rerun resumes

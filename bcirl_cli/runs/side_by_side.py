@@ -11,16 +11,16 @@ from __future__ import annotations
 from typing import Any, Hashable, Sequence
 
 from bcirl_cli.registry.artefacts import ArtefactMeta
-from bcirl_cli.runs.backends import LearnJob, TransferJob
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.loop import Progress
+from bcirl_cli.runs.jobs import LearnJob, TransferJob
 
 
 def stack_key(job: Any, registry: Registry) -> Hashable | None:
     """Jobs with equal keys (and distinct seeds) can run as one stack; None: this one runs alone."""
     if isinstance(job, LearnJob):
-        from bcirl_cli.registry.artefacts import config_hash
         from bcirl_cli.methods import method_spec
+        from bcirl_cli.registry.artefacts import config_hash
 
         if not method_spec(job.method).stacks(job.cfg):
             return None
@@ -35,12 +35,12 @@ def stack_key(job: Any, registry: Registry) -> Hashable | None:
 
 def run_stack(jobs: Sequence[Any], *, registry: Registry, progress: Progress | None = None) -> list[ArtefactMeta]:
     """Run ``jobs`` (equal ``stack_key``s, distinct seeds) side by side where they can, else in turn."""
-    from bcirl_cli.runs import pipeline
+    from bcirl_cli.runs import learn
     from bcirl_cli.runs.transfer import stackable, transfer_seeds
 
     if isinstance(jobs[0], LearnJob):
         plans = [job.plan() for job in jobs]
-        return [o.meta for o in pipeline.learn_rewards(plans, registry=registry, progress=progress)]
+        return [o.meta for o in learn.learn_rewards(plans, registry=registry, progress=progress)]
     runs = [(job.plan(registry), job.seed) for job in jobs]
     if not stackable(runs, registry):
         return [job.run(registry, progress=progress, resume=True) for job in jobs]

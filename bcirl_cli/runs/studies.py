@@ -12,6 +12,7 @@ same definitions, so a table and the runs that fill it cannot drift apart.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
@@ -66,13 +67,13 @@ class TableDef:
         cols = []
         for m in methods:
             cols.append(Column(m, m, METHODS[m].label if m in METHODS else m))
-            cols += [variant_column(m, v) for method, v in self.variant_columns if method == m]
+            cols += [variant_column(self.env, m, v) for method, v in self.variant_columns if method == m]
         return cols
 
     @property
     def variants(self) -> bool:
         """Cells come from runs with settings changed from the preset (a study, not the main table)."""
-        return any(r.overrides for r in self.rows) or any(c.overrides for c in self.columns or ())
+        return any(r.overrides for r in self.rows) or any(c.overrides and not c.variant for c in self.columns or ())
 
     @property
     def methods(self) -> list[str]:
@@ -88,16 +89,17 @@ def variant_config(env: str, method: str, row: Row, col: Column):
     return with_overrides(preset(env, method), [*row.overrides, *col.overrides])
 
 
-def variant_column(method: str, name: str) -> Column:
-    """The column of a named variant: its runs are those whose config is the variant's."""
+def variant_column(env: str, method: str, name: str, **column: Any) -> Column:
+    """The column of a named variant on ``env``: its runs are those whose config is the variant's."""
     from bcirl_cli.runs.variants import variant
 
     v = variant(method, name)
-    return Column(f"{method}/{name}", method, v.label, overrides=v.settings, variant=name)
+    return Column(**{"key": f"{method}/{name}", "method": method, "label": v.label, "overrides": v.settings_on(env),
+                     "variant": name, **column})
 
 
 #: the corrections beside the paper's baselines (docs/methods.md): AIRL's log pi, GCL's proposal
-_PM_VARIANTS = (("airl", "executed-logprob"), ("gcl", "mixture-proposal"))
+_PM_VARIANTS = (("bcirl", "population"), ("airl", "executed-logprob"), ("gcl", "mixture-proposal"))
 PAPER_ORDER = ("bcirl", "airl", "gcl", "maxent", "firl")
 _PM_ROWS = (Row("Train", "train", learning=True), Row("Eval (Train)", "train"), Row("Eval (Test)", "test"))
 
@@ -141,6 +143,11 @@ _REACH_COLS = (
     # ours: the BC-IRL (Reward) policies (trained on the torch model) run on pybullet's physics
     Column("bcirl-reward-pybullet", "bcirl", "BC-IRL (Reward), pybullet", mode="reward", eval_backend="pybullet",
            train_by_transfer=True),
+    # ours: BC-IRL through a population of inner learners (runs/variants.py), both ways
+    variant_column("fetch", "bcirl", "population", key="bcirl-reward/population", label="BC-IRL population (Reward)",
+                   mode="reward", train_by_transfer=True),
+    variant_column("fetch", "bcirl", "population", key="bcirl-policy/population", label="BC-IRL population (Policy)",
+                   mode="policy"),
 )
 _REACH_PAPER = _grid(tuple(label for label, _ in _REACH_DISTS), tuple(c.key for c in _REACH_COLS[:6]), {
     "Start Easy": (1.00, 0.96, 0.94, 0.89, 0.86, 0.88),
@@ -172,7 +179,8 @@ REACH_ADAPT = TableDef(
 # -- TriFinger reach (paper Trifinger tables) --------------------------------------------------------
 _TRI_ROWS = (Row("Train", "train", learning=True), Row("delta 0.01", "easy"), Row("delta 0.03", "medium"),
              Row("delta 0.05", "hard"))
-_TRI_COLS = (Column("bcirl", "bcirl", "BC-IRL"), Column("airl", "airl", "AIRL"))
+_TRI_COLS = (Column("bcirl", "bcirl", "BC-IRL"), variant_column("trifinger", "bcirl", "population"),
+             Column("airl", "airl", "AIRL"))
 TRIFINGER = TableDef(
     name="trifinger", env="trifinger", title="TriFinger reach",
     metric="mean final fingertip distance to the goal, metres (lower is better)", learn_metric="train_distance",

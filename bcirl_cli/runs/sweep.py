@@ -14,10 +14,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Sequence
 
-from bcirl_cli.registry.artefacts import config_hash
-from bcirl_cli.runs.backends import Emit, Finished, LearnJob, SerialBackend, Step
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.runs.backends import SerialBackend
+from bcirl_cli.runs.jobs import Emit, Finished, LearnJob, Step
 
 
 @dataclass(frozen=True)
@@ -82,7 +83,7 @@ def plan_sweep(
 ) -> SweepPlan:
     """Check every point of the grid (and the demos) and build its config; nothing runs, nothing is
     written. BcirlError naming the field (``grid`` for a grid value) when anything is wrong."""
-    from bcirl_cli.runs import pipeline
+    from bcirl_cli.runs import checks, collect, learn
 
     axes = parse_grid(grid)
     fixed = {o.partition("=")[0].strip() for o in overrides}
@@ -91,18 +92,18 @@ def plan_sweep(
             raise BcirlError(f"{key} is also set by --set; give it in one place", field="grid")
     if not seeds:
         raise BcirlError("give at least one seed", field="seeds")
-    pipeline.check_backend(env_id, backend, field="env_backend")
+    checks.check_backend(env_id, backend, field="env_backend")
     request = dict(env_id=env_id, method=method, steps=steps, backend=backend)
-    pipeline.prepare_learn(**request, overrides=overrides, check_demos=False)  # --set, --steps, ... alone first
+    learn.prepare_learn(**request, overrides=overrides, check_demos=False)  # --set, --steps, ... alone first
     for key, values in axes:  # then each grid value alone, so an error names --grid
         for v in values:
-            _as_grid(lambda: pipeline.prepare_learn(**request, overrides=[*overrides, f"{key}={v}"],
+            _as_grid(lambda: learn.prepare_learn(**request, overrides=[*overrides, f"{key}={v}"],
                                                     check_demos=False))
-    demos_path = Path(demos_path) if demos_path is not None else pipeline.default_demos(env_id)
+    demos_path = Path(demos_path) if demos_path is not None else collect.default_demos(env_id)
     points: list[SweepPoint] = []
     seen: dict[tuple[str, int], str] = {}
     for combo in itertools.product(*[[f"{key}={v}" for v in values] for key, values in axes]):
-        plan = _as_grid(lambda: pipeline.prepare_learn(**request, demos_path=demos_path, seed=seeds[0],
+        plan = _as_grid(lambda: learn.prepare_learn(**request, demos_path=demos_path, seed=seeds[0],
                                                        overrides=[*overrides, *combo]))
         label = " ".join(combo) or "the preset"
         for seed in seeds:

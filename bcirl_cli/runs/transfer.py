@@ -25,17 +25,17 @@ from typing import Any, Sequence
 
 import torch
 
-from bcirl_cli.registry.artefacts import ArtefactMeta
-from bcirl_cli.config import PPOConfig, TrainConfig
+from bcirl_cli.config import PPOConfig, TrainConfig, outer_iterations
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.policy_store import POLICY_FILE, load_policy
 from bcirl_cli.presets import preset
+from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.rl.loop import Progress, iterations_for
+from bcirl_cli.registry.policy_store import POLICY_FILE, load_policy
+from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.ppo import Agent, RewardFn, evaluate
-from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
 
 MODES = ("reward", "policy", "policy+reward")
 GT_REWARDS = ("gt-dense", "gt-sparse")
@@ -121,7 +121,7 @@ class TransferPlan:
 
     @property
     def total_updates(self) -> int:
-        return 1 if self.cfg is None else iterations_for(self.cfg.total_steps, self.cfg.ppo.batch_size)
+        return 1 if self.cfg is None else outer_iterations(self.cfg.total_steps, self.cfg.ppo.batch_size)
 
 
 def prepare_transfer(
@@ -160,7 +160,7 @@ def prepare_transfer(
         env_id, method = parent.env, parent.method
 
     cls = env_class(env_id)
-    if reward_id == "gt-sparse" and getattr(cls, "own_reward", False):
+    if reward_id == "gt-sparse" and cls.own_reward:
         raise BcirlError(f"env {env_id!r} has no sparse reward; use gt-dense (its own reward)", field="reward")
     if hasattr(cls, "check_dist"):  # a gym env: a distribution is a kwargs label (envs/gym_env.py)
         cls.check_dist(dist)
@@ -169,9 +169,7 @@ def prepare_transfer(
                          f"choose one of {', '.join(cls.distributions)}", field="dist")
     eval_backend = eval_backend or backend
     for name, b in (("backend", backend), ("eval_backend", eval_backend)):
-        if b not in cls.backends:
-            raise BcirlError(f"env {env_id!r} has no backend {b!r}; choose one of {', '.join(cls.backends)}",
-                             field=name)
+        cls.check_backend(b, field=name)
     cfg = None
     if mode != "policy":
         ppo = method_ppo(parent.method, parent.config) if parent is not None else None
@@ -192,7 +190,7 @@ def _reward_and_policy(plan: TransferPlan, registry: Registry,
     cfg, parent = plan.cfg, plan.parent
     if parent is None:  # a gt reward: the metric is env-independent
         kind = plan.reward_id.removeprefix("gt-")
-        if getattr(final_env, "own_reward", False):  # a gym env's own step reward (gt-sparse refused in planning)
+        if final_env.own_reward:  # a gym env's own step reward (gt-sparse refused in planning)
             return None, None, cfg.ppo if cfg is not None else None
         return (lambda o: final_env.task_reward(o, kind)), None, cfg.ppo if cfg is not None else None
     if parent.kind == "policy":  # zero-shot only (checked by the plan)

@@ -12,9 +12,10 @@ found (docs/methods.md, docs/pointmass.md), each a column of its own in the poin
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, Mapping
 
+from bcirl_cli.config import OBSERVING_KEYS
 from bcirl_cli.errors import BcirlError
 
 
@@ -25,6 +26,12 @@ class Variant:
     label: str  # the table column's header
     settings: tuple[str, ...]  # ``--set`` KEY=VALUE items applied to the method's preset
     why: str  # one line: what it changes and why it is worth a column
+    #: more ``--set`` items on one env (its own presets of the variant; docs: each task's deviations)
+    per_env: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def settings_on(self, env: str) -> tuple[str, ...]:
+        """The variant's settings on ``env``: a gym env takes the settings without the per-task ones."""
+        return (*self.settings, *self.per_env.get(env, ()))
 
 
 VARIANTS: dict[tuple[str, str], Variant] = {
@@ -43,6 +50,13 @@ VARIANTS: dict[tuple[str, str], Variant] = {
                 "Z_hat once the policy narrows"),
         Variant("gcl", "policy-proposal", "GCL (policy-only weights)", ("proposal=policy",),
                 "importance weights from the current policy alone: the point-mass preset (the paper's GCL)"),
+        # the lifetimes per task: about the probe's budget, what a fresh policy needs to learn the task
+        Variant("bcirl", "population", "BC-IRL (population)", ("population=4",),
+                "the BC loss after the update of each of 4 inner policies that share the reward, three of them "
+                "restarting from fresh inits in turn, so the reward must train new policies, not steer one",
+                per_env={"pointmass": ("population_lifetime=400",), "pointmass-obstacle": ("population_lifetime=400",),
+                         "fetch": ("population_lifetime=60",), "trifinger": ("population_lifetime=2500",),
+                         "gym:Pendulum-v1": ("population_lifetime=25",)}),
     )
 }
 
@@ -61,11 +75,13 @@ def variant_config(env: str, method: str, name: str) -> Any:
     from bcirl_cli.config import with_overrides
     from bcirl_cli.presets import preset
 
-    return with_overrides(preset(env, method), variant(method, name).settings)
+    return with_overrides(preset(env, method), variant(method, name).settings_on(env))
 
 
-#: budget settings: a run of a variant at another budget (``--steps``) is still that variant
+#: budget settings: a run of a variant at another budget (``--steps``) is still that variant; and
+#: the settings that only observe a run (the reward probe) never make one
 BUDGET_KEYS = frozenset({"total_steps", "iterations"})
+IGNORED_KEYS = BUDGET_KEYS | frozenset(OBSERVING_KEYS)
 
 
 def _changes(env: str, method: str, config: Any) -> dict[str, Any] | None:
@@ -77,7 +93,7 @@ def _changes(env: str, method: str, config: Any) -> dict[str, Any] | None:
     except BcirlError:
         return None
     data = config if isinstance(config, dict) else config.model_dump(mode="json")
-    return {k: v for k, v in config_changes(base, data).items() if k not in BUDGET_KEYS}
+    return {k: v for k, v in config_changes(base, data).items() if k not in IGNORED_KEYS}
 
 
 def identify(env: str, method: str, config: Any) -> str | None:

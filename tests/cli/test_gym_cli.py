@@ -8,10 +8,10 @@ import json
 from pathlib import Path
 
 import pytest
+from cli_helpers import cli, one_line, tiny_registry
+from gym_helpers import write_pendulum_demos
 
 from bcirl_cli.registry.core import Registry
-from gym_helpers import write_pendulum_demos
-from cli_helpers import cli, one_line, tiny_registry
 
 
 def _snapshot(root: Path) -> dict[str, str]:

@@ -9,12 +9,12 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
+from cli_helpers import cli, one_line
 
 from bcirl_cli.demos.hdf5 import read_demos
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from cli_helpers import cli, one_line
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "demos" / "pointmass.h5"

@@ -6,8 +6,8 @@ import io
 
 from rich.console import Console
 
-from bcirl_cli.runs.backends import RunEvent
 from bcirl_cli.cli.sweep import RunBoard
+from bcirl_cli.runs.jobs import RunEvent
 
 
 def _events() -> list[RunEvent]:

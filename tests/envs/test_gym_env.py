@@ -6,11 +6,11 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from gym_helpers import pendulum_episodes
 
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.envs.gym_env import env_name, kwargs_label, parse_kwargs, split_name, with_kwargs
 from bcirl_cli.errors import BcirlError
-from gym_helpers import pendulum_episodes
 
 
 def test_pendulum_spaces_and_horizon() -> None:

@@ -10,11 +10,11 @@ import pytest
 import torch
 
 from bcirl_cli.config import TrainConfig
-from bcirl_cli.presets import PRESETS
 from bcirl_cli.demos.hdf5 import ACTION_HANDLING, EPISODE_DATASETS, read_demos
 from bcirl_cli.envs import make_env
 from bcirl_cli.envs.fetch import GOAL_CORNER, HOME, START_NOISE, TRAIN_SIDE, FetchReachEnv
 from bcirl_cli.envs.trifinger import S0_DEMO, TriFingerReachEnv
+from bcirl_cli.presets import PRESETS
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos"
 FILE_ATTRS = ("format", "format_version", "env_id", "dist", "seed", "expert_metric", "expert_metric_name",

@@ -14,7 +14,6 @@ from bcirl_cli.envs.trifinger import GOAL_Q, GOALS, LOWER, S0_DEMO, TARGET_STEP,
 from bcirl_cli.errors import BcirlError
 
 
-
 def test_class_attributes_and_goals():
     assert TriFingerReachEnv.metric_name == "final distance"
     assert TriFingerReachEnv.horizon == 5 and TriFingerReachEnv.obs_dim == 9 and TriFingerReachEnv.act_dim == 9

@@ -5,10 +5,11 @@ from __future__ import annotations
 import pytest
 import torch
 
-from bcirl_cli.presets import preset
 from bcirl_cli.methods.airl import AIRLObjective
 from bcirl_cli.methods.gail import GAILObjective
+from bcirl_cli.presets import preset
 from bcirl_cli.rl.ppo import Agent
+
 
 @pytest.mark.parametrize("name", ["airl", "gail"])
 def test_discriminator_separates_expert_from_random_policy(demos, samples, name):

@@ -3,7 +3,6 @@ determinism, and the error for envs without known differentiable dynamics."""
 
 from __future__ import annotations
 
-
 import pytest
 import torch
 
@@ -14,7 +13,6 @@ from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.bcirl_mpc import demo_bc_loss, evaluate_planner, learn_bcirl_mpc, plan
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.seeds import Seeds
-
 
 
 def _cfg(**kw: object) -> BCIRLMPCConfig:

@@ -7,11 +7,11 @@ import pytest
 import torch
 
 from bcirl_cli.config import with_overrides
-from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl
-from bcirl_cli.runs.pipeline import set_determinism
+from bcirl_cli.presets import preset
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.runs.checks import set_determinism
 
 
 def _run(demos, iterations: int, fraction: float):

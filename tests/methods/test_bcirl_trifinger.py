@@ -7,12 +7,12 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import bc_loss, learn_bcirl
-from bcirl_cli.runs.pipeline import load_demos
+from bcirl_cli.presets import preset
 from bcirl_cli.rl.ppo import Agent, evaluate
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.runs.learn import load_demos
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "trifinger.h5"
 STEPS = 40_000  # 1,000 outer iterations of 40 env steps; about a minute on one core

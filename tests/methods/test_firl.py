@@ -10,8 +10,8 @@ import pytest
 import torch
 
 from bcirl_cli.config import FIRLConfig
-from bcirl_cli.presets import preset
 from bcirl_cli.methods.firl import FIRLObjective, js_h
+from bcirl_cli.presets import preset
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 

@@ -9,13 +9,13 @@ import pytest
 import torch
 
 from bcirl_cli.config import GCLConfig
-from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.gcl import DemoDensity, GCLObjective, demo_trajectories, learn_gcl, trajectory_logq
-from bcirl_cli.runs.pipeline import load_demos
+from bcirl_cli.presets import preset
 from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.runs.learn import load_demos
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 

@@ -7,9 +7,9 @@ import math
 import pytest
 import torch
 
-from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods import METHODS
+from bcirl_cli.presets import preset
 from bcirl_cli.rl.seeds import Seeds
 
 

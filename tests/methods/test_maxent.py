@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from pathlib import Path
@@ -9,14 +10,14 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.envs.pointmass import ARENA, inside_obstacle
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods.maxent import grid_states, learn_maxent, log_partition
-from bcirl_cli.runs.pipeline import load_demos
+from bcirl_cli.presets import preset
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.runs.learn import load_demos
 
 DEMO_DIR = Path(__file__).resolve().parents[2] / "demos"
 CORNERS = torch.tensor([[ARENA, ARENA], [-ARENA, ARENA], [ARENA, -ARENA], [-ARENA, -ARENA]])
@@ -72,7 +73,12 @@ def test_returned_reward_is_the_normalised_log_density(pointmass_run):
     with torch.no_grad():
         total = res.reward(grid).exp().sum() * area
     assert total.item() == pytest.approx(1.0, rel=1e-4)
-    assert res.metrics["log_partition"] == pytest.approx(res.curve[-1]["log_partition"], abs=0.5)
+    # the metric is the offset removed: the log Z of the reward as learnt, before the pin
+    learnt = copy.deepcopy(res.reward)
+    with torch.no_grad():
+        learnt.net[-1].bias += res.metrics["log_partition"]
+        log_z, _ = log_partition(learnt, grid, math.log(area))
+    assert log_z.item() == pytest.approx(res.metrics["log_partition"], abs=1e-4)
 
 
 def test_chunked_log_partition_and_gradient_match_one_batched_pass():

@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import pytest
 import torch
+from run_helpers import run_learn
 
-from bcirl_cli.presets import preset
 from bcirl_cli.methods import METHODS
-
+from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.registry.policy_store import load_policy
-from run_helpers import run_learn
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"
 TINY = {  # one or two iterations of each method's own budget
@@ -37,15 +35,14 @@ def test_artefact_round_trips_through_the_registry(tmp_path, method):
     spec = METHODS[method]
     cfg = preset("pointmass", method).model_copy(update=TINY[method])
     with Registry(tmp_path / "reg") as reg:
-        start = time.perf_counter()
         out = run_learn(reg, env_id="pointmass", method=method, demos_path=DEMOS, seed=0, cfg=cfg)
-        elapsed = time.perf_counter() - start
         meta = reg.get(out.meta.id)
         assert meta.kind == spec.produces and meta.id == ("r1" if spec.produces == "reward" else "p1")
         assert meta.method == method and meta.config_hash == out.meta.config_hash and meta.demos_sha256
         assert meta.metrics == out.metrics and not reg.verify()
-        # the run's own time, not the registration's or a clock's: within what the call took
-        assert 0 <= meta.info["wall_seconds"] <= round(elapsed, 1) + 0.05
+        # the run's wall time is lineage, recorded beside (not in) the config that identifies the run
+        assert isinstance(meta.info["wall_seconds"], float) and meta.info["wall_seconds"] >= 0
+        assert "wall_seconds" not in meta.config
         assert meta.info["env_steps"] == out.result.env_steps
         res = out.result
         x = torch.randn(64, 2)

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.registry.artefacts import ArtefactMeta, config_hash
-from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.presets import preset
+from bcirl_cli.registry.artefacts import ArtefactMeta, config_hash
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 

@@ -14,10 +14,8 @@ from pathlib import Path
 import pytest
 from cli_helpers import cli, one_line, tiny_registry
 
-from bcirl_cli.cli.app import main
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.rl.nets import RewardNet, RewardSpec
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -6,10 +6,10 @@ from __future__ import annotations
 import pytest
 import torch
 
-from bcirl_cli.runs.backends import pack
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
+from bcirl_cli.runs.jobs import pack
 
 
 def _made_elsewhere(root) -> tuple:

@@ -9,15 +9,14 @@ from pathlib import Path
 
 import pytest
 import torch
+from cli_helpers import bcirl
 
-from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.shipped import SHIPPED, open_layered, shipped_roots
+from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.registry.shipped import SHIPPED, open_layered, shipped_roots
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.runs.transfer import transfer_config
-
-from cli_helpers import bcirl
 
 
 def _tree_hash(root: Path) -> dict[str, str]:

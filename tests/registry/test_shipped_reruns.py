@@ -7,12 +7,12 @@ from pathlib import Path
 
 import pytest
 
-from bcirl_cli.runs import pipeline
-from bcirl_cli.registry.artefacts import config_hash
-from bcirl_cli.presets import preset
 from bcirl_cli.demos.hdf5 import sha256_file
-from bcirl_cli.registry.shipped import SHIPPED, ReadOnlyRegistry
+from bcirl_cli.presets import preset
+from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.registry.shipped import SHIPPED, ReadOnlyRegistry
+from bcirl_cli.runs import checks, learn
 
 ROOT = Path(__file__).resolve().parents[2]
 LAYERS = sorted(p for p in SHIPPED.glob("*") if (p / "registry.db").is_file())
@@ -42,10 +42,10 @@ def test_a_rerun_from_scratch_gives_the_shipped_reward_bytes(tmp_path, layer, en
         want = runs[-1]
     demos = ROOT / "demos" / f"{env}.h5"
     assert sha256_file(demos) == want.demos_sha256  # the shipped demos are the ones it learned from
-    pipeline.set_determinism()
+    checks.set_determinism()
     with Registry(tmp_path / "reg") as reg:
-        plan = pipeline.prepare_learn(env_id=env, method=method, demos_path=demos, seed=0)
-        got = pipeline.learn_reward(plan, registry=reg).meta
+        plan = learn.prepare_learn(env_id=env, method=method, demos_path=demos, seed=0)
+        got = learn.learn_reward(plan, registry=reg).meta
     assert got.config_hash == want.config_hash
     assert got.files["reward.safetensors"] == want.files["reward.safetensors"]
     assert got.metrics == want.metrics

@@ -11,16 +11,23 @@ from pathlib import Path
 
 import pytest
 import torch
+from cli_helpers import bcirl
+from hand_made import add_learned, add_transfer
 
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.report.claims import (FAILS, HOLDS, TOO_FEW, check_claims, load_claims, render_claims, t_quantile,
-                                     welch_interval)
+from bcirl_cli.report.claims import (
+    FAILS,
+    HOLDS,
+    TOO_FEW,
+    check_claims,
+    load_claims,
+    render_claims,
+    t_quantile,
+    welch_interval,
+)
 from bcirl_cli.report.tables import FORMATS
-from hand_made import add_learned, add_transfer
 from bcirl_cli.runs.variants import variant_config
-
-from cli_helpers import bcirl
 
 # Eval (Test) per seed: BC-IRL clearly better than AIRL (the preset), level with the executed-log-pi
 # variant; GCL has one seed only

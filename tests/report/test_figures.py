@@ -11,17 +11,17 @@ import pytest
 import torch
 from demo_helpers import write_proportional_demos
 from matplotlib.image import imread
+from run_helpers import run_transfer
 from typer.testing import CliRunner
 
-from bcirl_cli.presets import preset
 from bcirl_cli.envs.pointmass import OBSTACLE_CENTRE, OBSTACLE_SIZE, inside_obstacle
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.figures import make_figure, obstacle_corners, reward_grid
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Agent
 from bcirl_cli.runs.transfer import transfer_config
-from run_helpers import run_transfer
 
 
 def bump_reward() -> RewardNet:

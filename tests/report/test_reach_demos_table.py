@@ -10,12 +10,12 @@ from pathlib import Path
 
 import pytest
 import torch
+from hand_made import add_learned, add_transfer
 
 from bcirl_cli.config import with_overrides
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.tables import FORMATS, build_table, render
-from hand_made import add_learned, add_transfer
 
 
 def _reward(reg: Registry, seed: int, train_success: float, overrides: tuple[str, ...] = ()) -> str:

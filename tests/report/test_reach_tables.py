@@ -11,14 +11,14 @@ from pathlib import Path
 
 import pytest
 import torch
+from hand_made import add_learned, add_transfer
 from typer.testing import CliRunner
 
+from bcirl_cli.envs import env_class
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.runs.studies import TABLE_DEFS
 from bcirl_cli.report.tables import FORMATS, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.envs import env_class
-from hand_made import add_learned, add_transfer
+from bcirl_cli.runs.studies import TABLE_DEFS
 
 BCIRL_TRAIN = {0: 0.9, 1: 1.0, 2: 0.8}  # reward-learning policy's train success per seed
 EASY_REWARD = {0: 0.97, 1: 0.99, 2: 0.95}  # new policy on the BC-IRL reward, Start Easy

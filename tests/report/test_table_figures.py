@@ -8,25 +8,24 @@ from pathlib import Path
 
 import pytest
 import torch
+from cli_helpers import bcirl
 from demo_helpers import write_proportional_demos
 from hand_made import add_learned
 from matplotlib.image import imread
+from run_helpers import run_transfer
 from typer.testing import CliRunner
 
 from bcirl_cli.cli.app import app
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.shipped import open_layered
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.registry.shipped import open_layered
 from bcirl_cli.report.figures import _demo_file
 from bcirl_cli.report.table_figures import column_runs, table_figure
 from bcirl_cli.report.tables import build_table
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Agent
 from bcirl_cli.runs.variants import variant_config
-from run_helpers import run_transfer
-
-from cli_helpers import bcirl
 
 CURVE = [{"step": 1280 * k, "distance": 1.0 / k} for k in range(1, 6)]
 

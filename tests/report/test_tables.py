@@ -13,8 +13,8 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.tables import FORMATS, PAPER, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec

@@ -8,9 +8,9 @@ import torch
 from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs import make_env
 from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
-from bcirl_cli.rl.ppo import Agent, gae
-from bcirl_cli.rl.train import train_ppo
+from bcirl_cli.rl.ppo import gae
 from bcirl_cli.rl.seeds import Seeds
+from bcirl_cli.rl.train import train_ppo
 
 
 def test_gae_matches_hand_computation():

@@ -9,9 +9,9 @@ import torch
 from bcirl_cli.config import AIRLConfig, BCIRLConfig, with_overrides
 from bcirl_cli.envs.fetch import HOME, JOINT_STEP, FetchReachEnv
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.runs.pipeline import prepare_learn
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.reward_inputs import JOINT_RANGE, OFFSET_SCALE, check_reward_input, reward_input
+from bcirl_cli.runs.learn import prepare_learn
 
 
 def _fetch_obs(n: int = 64, seed: int = 0) -> torch.Tensor:

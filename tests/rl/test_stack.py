@@ -7,11 +7,11 @@ import torch
 
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import learn_bcirl, learn_bcirl_seeds
-from bcirl_cli.runs.pipeline import prepare_learn
 from bcirl_cli.rl.nets import linear
-from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.stack import EnvStack, GeneratorStack, take
+from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
+from bcirl_cli.runs.learn import prepare_learn
 
 SEEDS = (0, 1, 3)
 

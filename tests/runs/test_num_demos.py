@@ -11,14 +11,15 @@ from pathlib import Path
 import pytest
 import torch
 
-from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.config import with_overrides
-from bcirl_cli.presets import preset
 from bcirl_cli.demos.hdf5 import DemoSet, read_demos, write_demos
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.runs.pipeline import learn_reward, load_demos, prepare_learn, set_determinism
+from bcirl_cli.presets import preset
+from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.tables import build_table
+from bcirl_cli.runs.checks import set_determinism
+from bcirl_cli.runs.learn import learn_reward, load_demos, prepare_learn
 from bcirl_cli.runs.reproduce import reproduce
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -15,9 +15,9 @@ ray = pytest.importorskip("ray", reason="ray is not installed (pip install -e '.
 from demo_helpers import write_proportional_demos  # noqa: E402
 
 from bcirl_cli.registry.artefacts import REWARD_WEIGHTS  # noqa: E402
-from bcirl_cli.runs.backends import LearnJob, RunsFailed, Step, TransferJob  # noqa: E402
-from bcirl_cli.runs.ray_backend import RayBackend  # noqa: E402
 from bcirl_cli.registry.core import Registry  # noqa: E402
+from bcirl_cli.runs.jobs import LearnJob, RunsFailed, Step, TransferJob  # noqa: E402
+from bcirl_cli.runs.ray_backend import RayBackend  # noqa: E402
 from bcirl_cli.runs.reproduce import reproduce  # noqa: E402
 from bcirl_cli.runs.sweep import plan_sweep, sweep  # noqa: E402
 
@@ -29,7 +29,7 @@ SCALE = 5e-4  # reproduce: one BC-IRL iteration and one PPO update per run
 
 @pytest.fixture(scope="module", autouse=True)
 def ray_session():
-    from bcirl_cli.runs.pipeline import set_determinism
+    from bcirl_cli.runs.checks import set_determinism
 
     set_determinism()  # the serial runs here in-process, with the one thread the CLI and the workers use
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False, logging_level="ERROR")

@@ -3,7 +3,6 @@ already registered with the same config."""
 
 from __future__ import annotations
 
-
 from pathlib import Path
 
 import pytest

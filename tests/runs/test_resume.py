@@ -11,10 +11,10 @@ from pathlib import Path
 
 import pytest
 import torch
+from run_helpers import run_learn, run_transfer
 
 from bcirl_cli.registry.checkpoints import RunCheckpoints
 from bcirl_cli.registry.core import Registry
-from run_helpers import run_learn, run_transfer
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "demos" / "pointmass.h5"

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 from demo_helpers import write_proportional_demos
 
-from bcirl_cli.runs.backends import SerialBackend, make_backend
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.runs.backends import SerialBackend, make_backend
 from bcirl_cli.runs.reproduce import reproduce
 
 SCALE = 5e-4  # one BC-IRL iteration and one PPO update per run

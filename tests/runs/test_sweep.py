@@ -10,8 +10,8 @@ from pathlib import Path
 import pytest
 from demo_helpers import write_proportional_demos
 
-from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.runs.studies import table_def, variant_config
 from bcirl_cli.runs.sweep import parse_grid, plan_sweep, split_values, sweep

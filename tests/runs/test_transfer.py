@@ -9,18 +9,18 @@ from pathlib import Path
 
 import pytest
 import torch
+from run_helpers import run_transfer
 from typer.testing import CliRunner
 
-from bcirl_cli.presets import preset
 from bcirl_cli.envs import make_env
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.registry.policy_store import load_policy
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
 from bcirl_cli.rl.ppo import Agent, evaluate
-from bcirl_cli.registry.policy_store import load_policy
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.runs.transfer import find_transfer, method_ppo, transfer_config
-from run_helpers import run_transfer
 
 UPDATE = 1280  # env steps of one point-mass PPO update (256 envs x 5 steps)
 
@@ -63,7 +63,13 @@ def trained(tmp_path_factory) -> dict:
         learned = run_transfer(reg, reward_id=r1, dist="test", steps=20 * UPDATE, seed=0)
         r2 = register_reward(reg, policy=reg.path(gt.meta.id, "policy.pt").read_bytes(), seed=0, ppo_from="transfer")
         after = reg.load_reward(r1).state_dict()
-    return {"root": root, "r1": r1, "r2": r2, "gt": gt, "learned": learned, "before": before, "after": after}
+    # where both runs' policies started: a fresh policy of the same seed on the same 100 test episodes
+    seeds = Seeds(0)
+    fresh = Agent.create(obs_dim=2, act_dim=2, cfg=preset("pointmass", "bcirl").ppo, seed=seeds.policy_init)
+    start = evaluate(make_env("pointmass", num_envs=100, dist="test", seed=seeds.final_env), fresh,
+                     seed=seeds.transfer_eval)
+    return {"root": root, "r1": r1, "r2": r2, "gt": gt, "learned": learned, "before": before, "after": after,
+            "start": start}
 
 
 def test_reward_mode_trains_a_new_policy_with_the_frozen_reward(trained):
@@ -76,11 +82,12 @@ def test_reward_mode_trains_a_new_policy_with_the_frozen_reward(trained):
     assert m.info["mode"] == "reward" and m.info["dist"] == "test" and "agent_ppo" in m.info
     # lineage only: recorded, but not in the config (whose hash finds equal runs), so reuse is unaffected
     assert isinstance(m.info["wall_seconds"], float) and "wall_seconds" not in json.dumps(m.config)
-    # the reward steers a fresh policy from the unit circle (distance ~1.0) towards the goal
-    assert m.metrics["distance"] < 0.8, m.metrics
+    # the reward steers a fresh policy from the unit circle (distance ~1.0) halfway to the goal
+    # (0.998 +- 0.0001 -> 0.481 +- 0.0008 here; s.e. over 100 episodes)
+    assert m.metrics["distance"] < trained["start"].mean - 0.4, (m.metrics, trained["start"].mean)
     assert 0 < m.metrics["distance_se"] < 0.1 and m.metrics["episodes"] == 100
     assert 0.0 <= m.metrics["success_rate"] <= 1.0 and m.metrics["env_steps"] == 20 * UPDATE
-    assert m.curve and m.curve[-1]["step"] == 20 * UPDATE and m.curve[-1]["distance"] < 0.8
+    assert m.curve and m.curve[-1]["step"] == 20 * UPDATE and m.curve[-1]["distance"] < trained["start"].mean - 0.4
     # the reward stayed frozen
     assert all(torch.equal(trained["before"][k], trained["after"][k]) for k in trained["before"])
 
@@ -112,7 +119,7 @@ def test_gt_reward_runs_have_no_parent_and_name_the_reward(trained):
     m = trained["gt"].meta
     assert m.parent is None and m.method == "gt-dense" and m.info["gt_reward"] == "gt-dense"
     assert m.config["reward"] == "gt-dense" and m.config["train"]["reward"] == "gt-dense"
-    assert m.metrics["distance"] < 0.8
+    assert m.metrics["distance"] < trained["start"].mean - 0.4  # the true reward, the same 20 updates
     sparse = transfer_config("pointmass", mode="reward", dist="test", reward="gt-sparse", steps=20 * UPDATE)
     with Registry(trained["root"]) as reg:
         assert find_transfer(reg, reward_id="gt-dense", env_id="pointmass", config=m.config, seed=0).id == m.id
@@ -139,7 +146,7 @@ def test_policy_plus_reward_fine_tunes_from_the_stored_policy(trained):
         assert tuned.meta.config["mode"] == "policy+reward" and "policy.pt" in tuned.meta.files
         # starts from the trained policy (step-0 point of the curve), so it is far ahead of a
         # from-scratch policy given the same two updates
-        assert tuned.curve[0]["step"] == 0 and tuned.curve[0]["distance"] < 0.8
+        assert tuned.curve[0]["step"] == 0 and tuned.curve[0]["distance"] < trained["start"].mean - 0.4
         assert tuned.metrics["distance"] < scratch.metrics["distance"] - 0.1, (tuned.metrics, scratch.metrics)
         assert set(reg.children(trained["r2"])) >= {tuned.meta.id, scratch.meta.id}
 
@@ -238,10 +245,12 @@ def test_a_reward_run_evaluated_elsewhere_reuses_the_policy_trained_on_torch(tmp
     with Registry(tmp_path / "reg") as reg:
         rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
                            reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()}).id
-        first = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0)
-        second = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=3, seed=0,
-                          eval_backend="pybullet")
+        first = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=20, seed=0)
+        second = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=20, seed=0,
+                              eval_backend="pybullet")
         assert second.meta.info["policy_from"] == first.meta.id and "policy_from" not in first.meta.info
         assert reg.path(second.meta.id, "policy.pt").read_bytes() == reg.path(first.meta.id, "policy.pt").read_bytes()
         assert second.meta.config["eval_backend"] == "pybullet" and second.meta.info["env_steps"] == 4100
-        assert second.metrics["success_rate"] == pytest.approx(first.metrics["success_rate"], abs=0.34)
+        # one policy, the same 20 episodes, two physics: the kinematic model and pybullet agree to
+        # well under a millimetre at the end effector (docs/reach.md), so do their final distances
+        assert second.metrics["distance"] == pytest.approx(first.metrics["distance"], abs=1e-3)

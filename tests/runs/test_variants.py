@@ -6,15 +6,14 @@ from __future__ import annotations
 import json
 
 import pytest
+from cli_helpers import bcirl
 
-from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.config import with_overrides
-from bcirl_cli.presets import preset
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.presets import preset
+from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.runs.studies import TABLE_DEFS
 from bcirl_cli.runs.variants import VARIANTS, describe, identify, variant, variant_config
-
-from cli_helpers import bcirl
 
 
 def test_a_variant_is_the_preset_with_its_settings_and_is_identified_by_its_config():

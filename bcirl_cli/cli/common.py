@@ -1,0 +1,101 @@
+"""What the CLI's commands share: the consoles, the common options, and how a result, a
+progress bar and an interruption are shown. Every command module imports these; none imports
+another command module, so there is no import circle."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator, Optional
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from rich.table import Table
+
+out = Console()
+err = Console(stderr=True)
+
+EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger | gym:ID (any gymnasium env)")
+EnvKwargsOpt = typer.Option(None, "--env-kwargs", help="KEY=VALUE passed to gymnasium.make for a gym:ID env; repeatable "
+                            "or comma-separated (g=15,m=1.5)")
+SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
+JsonOpt = typer.Option(False, "--json", metavar="", help="print one JSON object on stdout")
+
+
+def env_name(env: str, env_kwargs: Optional[list[str]]) -> str:
+    from bcirl_cli.envs.gym_env import canonical_env
+
+    return canonical_env(env, env_kwargs or ())
+
+
+def registry_root(ctx: typer.Context) -> Path:
+    return ctx.obj["registry"]
+
+
+def emit(as_json: bool, payload: dict[str, Any], table: Table | None = None) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(payload, default=str) + "\n")
+    elif table is not None:
+        out.print(table)
+
+
+@contextmanager
+def progress_bar(description: str, total: int, *, quiet: bool = False) -> Iterator[Any]:
+    """A rich progress bar on stderr; yields a callback(completed, fields, steps)."""
+    progress = Progress(
+        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
+        TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TimeRemainingColumn(),
+        console=err, disable=quiet, transient=False,
+    )
+    with progress:
+        task = progress.add_task(description, total=total, info="")
+        start = time.perf_counter()
+        last: dict[str, float] = {}  # an evaluation's number stays shown until the next one
+
+        def update(completed: int, info: dict[str, float], steps: int) -> None:
+            rate = steps / max(time.perf_counter() - start, 1e-9)
+            last.update(info)
+            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items()) + f"  {rate:,.0f} steps/s"
+            progress.update(task, completed=completed, info=text)
+
+        yield update
+
+
+#: the stats a progress bar shows, and their labels: the training rollouts' own numbers (the
+#: registered metrics are a separate deterministic evaluation, printed at the end)
+SHOWN = {"bc_loss": "bc loss", "loss": "loss", "train_distance": "rollout dist", "eval_distance": "eval dist"}
+
+
+def shown(stats: dict[str, float]) -> dict[str, float]:
+    return {label: stats[k] for k, label in SHOWN.items() if k in stats}
+
+
+def final_eval_words(plan: Any) -> str:
+    episodes = getattr(plan.cfg, "eval_episodes", None)
+    return (f"of {episodes} deterministic train-distribution episodes after training" if episodes
+            else "those of the method's own final step")
+
+
+@contextmanager
+def interrupted(*, resume_hint: bool) -> Iterator[None]:
+    """Ctrl-C: say what was kept (nothing half-registered; a resumable checkpoint if one was taken)."""
+    try:
+        yield
+    except KeyboardInterrupt:
+        how = ("the last checkpoint is kept: rerun the same command with --resume to continue"
+               if resume_hint else "rerun the same command to start it again")
+        err.print(f"interrupted: nothing was registered; {how}", highlight=False, soft_wrap=True)
+        raise typer.Exit(130)
+
+
+def metrics_table(title: str, rows: dict[str, Any]) -> Table:
+    table = Table(title=title)
+    table.add_column("field")
+    table.add_column("value")
+    for k, v in rows.items():
+        table.add_row(k, f"{v:.4f}" if isinstance(v, float) else str(v))
+    return table
