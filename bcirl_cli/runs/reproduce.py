@@ -108,7 +108,7 @@ def _scaled_method_config(method: str, cfg: Any, scale: float) -> Any:
 
 def _reward_run_steps(method: str, cfg: Any) -> int:
     spec = METHODS[method]
-    return spec.iterations(cfg) * spec.steps_per_iteration(cfg)
+    return spec.iterations(cfg) * spec.env_steps_per_iteration(cfg)  # every env step, a population's too
 
 
 def reproduce(

@@ -114,7 +114,7 @@ def plan_sweep(
             job = LearnJob(env_id=plan.env_id, method=plan.method.name, cfg=plan.cfg, seed=seed,
                            demos_path=plan.demos_path.absolute(), demos_sha256=plan.demo_set.sha256, backend=backend)
             points.append(SweepPoint(settings=combo, seed=seed, job=job,
-                                     steps=plan.iterations * plan.method.steps_per_iteration(plan.cfg)))
+                                     steps=plan.iterations * plan.method.env_steps_per_iteration(plan.cfg)))
     return SweepPlan(env_id=env_id, method=method, axes=axes, points=tuple(points))
 
 

@@ -74,7 +74,9 @@ def test_every_claim_names_its_paper_table_and_numbers():
 
 def test_verdicts_one_line_per_claim_and_variant(root):
     with Registry(root) as reg:
-        verdicts = {(v.claim, v.than): v for v in check_claims(reg, table="pointmass")}
+        verdicts = {(v.claim, v.than): v for v in check_claims(reg, table="pointmass") if v.better == "bcirl"}
+        population = {(v.claim, v.than): v for v in check_claims(reg, table="pointmass")
+                      if v.better == "bcirl/population"}
     paper = verdicts[("pm-test-airl", "airl")]
     assert paper.verdict == HOLDS and paper.better_seeds == paper.than_seeds == 3
     assert paper.better_mean == pytest.approx(0.025) and paper.than_mean == pytest.approx(0.15)
@@ -89,6 +91,10 @@ def test_verdicts_one_line_per_claim_and_variant(root):
     assert gcl.verdict == TOO_FEW and gcl.diff is None and gcl.than_seeds == 1
     assert verdicts[("pm-test-gcl", "gcl/mixture-proposal")].verdict == TOO_FEW  # no runs at all
     assert verdicts[("pm-train-airl", "airl")].verdict == TOO_FEW  # no Eval (Train) runs
+    # BC-IRL's own variant column is checked against the same columns (no runs of it here)
+    assert set(population) == set(verdicts) and all(v.verdict == TOO_FEW for v in population.values())
+    assert all(v.paper_better is None and v.paper_than is None for v in population.values())
+    assert population[("pm-test-airl", "airl")].better_label == "BC-IRL (population)"
 
 
 def test_every_format_carries_the_same_verdicts(root):
@@ -113,7 +119,8 @@ def test_cli_claims_and_bad_table(root):
     res = bcirl("report", "--claims", "--table", "pointmass", "--format", "markdown", registry=root)
     assert res.returncode == 0, res.stderr
     lines = [ln for ln in res.stdout.splitlines() if ln.startswith("| pm-")]
-    assert len(lines) == 8  # 5 claims; those against AIRL and GCL also against their variant
+    # 5 claims; those against AIRL and GCL also against their variant; each for both BC-IRL columns
+    assert len(lines) == 16
     bad = bcirl("report", "--claims", "--table", "reach-lr", registry=root)
     assert bad.returncode == 2 and "no claims about table 'reach-lr'" in bad.stderr
 

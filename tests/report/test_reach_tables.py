@@ -107,7 +107,7 @@ def test_missing_cells_are_missing_in_every_format(root):
 def test_trifinger_table_in_metres(root):
     with Registry(root) as reg:
         t = build_table(reg, "trifinger")
-    assert t.methods == ["bcirl", "airl"]
+    assert t.methods == ["bcirl", "bcirl/population", "airl"]
     assert t.rows == ("Train", "delta 0.01", "delta 0.03", "delta 0.05")
     assert t.cell("Train", "bcirl").values == pytest.approx([0.0031]) and t.cell("Train", "bcirl").paper == 0.002
     assert t.cell("delta 0.03", "bcirl").values == pytest.approx([0.0072])

@@ -65,7 +65,8 @@ def _se(values: list[float]) -> float:
 def test_cells_are_mean_and_standard_error_over_seeds(root):
     with Registry(root) as reg:
         t = build_table(reg, "pointmass")
-    assert t.methods == ["bcirl", "airl", "airl/executed-logprob"]  # a variant column beside its method
+    # a named variant's column beside its method's: BC-IRL's population, AIRL's executed-action log pi
+    assert t.methods == ["bcirl", "bcirl/population", "airl", "airl/executed-logprob"]
     train = t.cell("Train", "bcirl")
     assert train.n == 3 and train.seeds == [0, 1, 2]
     assert train.mean == pytest.approx(0.04) and train.se == pytest.approx(0.02 / math.sqrt(3))
@@ -86,9 +87,9 @@ def test_columns_can_be_fixed_and_other_tables_are_separate(root):
     with Registry(root) as reg:
         t = build_table(reg, "pointmass", methods=["firl", "bcirl", "maxent"])
         obstacle = build_table(reg, "pointmass-obstacle")
-    assert t.methods == ["bcirl", "maxent", "firl"]
+    assert t.methods == ["bcirl", "bcirl/population", "maxent", "firl"]
     assert t.cell("Train", "maxent").paper is None and t.cell("Train", "firl").n == 0
-    assert obstacle.methods == ["bcirl"] and obstacle.cell("Eval (Test)", "bcirl").mean == pytest.approx(3.0)
+    assert obstacle.methods == ["bcirl", "bcirl/population"] and obstacle.cell("Eval (Test)", "bcirl").mean == pytest.approx(3.0)
     assert obstacle.cell("Eval (Train)", "bcirl").n == 0 and obstacle.cell("Eval (Test)", "bcirl").paper == 0.79
 
 
@@ -107,7 +108,7 @@ def test_every_format_carries_the_same_numbers(root):
     texts = {fmt: render(t, fmt) for fmt in FORMATS}
     data = json.loads(texts["json"])
     rows = list(csv.DictReader(io.StringIO(texts["csv"])))
-    assert len(rows) == len(data["cells"]) == 15  # bcirl, airl, its variant, gcl, its variant
+    assert len(rows) == len(data["cells"]) == 18  # bcirl, its variant, airl, its variant, gcl, its variant
     for cell, row in zip(data["cells"], rows):
         c = t.cell(cell["row"], cell["method"])
         assert (row["row"], row["method"]) == (cell["row"], cell["method"])

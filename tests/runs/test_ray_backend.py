@@ -144,12 +144,14 @@ def test_reproduce_on_ray_registers_what_the_serial_backend_does(tmp_path, demos
                            "bcirl", "--seeds", "1", "--steps-scale", str(SCALE), "--demos", str(demos),
                            "--episodes", "10", "--format", "csv", "--backend", "ray")
     assert code == 0, err
-    assert "3 runs made, 0 reused" in err and out.count("pointmass,") == 3  # the table's three rows
+    # BC-IRL and its population column, each a learning run and 2 transfers
+    assert "6 runs made, 0 reused" in err and out.count("pointmass,") == 6  # 3 rows x 2 columns
     for kind in ("reward", "transfer"):
         _same_runs(_by_run(tmp_path / "serial", kind), _by_run(tmp_path / "ray", kind))
     with Registry(tmp_path / "ray") as reg:
-        (reward,) = reg.find("reward")
-        assert [t.parent for t in reg.find("transfer")] == [reward.id, reward.id] and reg.verify() == []
+        rewards = reg.find("reward")  # the preset's and the population's: each the parent of its 2 transfers
+        assert len(rewards) == 2 and reg.verify() == []
+        assert sorted(t.parent for t in reg.find("transfer")) == sorted([r.id for r in rewards] * 2)
 
 
 def test_an_address_no_cluster_answers_is_one_line_exit_2(tmp_path, demos):

@@ -23,6 +23,10 @@ def _table(reg: Registry, out: ReproduceOutcome) -> PaperTable:
 SCALE = 5e-4  # 5M env steps -> 2,500: one BC-IRL iteration and one PPO update per run
 
 
+#: the learner key of BC-IRL's population column (its variant's settings on point mass)
+POPULATION = "population=4,population_lifetime=400"
+
+
 class Interrupt(Exception):
     pass
 
@@ -64,37 +68,43 @@ def test_interrupt_leaves_the_finished_run_registered(interrupted):
 def test_rerun_reuses_the_first_run_and_does_the_rest(interrupted):
     out = interrupted["outcome"]
     done = [e for e in interrupted["second"] if e.event == "done"]
+    # BC-IRL's preset, then its population variant (its own column), then MaxEnt: each with 2 transfers
     assert [(e.artefact_id, e.reused) for e in done] == [
-        ("r1", True), ("t1", False), ("t2", False), ("r2", False), ("t3", False), ("t4", False)]
-    assert interrupted["final"] == {"rewards": ["r1", "r2"], "transfers": ["t1", "t2", "t3", "t4"]}  # no duplicate
-    assert out.reused == ["r1"] and out.created == ["t1", "t2", "r2", "t3", "t4"]
-    assert out.rewards == {("bcirl", 0): "r1", ("maxent", 0): "r2"}
+        ("r1", True), ("t1", False), ("t2", False), ("r2", False), ("t3", False), ("t4", False), ("r3", False),
+        ("t5", False), ("t6", False)]
+    assert interrupted["final"] == {"rewards": ["r1", "r2", "r3"],
+                                    "transfers": ["t1", "t2", "t3", "t4", "t5", "t6"]}  # no duplicate
+    assert out.reused == ["r1"] and out.created == ["t1", "t2", "r2", "t3", "t4", "r3", "t5", "t6"]
+    assert out.rewards == {("bcirl", 0): "r1", ("bcirl", 0, POPULATION): "r2", ("maxent", 0): "r3"}
     rt = ("reward", "torch")  # every point-mass transfer: a new policy on the frozen reward, torch physics
     assert out.transfers == {("bcirl", 0, "train", *rt): "t1", ("bcirl", 0, "test", *rt): "t2",
-                             ("maxent", 0, "train", *rt): "t3", ("maxent", 0, "test", *rt): "t4"}
-    # progress: overall steps rise to the total (MaxEnt's reward learning takes no env steps)
+                             ("bcirl", 0, "train", *rt, POPULATION): "t3", ("bcirl", 0, "test", *rt, POPULATION): "t4",
+                             ("maxent", 0, "train", *rt): "t5", ("maxent", 0, "test", *rt): "t6"}
+    # progress: overall steps rise to the total, every env step counted (the population's 4 learners
+    # take 4 x 1280 in their one iteration; MaxEnt's reward learning takes none)
     steps = [e.steps_done for e in interrupted["second"] if e.event in ("progress", "done")]
-    assert steps == sorted(steps) and steps[-1] == done[-1].steps_total == 1280 * 5
+    assert steps == sorted(steps) and steps[-1] == done[-1].steps_total == 1280 * 7 + 4 * 1280
 
 
 def test_the_table_is_built_from_the_runs(interrupted):
     with Registry(interrupted["root"]) as reg:
         t = _table(reg, interrupted["outcome"])
         r1, t1, t2 = reg.get("r1"), reg.get("t1"), reg.get("t2")
-    assert t.methods == ["bcirl", "maxent"]
+    assert t.methods == ["bcirl", "bcirl/population", "maxent"]
     assert t.cell("Train", "bcirl").values == [r1.metrics["train_distance"]]
     assert t.cell("Eval (Train)", "bcirl").ids == ["t1"] and t1.config["dist"] == "train" and t1.parent == "r1"
     assert t.cell("Eval (Test)", "bcirl").values == [t2.metrics["distance"]] and t2.config["dist"] == "test"
     assert r1.config["total_steps"] == 2500 and t1.config["train"]["total_steps"] == 2500
     assert t.cell("Train", "maxent").n == 0  # exact MaxEnt trains no policy: the paper's NA
-    assert t.cell("Eval (Train)", "maxent").ids == ["t3"] and t.cell("Eval (Test)", "maxent").ids == ["t4"]
+    assert t.cell("Eval (Train)", "maxent").ids == ["t5"] and t.cell("Eval (Test)", "maxent").ids == ["t6"]
+    assert t.cell("Train", "bcirl/population").ids == ["r2"] and t.cell("Eval (Test)", "bcirl/population").ids == ["t4"]
 
 
 def test_a_third_run_reuses_everything(interrupted):
     with Registry(interrupted["root"]) as reg:
         out = reproduce(registry=reg, methods=["bcirl"], seeds=1, steps_scale=SCALE, demos_path=interrupted["demos"])
-        assert out.created == [] and out.reused == ["r1", "t1", "t2"]
-        assert len(reg.find("reward")) == 2 and len(reg.find("transfer")) == 4  # bcirl and maxent
+        assert out.created == [] and out.reused == ["r1", "t1", "t2", "r2", "t3", "t4"]
+        assert len(reg.find("reward")) == 3 and len(reg.find("transfer")) == 6  # both BC-IRL columns, maxent
 
 
 def test_a_different_budget_is_a_different_run(interrupted):

@@ -40,15 +40,17 @@ def test_stacked_reproduction_registers_the_serial_runs_byte_for_byte(reproduced
     base = reproduced["base"]
     for kind in ("reward", "transfer"):
         serial, stacked = _by_run(base / "serial", kind), _by_run(base / "stacked", kind)
-        # BC-IRL, AIRL and its executed-log-pi column: 3 learners x 3 seeds, each with 2 transfers
-        assert serial.keys() == stacked.keys() and len(serial) == (9 if kind == "reward" else 18)
+        # BC-IRL and its population column, AIRL and its executed-log-pi column: 4 learners x 3 seeds,
+        # each with 2 transfers
+        assert serial.keys() == stacked.keys() and len(serial) == (12 if kind == "reward" else 24)
         assert serial == stacked
     with Registry(base / "stacked") as reg:
-        bcirl = [m for m in reg.find("reward") if m.method == "bcirl"]
-        airl = [m for m in reg.find("reward") if m.method == "airl"]
-        # BC-IRL's three seeds trained as one stack; AIRL has no stacked learner: one by one
+        bcirl = [m for m in reg.find("reward") if m.method == "bcirl" and "variant" not in m.info]
+        alone = [m for m in reg.find("reward") if m.method == "airl" or "variant" in m.info]
+        # BC-IRL's three seeds trained as one stack; AIRL has no stacked learner and a population is a
+        # stack of its own: one by one
         assert [m.info.get("stacked_with") for m in bcirl] == [[0, 1, 2]] * 3
-        assert all("stacked_with" not in m.info for m in airl)
+        assert len(alone) == 9 and all("stacked_with" not in m.info for m in alone)
         # every transfer's three seeds went side by side (the AIRL rewards first, one by one)
         assert all(t.info.get("stacked_with") == [0, 1, 2] for t in reg.find("transfer"))
         assert reg.verify() == []
@@ -57,14 +59,14 @@ def test_stacked_reproduction_registers_the_serial_runs_byte_for_byte(reproduced
 def test_every_run_is_reported_done_once(reproduced) -> None:
     for events in reproduced["events"].values():
         done = [ev.index for ev in events if ev.event == "done"]
-        assert sorted(done) == list(range(27))
+        assert sorted(done) == list(range(36))
 
 
 def test_a_stacked_rerun_reuses_everything(reproduced) -> None:
     with Registry(reproduced["base"] / "stacked") as reg:
         outcome = reproduce(registry=reg, methods=["bcirl", "airl"], seeds=3, steps_scale=SCALE,
                             demos_path=reproduced["demos"], episodes=10, backend=SerialBackend(stack=True))
-    assert outcome.created == [] and len(outcome.reused) == 27
+    assert outcome.created == [] and len(outcome.reused) == 36
 
 
 def test_stack_is_a_serial_backend_option() -> None:

@@ -20,7 +20,7 @@ def test_a_variant_is_the_preset_with_its_settings_and_is_identified_by_its_conf
     for (method, name), v in VARIANTS.items():
         for env in ("pointmass", "pointmass-obstacle"):
             cfg = variant_config(env, method, name)
-            assert cfg == with_overrides(preset(env, method), v.settings)
+            assert cfg == with_overrides(preset(env, method), v.settings_on(env))
             same_as_preset = config_hash(cfg) == config_hash(preset(env, method))
             assert identify(env, method, cfg) == (None if same_as_preset else name)
             assert identify(env, method, cfg.model_dump(mode="json")) == identify(env, method, cfg)
@@ -41,7 +41,8 @@ def test_the_point_mass_tables_have_a_column_per_correction_after_its_method():
     for table in ("pointmass", "pointmass-obstacle"):
         cols = TABLE_DEFS[table].method_columns(["bcirl", "airl", "gcl", "maxent"])
         assert [(c.key, c.label) for c in cols] == [
-            ("bcirl", "BC-IRL"), ("airl", "AIRL"), ("airl/executed-logprob", "AIRL (executed-action log pi)"),
+            ("bcirl", "BC-IRL"), ("bcirl/population", "BC-IRL (population)"), ("airl", "AIRL"),
+            ("airl/executed-logprob", "AIRL (executed-action log pi)"),
             ("gcl", "GCL"), ("gcl/mixture-proposal", "GCL (mixture proposal)"), ("maxent", "MaxEnt")]
 
 
