@@ -12,6 +12,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, Ti
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import method_choices
+from bcirl_cli.report.names import TABLE_FIGURES
 from bcirl_cli.util import is_gym
 
 
@@ -21,7 +22,8 @@ def report_cmd(
         None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
     figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves | frames | table; with --table: "
-                                                      "table, or reward | rollouts | curves of every column"),
+                                                      "table, probes (every learner's reward probe), or reward | "
+                                                      "rollouts | curves of every column"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
     out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),
@@ -33,13 +35,13 @@ def report_cmd(
 
     if claims and figure is not None:
         raise BcirlError("report: --claims and --figure do not go together")
-    per_table = figure in ("reward", "rollouts", "curves") and table is not None  # a panel or line per column
+    per_table = figure in TABLE_FIGURES and table is not None  # a panel or line per column (or learner)
     if per_table and (reward or transfer):
         raise BcirlError(f"report: --figure {figure} draws either --table NAME's columns or one --reward/--transfer")
     if not claims and figure != "table" and not per_table and (table is None) == (figure is None):
         raise BcirlError("report: give exactly one of --table NAME, --figure NAME or --claims")
-    if figure == "table" and table is None:
-        raise BcirlError("report: --figure table draws the table named by --table NAME")
+    if figure in ("table", "probes") and table is None:
+        raise BcirlError(f"report: --figure {figure} draws the table named by --table NAME")
     from bcirl_cli.registry.shipped import open_layered
 
     with open_layered(registry_root(ctx), create=False) as registry:

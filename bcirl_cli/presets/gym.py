@@ -48,6 +48,10 @@ def gym_preset(env_id: str, method: str) -> C._Config:
         "firl": C.FIRLConfig(ppo=ppo, checkpoint_every=50, **adv),
         "bc": C.BCConfig(ppo=ppo, lr=1e-3, batch=256, iterations=5_000, eval_episodes=20),
     }
+    # the reward probe (``presets.PROBES``): about every third of the run, 200k env steps
+    probe = {"probe_every": max(1, STEPS // ppo.batch_size // 3), "probe_steps": 200_000}
+    for m in ("bcirl", "airl", "gail", "gcl", "firl"):
+        presets[m] = presets[m].model_copy(update=probe)
     try:
         return presets[method]
     except KeyError:

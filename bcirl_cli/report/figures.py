@@ -7,7 +7,8 @@
   policy trained during reward learning, on the train and test starts) over the reward, early steps
   darker;
 * ``curves``: learning curves (metric vs env steps), the mean over seeds with a +-1 s.e. band:
-  reward learning of the reward's seeds (same env, method and config) and their transfer runs;
+  reward learning of the reward's seeds (same env, method and config), with the reward probe's new
+  policies where the run has them (dashed), and their transfer runs;
 * ``frames``: a few pybullet camera frames of one deterministic episode of a reach-task policy
   (a transfer run's, or the one trained during reward learning).
 
@@ -33,7 +34,8 @@ from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
 
 POINTMASS_ENVS = ("pointmass", "pointmass-obstacle")
-FIGURES = ("reward", "rollouts", "curves", "frames")
+from bcirl_cli.report.names import FIGURES  # noqa: E402, F401 - the figures of one run
+
 GRID = 151  # heatmap resolution per axis
 DPI = 120
 
@@ -230,12 +232,14 @@ def _mean_band(curves: list[list[dict[str, Any]]], key: str) -> tuple[np.ndarray
     return steps, vals.mean(axis=0), se
 
 
-def _plot_group(ax: Any, curves: list[list[dict[str, Any]]], key: str, label: str) -> bool:
+def _plot_group(ax: Any, curves: list[list[dict[str, Any]]], key: str, label: str, *, style: str = "-o",
+                colour: str | None = None) -> bool:
     band = _mean_band(curves, key)
     if band is None:
         return False
     steps, mean, se = band
-    (line,) = ax.plot(steps, mean, "-o", ms=3, label=f"{label} (n={len(curves)})")
+    n = sum(any(p.get(key) is not None for p in c) for c in curves)
+    (line,) = ax.plot(steps, mean, style, ms=3, color=colour, label=f"{label} (n={n})")
     if len(curves) > 1:
         ax.fill_between(steps, mean - se, mean + se, color=line.get_color(), alpha=0.25)
     return True
@@ -271,8 +275,12 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
     key = "success" if metric == "success rate" else "distance"
     fig = Figure(figsize=(11, 4.2))
     ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-    if siblings and not _plot_group(ax1, [s.curve for s in siblings], key, f"{meta.method} on train"):
+    if siblings and not _plot_group(ax1, [s.curve for s in siblings], key, f"{meta.method}'s own policy on train",
+                                    colour="C0"):
         ax1.text(0.5, 0.5, "no curve recorded", transform=ax1.transAxes, ha="center")
+    if siblings:  # the reward probe (rl/probe.py): a new policy trained on the reward as it was then
+        _plot_group(ax1, [s.curve for s in siblings], f"probe_{key}", "probe: a new policy on the reward so far",
+                    style="--s", colour="C3")
     elif not siblings:
         ax1.text(0.5, 0.5, "no reward runs", transform=ax1.transAxes, ha="center")
     ax1.set_title(f"reward learning ({meta.method}, {len(siblings)} seed(s))", fontsize=10)

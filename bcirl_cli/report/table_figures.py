@@ -25,11 +25,10 @@ from bcirl_cli.envs import env_class
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.report import figures as F
+from bcirl_cli.report.names import TABLE_FIGURES
 from bcirl_cli.report.tables import PaperTable, build_table
 from bcirl_cli.runs.studies import table_def
 
-#: the figures a point-mass table draws per column
-TABLE_FIGURES = ("reward", "rollouts", "curves", "probes")
 PANEL = 3.3  # inches per arena panel
 PANELS_PER_ROW = 2  # readable at a docs page's width
 #: colours of the rollouts per distribution (the start regions' colours in ``figures._arena``)

@@ -135,21 +135,22 @@ _REACH_DISTS = (("Start Easy", "easy"), ("Start Medium", "medium"), ("Start Hard
 _REACH_ROWS = (Row("Train", "train", learning=True), *(Row(label, d) for label, d in _REACH_DISTS))
 _REACH_COLS = (
     Column("bcirl-reward", "bcirl", "BC-IRL (Reward)", mode="reward", train_by_transfer=True),
+    # ours: BC-IRL through a population of inner learners (runs/variants.py), beside the paper's BC-IRL
+    variant_column("fetch", "bcirl", "population", key="bcirl-reward/population", label="BC-IRL population (Reward)",
+                   mode="reward", train_by_transfer=True),
     Column("airl-reward", "airl", "AIRL (Reward)", mode="reward", train_by_transfer=True),
     Column("bcirl-policy", "bcirl", "BC-IRL (Policy)", mode="policy"),
+    variant_column("fetch", "bcirl", "population", key="bcirl-policy/population", label="BC-IRL population (Policy)",
+                   mode="policy"),
     Column("airl-policy", "airl", "AIRL (Policy)", mode="policy"),
     Column("bc-policy", "bc", "BC (Policy)", mode="policy"),
     Column("gail-policy", "gail", "GAIL (Policy)", mode="policy"),
     # ours: the BC-IRL (Reward) policies (trained on the torch model) run on pybullet's physics
     Column("bcirl-reward-pybullet", "bcirl", "BC-IRL (Reward), pybullet", mode="reward", eval_backend="pybullet",
            train_by_transfer=True),
-    # ours: BC-IRL through a population of inner learners (runs/variants.py), both ways
-    variant_column("fetch", "bcirl", "population", key="bcirl-reward/population", label="BC-IRL population (Reward)",
-                   mode="reward", train_by_transfer=True),
-    variant_column("fetch", "bcirl", "population", key="bcirl-policy/population", label="BC-IRL population (Policy)",
-                   mode="policy"),
 )
-_REACH_PAPER = _grid(tuple(label for label, _ in _REACH_DISTS), tuple(c.key for c in _REACH_COLS[:6]), {
+_PAPER_REACH_COLS = ("bcirl-reward", "airl-reward", "bcirl-policy", "airl-policy", "bc-policy", "gail-policy")
+_REACH_PAPER = _grid(tuple(label for label, _ in _REACH_DISTS), _PAPER_REACH_COLS, {
     "Start Easy": (1.00, 0.96, 0.94, 0.89, 0.86, 0.88),
     "Start Medium": (1.00, 0.94, 0.70, 0.57, 0.56, 0.58),
     "Start Hard": (0.76, 0.34, 0.48, 0.38, 0.35, 0.37),

@@ -50,11 +50,13 @@ VARIANTS: dict[tuple[str, str], Variant] = {
                 "Z_hat once the policy narrows"),
         Variant("gcl", "policy-proposal", "GCL (policy-only weights)", ("proposal=policy",),
                 "importance weights from the current policy alone: the point-mass preset (the paper's GCL)"),
-        # the lifetimes per task: about the probe's budget, what a fresh policy needs to learn the task
+        # a member's lifetime per task: about the reward probe's budget (presets.PROBES), what a new
+        # policy gets to learn the task in; on Fetch the one of 30 / 60 / 120 whose final probes were
+        # nearest the goals on seeds 0-2 (docs/reach.md)
         Variant("bcirl", "population", "BC-IRL (population)", ("population=4",),
                 "the BC loss after the update of each of 4 inner policies that share the reward, three of them "
                 "restarting from fresh inits in turn, so the reward must train new policies, not steer one",
-                per_env={"pointmass": ("population_lifetime=400",), "pointmass-obstacle": ("population_lifetime=400",),
+                per_env={"pointmass": ("population_lifetime=390",), "pointmass-obstacle": ("population_lifetime=156",),
                          "fetch": ("population_lifetime=60",), "trifinger": ("population_lifetime=2500",),
                          "gym:Pendulum-v1": ("population_lifetime=25",)}),
     )
@@ -117,7 +119,13 @@ def describe(env: str, method: str, name: str) -> str:
 
     base = preset(env, method)
     changes = config_changes(base.model_dump(mode="json"), variant_config(env, method, name).model_dump(mode="json"))
-    before = config_changes(variant_config(env, method, name).model_dump(mode="json"), base.model_dump(mode="json"))
     now = ", ".join(f"{k}={v}" for k, v in changes.items()) or "same as the preset here"
-    was = ", ".join(f"{k}={v}" for k, v in before.items())
+    was = ", ".join(f"{k}={_setting(base, k)}" for k in changes)  # a setting left out of the dump at its default
     return f"{name}: {now}" + (f" (preset: {was})" if was else "")
+
+
+def _setting(cfg: Any, dotted: str) -> Any:
+    """The value of a (dotted) setting of a config model, e.g. ``ppo.lr``."""
+    for part in dotted.split("."):
+        cfg = getattr(cfg, part)
+    return cfg

@@ -15,12 +15,13 @@ STEPS = {"pointmass": 1280, "fetch": 4100, "trifinger": 40}
 
 
 def add_learned(reg: Registry, *, env: str, method: str, seed: int, metrics: dict[str, Any],
-                cfg: Any = None) -> str:
-    """A reward (or, for BC, a policy) artefact of ``method`` with these metrics; the preset by default."""
+                cfg: Any = None, curve: list[dict[str, Any]] | None = None) -> str:
+    """A reward (or, for BC, a policy) artefact of ``method`` with these metrics (and curve); the
+    preset by default."""
     kind = "policy" if method == "bc" else "reward"
     extra = {} if kind == "policy" else {"reward": RewardNet(RewardSpec(obs_dim=env_class(env).obs_dim))}
     return reg.register(kind, env=env, method=method, config=cfg if cfg is not None else preset(env, method),
-                        seed=seed, metrics=metrics, **extra).id
+                        seed=seed, metrics=metrics, curve=curve or (), **extra).id
 
 
 def add_transfer(reg: Registry, *, env: str, parent: str, seed: int, dist: str, metrics: dict[str, Any],

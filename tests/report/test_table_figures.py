@@ -131,3 +131,26 @@ def test_cli_table_figure(root, tmp_path):
 def test_unknown_table_figure():
     with pytest.raises(BcirlError, match="not drawn per table"):
         table_figure("frames", registry=None, table="pointmass", out_dir=Path("unused"))  # type: ignore[arg-type]
+
+
+def test_probes_figure_draws_each_learner_once_with_its_probe(tmp_path):
+    """``--figure probes --table T`` works on every table (here TriFinger's, no 2-D arena): one line a
+    learner (columns that share its runs drawn once), its own policy and its probes, per env step
+    a learner took (a population's steps divided by its size)."""
+    from hand_made import add_transfer
+
+    root = tmp_path / "reg"
+    probed = [{"step": 40_000 * k, "distance": 0.05 / k, "probe_distance": 0.08 / k, "probe_success": 0.0}
+              for k in (1, 2, 3)]
+    with Registry(root) as reg:
+        for seed in (0, 1):
+            add_learned(reg, env="trifinger", method="bcirl", seed=seed, metrics={"train_distance": 0.03},
+                        curve=probed)
+            rid = add_learned(reg, env="trifinger", method="bcirl", seed=seed, metrics={"train_distance": 0.01},
+                              curve=[{**p, "step": 4 * p["step"]} for p in probed],
+                              cfg=variant_config("trifinger", "bcirl", "population"))
+            add_transfer(reg, env="trifinger", parent=rid, seed=seed, dist="hard", metrics={"distance": 0.02})
+        paths = table_figure("probes", registry=reg, table="trifinger", out_dir=tmp_path / "fig")
+    assert [p.suffix for p in paths] == [".png", ".pdf"] and imread(paths[0]).shape[0] > 200
+    res = bcirl("report", "--figure", "probes", registry=root)
+    assert res.returncode == 2 and "--table" in res.stderr and len(res.stderr.strip().splitlines()) == 1

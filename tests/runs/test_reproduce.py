@@ -24,7 +24,7 @@ SCALE = 5e-4  # 5M env steps -> 2,500: one BC-IRL iteration and one PPO update p
 
 
 #: the learner key of BC-IRL's population column (its variant's settings on point mass)
-POPULATION = "population=4,population_lifetime=400"
+POPULATION = "population=4,population_lifetime=390"
 
 
 class Interrupt(Exception):
