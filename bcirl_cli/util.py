@@ -31,6 +31,19 @@ def package_version() -> str:
         return "0.0.0+source"
 
 
+#: the data the package ships, by name -> the repository folder that holds it. pyproject.toml maps
+#: each folder into the wheel as ``bcirl_cli/data/NAME``; a checkout (or an editable install) reads
+#: the folder itself, so git keeps one copy.
+SHIPPED_DATA = {"demos": "demos", "study": "rewards/study"}
+
+
+def shipped_data(name: str) -> Path:
+    """The folder of shipped data ``name`` (``demos``, ``study``), wherever the package is installed."""
+    package = Path(__file__).resolve().parent
+    installed = package / "data" / name
+    return installed if installed.is_dir() else package.parent / SHIPPED_DATA[name]
+
+
 #: an env name ``gym:ID[kwargs]`` names a gymnasium env (``envs/gym_env.py``); any other, one of the
 #: package's own tasks. Here, not in ``envs/``, so that the CLI and the presets read it without
 #: importing an env.

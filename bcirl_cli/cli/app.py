@@ -57,8 +57,10 @@ def collect_demos_cmd(
     env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     num: int = typer.Option(4, "--num", help="episodes to record"),
     seed: int = SeedOpt,
-    out_path: Optional[Path] = typer.Option(None, "--out", help="HDF5 file (default demos/ENV.h5)"),
-    backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks) | sync | async (gym:ID)"),
+    out_path: Optional[Path] = typer.Option(None, "--out", help="HDF5 file (default: demos/ENV.h5 in the working "
+                                            "folder)"),
+    backend: str = typer.Option("torch", "--backend",
+                                help="env backend: torch | pybullet (reach tasks) | sync | async (gym:ID)"),
     overrides: Optional[list[str]] = typer.Option(
         None, "--set", help="KEY=VALUE: change one setting of the expert's preset (ppo.lr=1e-3); repeatable"),
     as_json: bool = JsonOpt,
@@ -83,18 +85,21 @@ def learn_reward_cmd(
     env: str = EnvOpt,
     env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     method: str = typer.Option("bcirl", "--method", help=method_choices()),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5), or "
-                                         "minari:DATASET_ID (a locally installed Minari dataset)"),
+    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default: demos/ENV.h5 in the "
+                                         "working folder, else the shipped ones), or minari:DATASET_ID (a locally "
+                                         "installed Minari dataset)"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
     seed: int = SeedOpt,
-    inner_updates: Optional[int] = typer.Option(None, "--inner-updates", help="bcirl: K differentiable PPO updates per reward step"),
+    inner_updates: Optional[int] = typer.Option(None, "--inner-updates",
+                                                help="bcirl: K differentiable PPO updates per reward step"),
     backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     overrides: Optional[list[str]] = typer.Option(
         None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"),
     variant: Optional[str] = typer.Option(
         None, "--variant", help="a named variant of the method (e.g. airl: executed-logprob; gcl: mixture-proposal); "
                                 "--set applies on top"),
-    resume: bool = typer.Option(False, "--resume", metavar="", help="continue the last checkpoint a killed run of this same run left"),
+    resume: bool = typer.Option(False, "--resume", metavar="",
+                                help="continue the last checkpoint a killed run of this same run left"),
     seeds: Optional[str] = typer.Option(
         None, "--seeds", help="several seeds in one process, e.g. 0,1,2, each its own artefact (bcirl: side by "
                               "side as one batched computation, with each seed's single-run bytes); replaces --seed"),
@@ -121,12 +126,16 @@ def learn_reward_cmd(
         demos = materialise(registry_root(ctx), str(demos), env=env)
     plan = learn.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
                                   inner_updates=inner_updates, overrides=overrides or (), backend=backend)
+    # your own demos/ENV.h5 in the working folder, else the shipped ones: said once every check passed
+    note = collect.demos_choice(env, plan.demos_path) if demos is None else None
     if seeds is not None:
         from bcirl_cli.cli.seeds import learn_seeds
 
-        return learn_seeds(ctx, plan, seeds, resume=resume, as_json=as_json)
+        return learn_seeds(ctx, plan, seeds, resume=resume, as_json=as_json, note=note)
     with Registry(registry_root(ctx)) as registry:
         registry.preflight()  # a damaged or read-only index fails here, not after the training
+        if note is not None:
+            err.print(note, highlight=False, soft_wrap=True)
         if not resume:
             left = learn.pending_checkpoint(registry, plan)
             if left is not None:
@@ -152,18 +161,21 @@ def learn_reward_cmd(
 @app.command("transfer", cls=Command)
 def transfer_cmd(
     ctx: typer.Context,
-    reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), or gt-dense / gt-sparse (the env's own reward)"),
+    reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), "
+                               "or gt-dense / gt-sparse (the env's own reward)"),
     dist: Optional[str] = typer.Option(None, "--dist", help="distribution to transfer to (e.g. train, test); "
                                        "required unless --env-kwargs gives it"),
     env_kwargs: Optional[list[str]] = typer.Option(
         None, "--env-kwargs", help="gym:ID envs: KEY=VALUE for gymnasium.make, the new distribution (e.g. g=15); "
         "replaces --dist"),
-    mode: str = typer.Option("reward", "--mode", help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
+    mode: str = typer.Option("reward", "--mode",
+                             help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
     env: Optional[str] = typer.Option(None, "--env", help="env of a gt-dense / gt-sparse reward"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of PPO (default: the transfer preset)"),
     episodes: int = typer.Option(100, "--episodes", help="deterministic evaluation episodes"),
     backend: str = typer.Option("torch", "--backend", help="env backend for training"),
-    eval_backend: Optional[str] = typer.Option(None, "--eval-backend", help="env backend for evaluation (default: --backend)"),
+    eval_backend: Optional[str] = typer.Option(None, "--eval-backend",
+                                               help="env backend for evaluation (default: --backend)"),
     seed: int = SeedOpt,
     seeds: Optional[str] = typer.Option(
         None, "--seeds", help="several seeds in one process, e.g. 0,1,2 (side by side as one batched computation "
@@ -246,7 +258,8 @@ FLAGS = {
     "seeds": "--seeds", "episodes": "--episodes", "backend": "--backend", "eval_backend": "--eval-backend",
     "inner_updates": "--inner-updates", "num": "--num", "out": "--out", "reward": "--reward", "demos": "--demos",
     "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
-    "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant", "reward_inputs": "--set reward_inputs",
+    "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant",
+    "reward_inputs": "--set reward_inputs",
     "env_kwargs": "--env-kwargs", "stack": "--stack", "transfer_kwargs": "--transfer-kwargs", "id": "--id",
     "grid": "--grid", "address": "--address", "num_cpus": "--num-cpus", "env_backend": "--env-backend",
 }

@@ -10,8 +10,10 @@ import typer
 from bcirl_cli.errors import BcirlError
 
 
-def learn_seeds(ctx: typer.Context, plan: Any, seeds_text: str, *, resume: bool, as_json: bool) -> None:
-    """Run ``plan`` once per seed of ``seeds_text`` and print one registered artefact per seed."""
+def learn_seeds(ctx: typer.Context, plan: Any, seeds_text: str, *, resume: bool, as_json: bool,
+                note: str | None = None) -> None:
+    """Run ``plan`` once per seed of ``seeds_text`` and print one registered artefact per seed
+    (``note``: a line for the log once every check passed)."""
     from bcirl_cli.cli.common import (
         emit,
         err,
@@ -35,6 +37,8 @@ def learn_seeds(ctx: typer.Context, plan: Any, seeds_text: str, *, resume: bool,
     how = "side by side" if stacked else "one after another"
     with Registry(registry_root(ctx)) as registry:
         registry.preflight()
+        if note is not None:
+            err.print(note, highlight=False, soft_wrap=True)
         calls = [0]
 
         def progress(_it: int, _n: int, steps: int, stats: dict[str, float]) -> None:

@@ -19,7 +19,8 @@ BackendOpt = typer.Option("serial", "--backend", help="where the runs execute: s
 AddressOpt = typer.Option(None, "--address", help="ray: address of an existing Ray cluster (default: start a "
                           "local Ray); its nodes need bcirl installed, not a shared filesystem")
 NumCpusOpt = typer.Option(None, "--num-cpus", help="ray: CPUs of the local Ray, one run each (default: the machine's)")
-StackOpt = typer.Option(False, "--stack", metavar="", help="serial: runs that differ only in their seed go side by side "
+StackOpt = typer.Option(False, "--stack", metavar="",
+                        help="serial: runs that differ only in their seed go side by side "
                         "as one computation (each run's bytes the same; a stack keeps no checkpoints)")
 
 _STATE_STYLE = {"queued": "dim", "running": "yellow", "done": "green", "reused": "cyan", "failed": "red"}
@@ -125,7 +126,8 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         overrides: Optional[list[str]] = typer.Option(
             None, "--set", help="KEY=VALUE: a setting of every run (dotted for nested: ppo.epochs=2); repeatable"),
         steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
-        demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5)"),
+        demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default: demos/ENV.h5 in the working "
+                                                 "folder, else the shipped ones)"),
         env_backend: str = typer.Option("torch", "--env-backend", help="env backend: torch | pybullet (reach tasks)"),
         backend: str = BackendOpt,
         address: Optional[str] = AddressOpt,
@@ -150,6 +152,10 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         title = f"sweep {method} on {env}: {len(plan.points)} runs ({runner.name})"
         with runner, Registry(registry_root(ctx)) as registry:  # ray: Ray starts before the registry opens
             registry.preflight()
+            if demos is None:  # your own demos/ENV.h5 in the working folder, else the shipped ones
+                from bcirl_cli.runs.collect import default_demos, demos_choice
+
+                err.print(demos_choice(env, default_demos(env)), highlight=False, soft_wrap=True)
             try:
                 with RunBoard(err, title, quiet=as_json) as board:
                     for i, p in enumerate(plan.points):  # every run shown from the start
@@ -158,7 +164,7 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
             except KeyboardInterrupt:
                 err.print("interrupted: finished runs are registered; rerun the same command to resume",
                           highlight=False)
-                raise typer.Exit(130)
+                raise typer.Exit(130) from None
             metas = [registry.get(r.artefact_id) for r in outcome.runs]
         keys = [k for k, _ in plan.axes]
         shown = list(dict.fromkeys(k for m in metas for k in m.metrics if not k.endswith("_se")))[:4]

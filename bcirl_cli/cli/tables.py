@@ -19,14 +19,17 @@ from bcirl_cli.util import is_gym
 def report_cmd(
     ctx: typer.Context,
     table: Optional[str] = typer.Option(
-        None, "--table", help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
+        None, "--table",
+        help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
-    figure: Optional[str] = typer.Option(None, "--figure", help="reward | rollouts | curves | frames | table; with --table: "
-                                                      "table, probes (every learner's reward probe), or reward | "
-                                                      "rollouts | curves of every column"),
+    figure: Optional[str] = typer.Option(None, "--figure",
+                                         help="reward | rollouts | curves | frames | table; with --table: "
+                                              "table, probes (every learner's reward probe), or reward | "
+                                              "rollouts | curves of every column"),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
-    out_path: Optional[Path] = typer.Option(None, "--out", help="table: file to write; figure: folder (default figures/)"),
+    out_path: Optional[Path] = typer.Option(None, "--out",
+                                            help="table: file to write; figure: folder (default figures/)"),
     claims: bool = typer.Option(False, "--claims", metavar="", help="check the paper's claims on the registry's runs "
                                                         "(with --table: that table's claims)"),
 ) -> None:
@@ -100,21 +103,25 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
     def reproduce_cmd(
         ctx: typer.Context,
         table: str = typer.Option("pointmass", "--table",
-                                  help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
+                                  help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | "
+                                       "reach-demos | trifinger"),
         env: Optional[str] = typer.Option(None, "--env", help="reproduce a table for a gymnasium env (gym:ID) instead"),
         env_kwargs: Optional[list[str]] = env_kwargs_opt,
         transfer_kwargs: Optional[list[str]] = typer.Option(
-            None, "--transfer-kwargs", help="with --env gym:ID, a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
+            None, "--transfer-kwargs",
+            help="with --env gym:ID, a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
         methods: Optional[str] = typer.Option(
             None, "--methods", help="comma-separated, from " + method_choices("reward") + " (default: the table's)"),
         seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
         steps_scale: float = typer.Option(1.0, "--steps-scale", help="multiply every run's env-step budget"),
-        demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default demos/ENV.h5; recorded if missing)"),
+        demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default: demos/ENV.h5 in the "
+                                             "working folder, else the shipped ones; recorded there if neither)"),
         episodes: int = typer.Option(100, "--episodes", help="evaluation episodes per transfer run"),
         fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json"),
         out_path: Optional[Path] = typer.Option(None, "--out", help="also write the table to this file"),
         backend: str = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray"),
-        address: Optional[str] = typer.Option(None, "--address", help="ray: an existing cluster (default: a local Ray)"),
+        address: Optional[str] = typer.Option(None, "--address",
+                                              help="ray: an existing cluster (default: a local Ray)"),
         num_cpus: Optional[int] = typer.Option(None, "--num-cpus", help="ray: CPUs of the local Ray (default: all)"),
         stack: bool = typer.Option(False, "--stack", metavar="", help="serial: each run's seeds side by side as one "
                                    "computation (the same bytes; a stack keeps no checkpoints)"),
@@ -168,13 +175,14 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
         try:
             with runner, Registry(registry_root(ctx)) as registry, display:
                 registry.preflight()
-                outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds, steps_scale=steps_scale,
-                                    demos_path=demos, episodes=episodes, progress=events, backend=runner)
+                outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds,
+                                    steps_scale=steps_scale, demos_path=demos, episodes=episodes, progress=events,
+                                    backend=runner)
                 assembled = build_table(registry, table, methods=outcome.methods, reward_ids=outcome.rewards.values(),
                                         transfer_ids=outcome.transfers.values())
         except KeyboardInterrupt:
             err.print("interrupted: finished runs are registered; rerun the same command to resume")
-            raise typer.Exit(130)
+            raise typer.Exit(130) from None
         err.print(f"{len(outcome.created)} runs made, {len(outcome.reused)} reused", highlight=False)
         _output_table(assembled, fmt, out_path, print_too=True)
 

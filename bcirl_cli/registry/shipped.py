@@ -1,6 +1,7 @@
 """The shipped registry as a read-only layer under the user's own.
 
-The study's artefacts ship in the repository under ``rewards/study/`` (tracked in git). They are
+The study's artefacts ship in the repository under ``rewards/study/`` (tracked in git), and in the
+wheel as package data (``util.shipped_data``), so an install finds them from any folder. They are
 read through a layer: ``report`` and ``transfer`` see the user's registry and the shipped ones
 together, the shipped artefacts under ids with the layer's name (``reach:r12``), and nothing is
 ever written there. A transfer of a shipped reward is registered in the user's registry, its
@@ -24,13 +25,15 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.registry.index import DB_FILE
+from bcirl_cli.util import shipped_data
 
-SHIPPED = Path(__file__).resolve().parents[2] / "rewards" / "study"
+SHIPPED = shipped_data("study")
 
 
 def shipped_roots() -> dict[str, Path]:
     """The shipped registries by layer name: each folder with an index under ``$BCIRL_SHIPPED``
-    (default ``rewards/study`` of this checkout), named by the folder (``study/reach`` -> ``reach:r12``)."""
+    (default: the shipped study, ``rewards/study`` of a checkout), named by the folder
+    (``study/reach`` -> ``reach:r12``)."""
     env = os.environ.get("BCIRL_SHIPPED")
     if env is not None and env.strip().lower() in ("", "none"):
         return {}
@@ -85,7 +88,8 @@ class LayeredRegistry:
         if name is None:
             return None
         if name not in self.layers:
-            raise BcirlError(f"{artefact_id!r}: no shipped registry {name!r} (have: {', '.join(self.layers) or 'none'})")
+            have = ", ".join(self.layers) or "none"
+            raise BcirlError(f"{artefact_id!r}: no shipped registry {name!r} (have: {have})")
         return self.layers[name], local
 
     @staticmethod
@@ -120,7 +124,9 @@ class LayeredRegistry:
 
     def path(self, artefact_id: str, name: str, *, verify: bool = True) -> Path:
         hit = self._layer(artefact_id)
-        return self._need_user().path(artefact_id, name, verify=verify) if hit is None else hit[0].path(hit[1], name, verify=verify)
+        if hit is None:
+            return self._need_user().path(artefact_id, name, verify=verify)
+        return hit[0].path(hit[1], name, verify=verify)
 
     def file(self, meta: ArtefactMeta, name: str, *, verify: bool = True) -> Path:
         """A file of an artefact read by ``get`` (a shipped policy for rollouts, say)."""
@@ -183,6 +189,15 @@ def open_layered(root: Path, *, create: bool) -> LayeredRegistry:
             Registry(root, create=False)  # the usual one-line error
         return LayeredRegistry(None, layers)
     return LayeredRegistry(Registry(root, create=create), layers)
+
+
+def with_shipped(registry: Registry | LayeredRegistry, *artefact_ids: str) -> Registry | LayeredRegistry:
+    """``registry``, with the shipped layers under it when an id names one (``reach:r1``) and it
+    has none yet: so the library's functions take every id the CLI takes."""
+    if isinstance(registry, LayeredRegistry) or all(_local(i)[0] is None for i in artefact_ids):
+        return registry
+    return LayeredRegistry(registry, {name: ReadOnlyRegistry(p) for name, p in shipped_roots().items()
+                                      if p.resolve() != registry.root.resolve()})
 
 
 def ids(metas: Iterable[ArtefactMeta]) -> list[str]:

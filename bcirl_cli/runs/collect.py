@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import Any, Sequence
 
 import torch
 
@@ -22,8 +22,6 @@ from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.train import train_ppo
 from bcirl_cli.runs.checks import check_backend, check_seed
 
-if TYPE_CHECKING:
-    pass
 
 def train_expert(
     env_id: str, *, seed: int, cfg: TrainConfig | None = None, cache_dir: Path | None = None,
@@ -112,7 +110,7 @@ def prepare_collect(env_id: str, *, num: int, seed: int, out: Path | None = None
         raise BcirlError(f"must be at least 1, got {num}", field="num")
     check_seed(seed)
     check_backend(env_id, backend)  # and the env: clear errors before any training
-    out = Path(out) if out is not None else default_demos(env_id)
+    out = Path(out) if out is not None else demos_out(env_id)
     for folder, what in ((out.parent, "out"), *(((cache_dir, "expert cache"),) if cache_dir else ())):
         check_writable(folder, what)
     from bcirl_cli.config import with_overrides
@@ -138,7 +136,34 @@ def collect_demos(plan: CollectPlan, *, progress: Progress | None = None) -> Dem
     return read_demos(out, env=env_id)
 
 
-def default_demos(env_id: str) -> Path:
+def demos_out(env_id: str) -> Path:
+    """Where ``collect-demos`` writes by default (and ``reproduce`` records missing demos): the
+    working folder's ``demos/ENV.h5``."""
     import re
 
     return Path("demos") / f"{re.sub(r'[^A-Za-z0-9._-]+', '-', env_id).strip('-')}.h5"  # gym:ID[k=v] -> gym-ID-k-v
+
+
+def shipped_demos(env_id: str) -> Path | None:
+    """The package's own demos of the env (package data, found from any folder), if it ships some."""
+    from bcirl_cli.util import shipped_data
+
+    path = shipped_data("demos") / demos_out(env_id).name
+    return path if path.is_file() else None
+
+
+def default_demos(env_id: str) -> Path:
+    """The demos a run reads when none are named: your own ``demos/ENV.h5`` in the working folder
+    where it exists, else the shipped file, else that working-folder path (its absence is the error)."""
+    own, shipped = demos_out(env_id), shipped_demos(env_id)
+    return shipped if shipped is not None and not own.is_file() else own
+
+
+def demos_choice(env_id: str, path: Path) -> str:
+    """One line for the log: which demos ``default_demos`` chose, and why."""
+    shipped = shipped_demos(env_id)
+    if shipped is not None and path.is_file() and path.resolve() == shipped.resolve():
+        return f"demos: the shipped {shipped.name} ({shipped})"
+    if shipped is not None:
+        return f"demos: {path} from the working folder, used before the shipped {shipped.name}"
+    return f"demos: {path} from the working folder"

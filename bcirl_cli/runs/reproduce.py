@@ -185,7 +185,10 @@ def reproduce(
     steps_total = sum(r.steps for r, _ in plan)
 
     # -- demos (shared by every method)
-    demos_path = (Path(demos_path) if demos_path is not None else collect.default_demos(env)).absolute()
+    chosen = Path(demos_path) if demos_path is not None else collect.default_demos(env)
+    # yours or the shipped ones, said once the demos passed their checks below
+    note = collect.demos_choice(env, chosen) if plan and demos_path is None and chosen.is_file() else None
+    demos_path = chosen.absolute()
     if plan and not demos_path.is_file():
         emit(ReproduceEvent("demos", message=f"no demos at {demos_path}: training an expert and recording them"))
         demos_path.parent.mkdir(parents=True, exist_ok=True)
@@ -194,6 +197,8 @@ def reproduce(
     demo_sha = learn.load_demos(demos_path, env)[0].sha256 if plan else None
     for n in sorted({(cfg.num_demos or 0) for _, cfg in plan if cfg is not None} - {0}):
         learn.load_demos(demos_path, env, num_demos=n)  # a subset past the file's end fails before any run
+    if note is not None:
+        emit(ReproduceEvent("demos", message=note))
 
     # -- the runs, as steps of a backend: a transfer once its reward (and any twin whose policy it
     # evaluates elsewhere) is registered; registered runs are reused, so a rerun resumes

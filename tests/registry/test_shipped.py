@@ -34,7 +34,8 @@ def shipped(tmp_path, monkeypatch) -> Path:
                              reward=RewardNet(RewardSpec(obs_dim=2)), metrics={"train_distance": 0.01 * (seed + 1)})
             reg.register("transfer", env="pointmass", method="bcirl", seed=seed, parent=r.id,
                          config=transfer_config("pointmass", mode="reward", dist="test", steps=1280),
-                         metrics={"distance": 0.02 * (seed + 1), "episodes": 100}, info={"mode": "reward", "dist": "test"})
+                         metrics={"distance": 0.02 * (seed + 1), "episodes": 100},
+                         info={"mode": "reward", "dist": "test"})
     monkeypatch.setenv("BCIRL_SHIPPED", str(base))
     return base
 
@@ -100,9 +101,11 @@ def test_the_shipped_layer_refuses_writes(shipped):
         assert reg.get("pm:t2").parent == "pm:r2"
 
 
-def test_the_repository_ships_its_registries():
-    if not (SHIPPED.parents[1] / ".git").exists():
-        pytest.skip("not a git checkout (the Docker image copies no rewards/)")
-    assert (SHIPPED / "reach" / "registry.db").is_file()
+def test_the_package_ships_its_registries(monkeypatch):
+    """Found through the package however it is installed (a checkout's rewards/study, a wheel's
+    package data), with every folder of the study."""
+    monkeypatch.delenv("BCIRL_SHIPPED")
+    assert {"reach", "pointmass", "pointmass-obstacle"} <= set(shipped_roots())
+    assert all(root.parent == SHIPPED for root in shipped_roots().values())
     total = sum(p.stat().st_size for p in SHIPPED.rglob("*") if p.is_file())
-    assert total <= 50 * 2**20, total
+    assert total <= 50 * 2**20, total  # it ships in every wheel
