@@ -1,7 +1,7 @@
 """The library API for using a learned reward elsewhere.
 
     import gymnasium, bcirl_cli
-    reward = bcirl_cli.load_reward("r3")                  # (N, obs_dim) states -> (N,) rewards
+    reward = bcirl_cli.load_reward("r3")                  # (N, obs_dim) states -> (N,) rewards; or "reach:r1"
     env = bcirl_cli.LearnedRewardWrapper(gymnasium.make("bcirl/PointMass-v0"), "r3")
 """
 
@@ -16,16 +16,19 @@ import torch
 from torch import nn
 
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.core import Registry
+from bcirl_cli.registry.core import default_root
+from bcirl_cli.registry.shipped import open_layered
 
 
 def load_reward(id: str, registry: str | Path | None = None) -> nn.Module:
     """The reward network of artefact ``id`` (files verified), in eval mode with frozen weights.
 
-    ``registry`` defaults to ``$BCIRL_HOME``, else ``./rewards``. The module maps a float32 batch
-    of states ``(N, obs_dim)`` to rewards ``(N,)``; the reward is of the state an action leads to.
+    ``id`` is any id the CLI takes: your own (``r3``) or a shipped one (``reach:r1``, read from the
+    installed package, needing no registry of yours). ``registry`` defaults to ``$BCIRL_HOME``,
+    else ``./rewards``. The module maps a float32 batch of states ``(N, obs_dim)`` to rewards
+    ``(N,)``; the reward is of the state an action leads to.
     """
-    with Registry(registry, create=False) as reg:
+    with open_layered(Path(registry) if registry is not None else default_root(), create=False) as reg:
         net = reg.load_reward(id)
     return net.requires_grad_(False).eval()
 
@@ -33,8 +36,8 @@ def load_reward(id: str, registry: str | Path | None = None) -> nn.Module:
 class LearnedRewardWrapper(gym.Wrapper):
     """Replace a single env's reward with a learned reward of the next observation.
 
-    ``reward`` is a module (e.g. from ``load_reward``) or a reward artefact id. The env's own
-    reward stays available as ``info["task_reward"]``.
+    ``reward`` is a module (e.g. from ``load_reward``) or a reward artefact id, as ``load_reward``
+    takes it (``r3``, ``reach:r1``). The env's own reward stays available as ``info["task_reward"]``.
     """
 
     def __init__(self, env: gym.Env, reward: nn.Module | str, *, registry: str | Path | None = None) -> None:

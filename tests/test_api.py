@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 import typer
+from cli_helpers import bcirl, one_line
 from typer.testing import CliRunner
 
 import bcirl_cli
@@ -17,7 +18,9 @@ from bcirl_cli.cli.rewards import rewards_app
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.registry.shipped import SHIPPED, ReadOnlyRegistry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
+from bcirl_cli.runs.transfer import prepare_transfer, transfer
 
 
 @pytest.fixture
@@ -78,6 +81,59 @@ def test_wrapper_replaces_reward_with_learned_one(root: Path) -> None:
     assert isinstance(env2.step(np.zeros(2, dtype=np.float32))[1], float)
     with pytest.raises(BcirlError, match="takes 5-D states"):
         bcirl_cli.LearnedRewardWrapper(gym.make("bcirl/PointMass-v0"), RewardNet(RewardSpec(obs_dim=5)))
+
+
+# -- the CLI's ids: shipped ones need no registry of yours -------------------------------------------
+@pytest.fixture
+def shipped_only(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """An empty working folder, no BCIRL_HOME, the shipped registries on (conftest turns them off)."""
+    monkeypatch.delenv("BCIRL_SHIPPED", raising=False)
+    monkeypatch.delenv("BCIRL_HOME", raising=False)
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def _shipped_net(layer: str, local: str) -> torch.nn.Module:
+    with ReadOnlyRegistry(SHIPPED / layer) as reg:
+        return reg.load_reward(local).requires_grad_(False)
+
+
+@pytest.mark.parametrize("artefact_id, gym_id", [("reach:r1", "bcirl/FetchReach-v0"),
+                                                 ("pointmass:r2", "bcirl/PointMass-v0")])
+def test_shipped_ids_load_with_no_registry_given(shipped_only: Path, artefact_id: str, gym_id: str) -> None:
+    want = _shipped_net(*artefact_id.split(":"))
+    reward = bcirl_cli.load_reward(artefact_id)
+    x = torch.randn(16, want.spec.obs_dim)
+    assert torch.equal(reward(x), want(x))
+    env = bcirl_cli.LearnedRewardWrapper(gym.make(gym_id), artefact_id)
+    env.reset(seed=0)
+    obs, r, *_ = env.step(env.action_space.sample())
+    assert r == float(want(torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1))[0])
+    assert not (shipped_only / "rewards").exists()  # reading made no registry
+
+
+def test_a_plain_registry_takes_a_shipped_id_in_the_plan_functions(shipped_only: Path) -> None:
+    with Registry(shipped_only / "mine") as reg:
+        plan = prepare_transfer(registry=reg, reward_id="reach:r1", dist="hard", steps=4100, episodes=4)
+        assert plan.parent is not None and plan.parent.id == "reach:r1" and plan.env_id == "fetch"
+        out = transfer(plan, registry=reg, seed=0)
+        assert out.meta.id == "t1" and out.meta.parent == "reach:r1"
+        assert reg.get("t1").parent == "reach:r1"
+
+
+@pytest.mark.parametrize("bad", ["nope:r1", "reach:r99999", "reach:x", "r1"])
+def test_the_library_says_what_the_cli_says(shipped_only: Path, bad: str) -> None:
+    res = bcirl("transfer", "--reward", bad, "--dist", "hard", registry=shipped_only / "rewards", cwd=shipped_only)
+    line = one_line(res.stderr)
+    assert res.returncode == 2 and line.startswith("error: ")
+    calls = [lambda: bcirl_cli.load_reward(bad),
+             lambda: bcirl_cli.LearnedRewardWrapper(gym.make("bcirl/FetchReach-v0"), bad)]
+    if bad != "r1":  # a registry of your own: the plan functions take one
+        calls.append(lambda: prepare_transfer(registry=Registry(shipped_only / "mine"), reward_id=bad, dist="hard"))
+    for call in calls:
+        with pytest.raises(BcirlError) as e:
+            call()
+        assert "error: " + str(e.value) == line
 
 
 # -- CLI sub-app ----------------------------------------------------------------------------------

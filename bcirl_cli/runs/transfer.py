@@ -32,6 +32,7 @@ from bcirl_cli.presets import preset
 from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.registry.policy_store import POLICY_FILE, load_policy
+from bcirl_cli.registry.shipped import with_shipped
 from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.ppo import Agent, RewardFn, evaluate
 from bcirl_cli.rl.seeds import Seeds
@@ -136,6 +137,7 @@ def prepare_transfer(
     if steps is not None and steps < 1:
         raise BcirlError(f"must be a positive number of env steps, got {steps}", field="steps")
     parent: ArtefactMeta | None = None
+    registry = with_shipped(registry, reward_id)  # reach:r1 with a plain Registry too
     if reward_id in GT_REWARDS:
         if env is None:
             raise BcirlError(f"{reward_id} is the env's own reward: name the env too", field="env")
@@ -254,7 +256,7 @@ def transfer(
     from bcirl_cli.registry.artefacts import config_hash
     from bcirl_cli.registry.checkpoints import RunCheckpoints, run_key
 
-    env_id, cfg, config = plan.env_id, plan.cfg, plan.config
+    env_id, cfg, config, registry = plan.env_id, plan.cfg, plan.config, with_shipped(registry, plan.reward_id)
     registry.preflight(also_writable=[registry.root / "checkpoints"])
     run = _start(plan, registry, seed)
     seeds, agent = run.seeds, run.agent
@@ -307,6 +309,7 @@ def transfer_seeds(
     side as one batched computation (``rl.stack``; each seed's bytes those of its own run, recorded
     as ``stacked_with``); otherwise one after another. A stack takes no checkpoints.
     """
+    registry = with_shipped(registry, *(p.reward_id for p, _ in runs))
     if not stackable(runs, registry):
         return [transfer(p, registry=registry, seed=s, progress=progress) for p, s in runs]
     registry.preflight()
