@@ -13,9 +13,10 @@ Ids are a kind prefix and a per-kind counter that never goes back: ``r1, r2, ...
 ``t1, ...`` for transfer runs (a policy trained from scratch on a reward), ``p1, ...`` for policies.
 
 A reward artefact holds ``reward.safetensors`` (the ``RewardNet`` weights), ``spec.json`` (its
-``RewardSpec``) and ``reward.pt2``: a ``torch.export`` program with a dynamic batch dimension, so
-``torch.export.load(path).module()(states)`` maps (N, obs_dim) float32 states to (N,) rewards with
-plain torch.
+``RewardSpec``) and ``reward.pt2``: a ``torch.export`` program, so
+``torch.export.load(path).module()(states)`` maps float32 or float64 states, (N, obs_dim) or one
+(obs_dim,), to rewards with plain torch (``portable.py``; artefacts written before it take (N,
+obs_dim) float32 only).
 """
 
 from __future__ import annotations
@@ -159,11 +160,11 @@ def clean_metrics(metrics: Mapping[str, Any]) -> dict[str, float | None]:
 
 
 def write_reward(reward: Any, folder: Path) -> None:
-    """reward.safetensors + spec.json + reward.pt2 (torch.export with a dynamic batch dimension)."""
+    """reward.safetensors + spec.json + reward.pt2 (torch.export, any batch: portable.py)."""
     import torch
     from safetensors.torch import save
-    from torch.export import Dim
 
+    from bcirl_cli.registry.portable import export_reward
     from bcirl_cli.rl.nets import RewardNet
 
     if not isinstance(reward, RewardNet):
@@ -172,11 +173,7 @@ def write_reward(reward: Any, folder: Path) -> None:
     # bytes written here, not safetensors' save_file, which creates the file 0600 whatever the umask
     (folder / REWARD_WEIGHTS).write_bytes(save({k: v.detach().contiguous() for k, v in net.state_dict().items()}))
     (folder / REWARD_SPEC).write_text(net.spec.model_dump_json(indent=2) + "\n")
-    # An example batch of 2 keeps the exporter from specialising the batch size to 1.
-    example = torch.zeros(2, net.spec.obs_dim)
-    with torch.no_grad():
-        program = torch.export.export(net, (example,), dynamic_shapes={"next_obs": {0: Dim("batch", min=1)}})
-    torch.export.save(program, str(folder / REWARD_PT2))
+    export_reward(net, obs_dim=net.spec.obs_dim, path=folder / REWARD_PT2)
 
 
 def write_file(path: Path, source: FileSource, name: str) -> None:
@@ -245,7 +242,8 @@ class ArtefactMeta(BaseModel):
         parsed = parse_id(self.id)
         if parsed is None or parsed[0] != self.kind:
             raise ValueError(f"id {self.id!r} is not a valid id for a {self.kind} (prefix {PREFIX[self.kind]!r})")
-        if self.parent is not None and parse_id(self.parent.rpartition(":")[2]) is None:  # reach:r1: shipped (layers.py)
+        # reach:r1: a shipped parent (shipped.py)
+        if self.parent is not None and parse_id(self.parent.rpartition(":")[2]) is None:
             raise ValueError(f"parent {self.parent!r} is not an artefact id")
         for sha in [*self.files.values(), self.config_hash, *([self.demos_sha256] if self.demos_sha256 else [])]:
             if not _SHA_RE.match(sha):
