@@ -42,17 +42,19 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     BCIRL_HOME=/bcirl/rewards
 COPY --from=deps /opt/venv /opt/venv
 
-# The project itself; its dependencies (and setuptools for the build) are already in the venv.
+# The project itself; its dependencies (and setuptools for the build) are already in the venv. The
+# shipped demos and study registries are package data (pyproject.toml maps the two folders in).
 WORKDIR /opt/bcirl
 COPY pyproject.toml README.md ./
 COPY bcirl_cli/ bcirl_cli/
+COPY demos/ demos/
+COPY rewards/study/ rewards/study/
 RUN pip install --no-deps --no-build-isolation . \
     && useradd --create-home --uid 1000 bcirl \
     && mkdir -p /bcirl/rewards \
     && chown -R bcirl:bcirl /bcirl
 
 WORKDIR /bcirl
-COPY --chown=1000:1000 demos/ demos/
 # The registry: mount a host folder here to keep the learned rewards.
 VOLUME ["/bcirl/rewards"]
 

@@ -7,7 +7,9 @@
 #   4. wheels  a wheelhouse of the pinned dependencies (torch's CPU build included)
 #   5. build   the Dockerfile, offline (--network none), from that base and wheelhouse
 #   6. run     `bcirl --help`; a small learn-reward against a mounted host registry
-#   7. tests   the default test suite inside a container of the image
+#   7. tests   the default test suite inside a container of the image, its results checked against
+#              the host's (.ci/results.py: every test that passed there passes here, but for the
+#              known ones in .ci/known-skips.txt; $BCIRL_CI_HOST_JUNIT, which .ci/run sets)
 # Run as root (apt-get, dockerd, debootstrap need it), e.g. `bash .ci/docker.sh`; `.ci/run` calls it.
 # The base image and the wheelhouse are cached under $BCIRL_CI_CACHE (default /var/cache/bcirl-ci),
 # and so are the engine's images and layers when this script starts the engine.
@@ -216,9 +218,10 @@ rm -rf "$REPO/.ci-wheelhouse"
 # The test image: the image above, plus pytest, the tests and what they read from the repository.
 ctx=$RUN_DIR/test-context
 mkdir -p "$ctx"
-mkdir -p "$ctx/.ci"
-cp -a tests pyproject.toml Dockerfile "$ctx/"
-cp -a .ci/test.Dockerfile "$ctx/.ci/"
+mkdir -p "$ctx/.ci" "$ctx/docs"
+cp -a tests pyproject.toml README.md Dockerfile demos "$ctx/"
+cp -a .ci/test.Dockerfile .ci/results.py .ci/known-skips.txt .ci/run .ci/docker.sh "$ctx/.ci/"
+cp -a docs/docker.md "$ctx/docs/"
 cp -al "$WHEELS/test" "$ctx/wheels" 2>/dev/null || cp -a "$WHEELS/test" "$ctx/wheels"
 docker build --network none --build-arg IMAGE="$IMAGE" -f "$ctx/.ci/test.Dockerfile" -t "$TEST_IMAGE" "$ctx" \
     >"$RUN_DIR/build-test.log" 2>&1 || { tail -40 "$RUN_DIR/build-test.log" >&2; die "docker build of the test image failed"; }
@@ -252,10 +255,20 @@ echo "docker: $rid is in the host registry, $(find "$registry" -type f | wc -l) 
 phase_done
 
 phase tests
+# pytest's JUnit XML comes out through a mounted folder that the image's user may write.
+results=$RUN_DIR/results
+mkdir -p "$results" && chmod 0777 "$results"
 status=0
-docker run --rm --network none "$TEST_IMAGE" || status=$?
+docker run --rm --network none -v "$results:/results" "$TEST_IMAGE" --junitxml=/results/image.xml || status=$?
 [ "$status" != 5 ] || die "pytest in the image collected no tests"
 [ "$status" = 0 ] || die "pytest in the image failed (exit $status)"
+[ -s "$results/image.xml" ] || die "pytest in the image wrote no results"
+# A skip the host does not have (a missing extra, an empty parameter set) fails here unless listed.
+compare=(python3 .ci/results.py compare --image "$results/image.xml" --known .ci/known-skips.txt)
+if [ -n "${BCIRL_CI_HOST_JUNIT:-}" ]; then
+    compare+=(--host "$BCIRL_CI_HOST_JUNIT")
+fi
+"${compare[@]}" || die "fewer tests pass in the image than on the host (see above; known ones: .ci/known-skips.txt)"
 phase_done
 
 if [ -n "$DAEMON_PID" ]; then
