@@ -77,7 +77,7 @@ class MethodSpec:
     #: (``rl.stack``), called as ``learn_seeds(*, envs, eval_envs, demos, cfg, seeds, progress=None)
     #: -> list[MethodResult]``; None: several seeds run one after another
     learn_seeds_ref: str | None = None
-    #: whether ``learn_seeds`` can stack seeds of ``cfg`` (a population, or a reward probe, runs alone)
+    #: whether ``learn_seeds`` can stack seeds of ``cfg`` (a population is a stack of its own: runs alone)
     stackable: Callable[[Any], bool] = lambda cfg: True
 
     @property
@@ -127,7 +127,7 @@ METHODS: dict[str, MethodSpec] = {
         MethodSpec("bcirl", "BC-IRL", C.BCIRLConfig, _M + "bcirl:learn_bcirl", "reward",
                    "BC loss of the PPO-updated policy, differentiated through the update", inner_updates=True,
                    learn_seeds_ref=_M + "bcirl:learn_bcirl_seeds",
-                   stackable=lambda cfg: cfg.population == 1 and cfg.probe_every is None),
+                   stackable=lambda cfg: cfg.population == 1),
         MethodSpec("airl", "AIRL", C.AIRLConfig, _M + "airl:learn_airl", "reward",
                    "adversarial IRL; the state-only term g is registered"),
         MethodSpec("gail", "GAIL", C.GAILConfig, _M + "gail:learn_gail", "reward",

@@ -22,7 +22,7 @@ from bcirl_cli.rl.nets import Params, RewardNet, RewardSpec, shared_arithmetic
 from bcirl_cli.rl.optim import AdamState
 from bcirl_cli.rl.population import Restarts, counted_per_member, fresh_agent, members, restart
 from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
-from bcirl_cli.rl.probe import Probe
+from bcirl_cli.rl.probe import BoundProbe, Probe, StackProbe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.stack import Generator, generators, per_seed, randperm, stack_envs, stack_rewards
@@ -160,7 +160,8 @@ def learn_bcirl_seeds(
         if cfg.reward_lr_decay:  # to 0 at reward_lr_decay_fraction of the run; frozen after it
             decay_its = max(1, round(iterations * cfg.reward_lr_decay_fraction))
             for group in reward_opt.param_groups:
-                group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=min(it, decay_its), total_updates=decay_its)
+                group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=min(it, decay_its),
+                                            total_updates=decay_its)
         reward_opt.step()
         agent.detach_()
         out = {**stats, "bc_loss": per_seed(lead(loss)), "train_distance": train_distance}
@@ -178,7 +179,7 @@ def learn_bcirl_seeds(
                         evaluate=lambda seed: evaluate(eval_env, registered(), seed=seed),
                         steps_per_iteration=cfg.env_steps_per_iteration,
                         curve_stats=("bc_loss",) + (("population_bc_loss",) if size > 1 else ()), progress=progress,
-                        checkpoint=checkpoint, probe=None if probe is None else probe.on(envs[0], reward))
+                        checkpoint=checkpoint, probe=_bound(probe, envs, rewards, seeds))
 
     members_ = [registered()] if len(seeds) == 1 else [agent.member(i) for i in range(len(seeds))]
     results = []
@@ -189,3 +190,13 @@ def learn_bcirl_seeds(
                    "train_success": final.success_rate, "bc_loss": final_bc}
         results.append(MethodResult(reward=net, agent=one, curve=curve, metrics=metrics, env_steps=loop.steps))
     return results
+
+
+def _bound(probe: Probe | None, envs: Sequence[BatchedEnv], rewards: list[RewardNet],
+           seeds: Sequence[Seeds]) -> BoundProbe | StackProbe | None:
+    """The run's reward probe on its reward (a population's one), or each stacked seed's on its own."""
+    if probe is None:
+        return None
+    if len(seeds) == 1:
+        return probe.on(envs[0], rewards[0])
+    return probe.on_stack(envs, rewards, [s.seed for s in seeds])

@@ -63,7 +63,7 @@ def run_loop(
 
     ``probe``: (``due(it)``, ``run()``), a reward probe (``rl.probe``) whose final metric goes on
     the curve as ``probe_distance`` and ``probe_success`` after each iteration it is due (a point
-    of its own, or beside that iteration's evaluation).
+    of its own, or beside that iteration's evaluation); for a stack, ``run()`` gives one per member.
 
     For a stack of seeds (``rl.stack``) ``seeds`` is their list: ``evaluate`` then takes one seed
     per member and returns one evaluation each, ``step``'s stats may hold one value per member,
@@ -105,14 +105,13 @@ def run_loop(
                                   **{k: member_stat(stats, k, i) for k in curve_stats}})
                 stats["eval_distance"] = [ev.mean for ev in evs] if stacked else evs[0].mean
         if probe is not None and probe.due(it):
-            if stacked:
-                raise ValueError("a stack of seeds takes no reward probe")
             x = steps if steps_per_iteration else it + 1
-            if not curves[0] or curves[0][-1]["step"] != x:
-                curves[0].append({"step": x})
-            ev = probe.run()
-            curves[0][-1].update(probe_distance=ev.mean, probe_success=ev.success_rate)
-            stats["probe_distance"] = ev.mean
+            probes = list(probe.run()) if stacked else [probe.run()]  # a stack: one probe per member
+            for curve, ev in zip(curves, probes, strict=True):
+                if not curve or curve[-1]["step"] != x:
+                    curve.append({"step": x})
+                curve[-1].update(probe_distance=ev.mean, probe_success=ev.success_rate)
+            stats["probe_distance"] = [ev.mean for ev in probes] if stacked else probes[0].mean
         if progress is not None:
             progress(it, iterations, steps, _mean_over_members(stats) if stacked else stats)
         save(checkpoint, parts, it + 1, iterations, steps=steps)

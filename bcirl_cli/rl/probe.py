@@ -11,6 +11,8 @@ are its own, and the global torch RNG it reseeds is put back, so the run learns 
 from __future__ import annotations
 
 import copy
+import dataclasses
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import torch
@@ -38,6 +40,12 @@ class Probe:
     def on(self, env: BatchedEnv, reward: nn.Module) -> "BoundProbe":
         """This probe of ``reward`` (as it is when it runs) on ``env``'s task: what a loop takes."""
         return BoundProbe(self, env, reward)
+
+    def on_stack(self, envs: Sequence[BatchedEnv], rewards: Sequence[nn.Module],
+                 seeds: Sequence[int]) -> "StackProbe":
+        """A stack of seeds' probes: each seed's reward probed as its own run's would be (its seed)."""
+        return StackProbe([dataclasses.replace(self, seed=s).on(e, r) for e, r, s in zip(envs, rewards, seeds,
+                                                                                           strict=True)])
 
     def __call__(self, env: BatchedEnv, reward: nn.Module) -> Evaluation:
         """Train a new policy on ``reward`` as it is now, on ``env``'s task and distribution."""
@@ -73,6 +81,17 @@ class BoundProbe:
 
     def run(self) -> Evaluation:
         return self.probe(self.env, self.reward)
+
+
+@dataclass(frozen=True)
+class StackProbe:
+    members: Sequence[BoundProbe]
+
+    def due(self, iteration: int) -> bool:
+        return self.members[0].due(iteration)
+
+    def run(self) -> list[Evaluation]:
+        return [m.run() for m in self.members]
 
 
 #: updates between a probe's curve evaluations: never (its final evaluation is the transfer's own)

@@ -190,8 +190,10 @@ def learn_rewards(
     seeds = [Seeds(p.seed) for p in plans]
     pairs = [_learning_envs(p, s) for p, s in zip(plans, seeds)]
     start = time.perf_counter()
+    probe = reward_probe(first)  # each seed's probe takes its own seed (rl.probe.Probe.on_stack)
     results = spec.learn_seeds(envs=[e for e, _ in pairs], eval_envs=[v for _, v in pairs], demos=first.demos,
-                               cfg=first.cfg, seeds=seeds, progress=progress)
+                               cfg=first.cfg, seeds=seeds, progress=progress,
+                               **({} if probe is None else {"probe": probe}))
     wall = time.perf_counter() - start
     stacked_with = [p.seed for p in plans]
     return [LearnOutcome(meta=_register(p, r, registry=registry, wall_seconds=wall, stacked_with=stacked_with),

@@ -89,7 +89,7 @@ def test_a_snapshot_of_another_loop_is_refused() -> None:
         _loop(3, eval_every=1, checkpoint=Checkpoint(every=1, state=other))
 
 
-def test_a_stack_of_seeds_takes_one_curve_each_and_no_probe() -> None:
+def test_a_stack_of_seeds_takes_one_curve_each_and_one_probe_each() -> None:
     seeds = [Seeds(0), Seeds(1)]
 
     def evaluate(seed: list[int]) -> list[Ev]:
@@ -99,6 +99,18 @@ def test_a_stack_of_seeds_takes_one_curve_each_and_no_probe() -> None:
                       evaluate=evaluate, curve_stats=("loss",))
     assert [[p["loss"] for p in c] for c in result.curves] == [[1.0, 1.0], [2.0, 2.0]]
     assert [c[0]["distance"] for c in result.curves] == [s.curve_eval for s in seeds]
-    with pytest.raises(ValueError, match="no reward probe"):
-        run_loop(iterations=2, step=lambda it: {}, parts={}, seeds=seeds, eval_every=1, evaluate=evaluate,
-                 probe=Probe(every=1))
+
+    class StackProbe:  # one probe per member, as rl.probe.StackProbe
+        def __init__(self) -> None:
+            self.members = [Probe(every=2), Probe(every=2)]
+
+        def due(self, it: int) -> bool:
+            return self.members[0].due(it)
+
+        def run(self) -> list[Ev]:
+            return [Ev(mean=10.0 * (i + 1) + m.run().mean, success_rate=0.5) for i, m in enumerate(self.members)]
+
+    probed = run_loop(iterations=4, step=lambda it: {}, parts={}, seeds=seeds, eval_every=4, evaluate=evaluate,
+                      probe=StackProbe())
+    assert [[p.get("probe_distance") for p in c] for c in probed.curves] == [[9.0, 8.0], [19.0, 18.0]]
+    assert [[p["step"] for p in c] for c in probed.curves] == [[2, 4], [2, 4]]
