@@ -168,8 +168,10 @@ def main(argv: list[str] | None = None) -> int:
     host = read_junit(args.host) if args.host is not None else None
     image, known = read_junit(args.image), read_known(args.known)
     problems, notes = compare(host, image, known)
-    print(f"docker: tests in the image: {counts(image)}"
-          + ("" if host is not None else " (no host results given: every skip must be a known one)"))
+    print(
+        f"docker: tests in the image: {counts(image)}"
+        + ("" if host is not None else " (no host results given: every skip must be a known one)")
+    )
     for note in notes:
         print(f"docker: {note}")
     for problem in problems[:50]:

@@ -29,8 +29,12 @@ def register_gym_ids() -> None:
 
     for gym_id, name in GYM_IDS.items():
         if gym_id not in gym.registry:
-            gym.register(id=gym_id, entry_point="bcirl_cli.envs:make_single",
-                         vector_entry_point="bcirl_cli.envs:make_vector", kwargs={"env": name})
+            gym.register(
+                id=gym_id,
+                entry_point="bcirl_cli.envs:make_single",
+                vector_entry_point="bcirl_cli.envs:make_vector",
+                kwargs={"env": name},
+            )
 
 
 class _RegisterWhenGymnasiumLoads(importlib.abc.MetaPathFinder):

@@ -1,8 +1,8 @@
 """The library API for using a learned reward elsewhere.
 
-    import gymnasium, bcirl_cli
-    reward = bcirl_cli.load_reward("r3")                  # (N, obs_dim) states -> (N,) rewards; or "reach:r1"
-    env = bcirl_cli.LearnedRewardWrapper(gymnasium.make("bcirl/PointMass-v0"), "r3")
+import gymnasium, bcirl_cli
+reward = bcirl_cli.load_reward("r3")                  # (N, obs_dim) states -> (N,) rewards; or "reach:r1"
+env = bcirl_cli.LearnedRewardWrapper(gymnasium.make("bcirl/PointMass-v0"), "r3")
 """
 
 from __future__ import annotations

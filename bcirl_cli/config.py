@@ -183,8 +183,12 @@ class BCIRLConfig(_LearnConfig):
     # registered with the reward, never restarts. None: no member restarts.
     population_lifetime: int | None = Field(None, ge=1, description="outer iterations between a member's restarts")
 
-    _LATER: ClassVar[dict[str, Any]] = {**_LearnConfig._LATER, "reward_lr_decay_fraction": 1.0, "population": 1,
-                                        "population_lifetime": None}
+    _LATER: ClassVar[dict[str, Any]] = {
+        **_LearnConfig._LATER,
+        "reward_lr_decay_fraction": 1.0,
+        "population": 1,
+        "population_lifetime": None,
+    }
     _inputs = field_validator("reward_inputs")(_known_reward_input)
 
     @property
@@ -337,13 +341,16 @@ def with_overrides(cfg: _Config, items: Sequence[str]) -> _Config:
         for depth, part in enumerate(parts):
             fields = model.model_fields
             if part not in fields:
-                raise BcirlError(f"{item!r}: {model.__name__} has no setting {part!r} "
-                                 f"(it has: {', '.join(fields)})", field="overrides")
+                raise BcirlError(
+                    f"{item!r}: {model.__name__} has no setting {part!r} (it has: {', '.join(fields)})",
+                    field="overrides",
+                )
             if depth < len(parts) - 1:
                 sub = fields[part].annotation
                 if not (isinstance(sub, type) and issubclass(sub, BaseModel)):
-                    raise BcirlError(f"{item!r}: {'.'.join(parts[:depth + 1])} is a value, not a group",
-                                     field="overrides")
+                    raise BcirlError(
+                        f"{item!r}: {'.'.join(parts[: depth + 1])} is a value, not a group", field="overrides"
+                    )
                 node, model = node[part], sub
         try:
             node[parts[-1]] = json.loads(raw)

@@ -18,7 +18,26 @@ from bcirl_cli.runs.learn import LearnOutcome, LearnPlan, learn_reward, learn_re
 from bcirl_cli.runs.reproduce import reproduce
 from bcirl_cli.runs.transfer import TransferOutcome, TransferPlan, prepare_transfer, transfer, transfer_seeds
 
-__all__ = ["CollectPlan", "LearnOutcome", "LearnPlan", "Registry", "TransferOutcome", "TransferPlan", "check_seed",
-           "collect_demos", "default_demos", "learn_reward", "learn_rewards", "load_demos", "parse_seeds",
-           "prepare_collect", "prepare_learn", "prepare_transfer", "reproduce", "set_determinism", "train_expert",
-           "transfer", "transfer_seeds"]
+__all__ = [
+    "CollectPlan",
+    "LearnOutcome",
+    "LearnPlan",
+    "Registry",
+    "TransferOutcome",
+    "TransferPlan",
+    "check_seed",
+    "collect_demos",
+    "default_demos",
+    "learn_reward",
+    "learn_rewards",
+    "load_demos",
+    "parse_seeds",
+    "prepare_collect",
+    "prepare_learn",
+    "prepare_transfer",
+    "reproduce",
+    "set_determinism",
+    "train_expert",
+    "transfer",
+    "transfer_seeds",
+]

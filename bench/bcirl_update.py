@@ -54,8 +54,11 @@ POPULATION = 4
 TASK_ITERATIONS = {"pointmass": 100, "pointmass-obstacle": 20, "fetch": 20, "trifinger": 500, "gym:Pendulum-v1": 4}
 for _env, _its in TASK_ITERATIONS.items():
     ROWS[f"bcirl {_env}, one learner"] = ("task", {"env": _env, "population": 1, "iterations": _its}, "auto")
-    ROWS[f"bcirl {_env}, population of {POPULATION}"] = ("task", {"env": _env, "population": POPULATION,
-                                                                   "iterations": _its}, "auto")
+    ROWS[f"bcirl {_env}, population of {POPULATION}"] = (
+        "task",
+        {"env": _env, "population": POPULATION, "iterations": _its},
+        "auto",
+    )
 
 
 def _pointmass_demos():
@@ -85,8 +88,10 @@ def _envs(env_id: str, cfg, n: int):
 
     episodes = getattr(cfg, "eval_episodes", 100)
     num_envs = cfg.ppo.num_envs if hasattr(cfg, "ppo") else cfg.num_envs
-    return ([make_env(env_id, num_envs=num_envs, seed=s) for s in range(n)],
-            [make_env(env_id, num_envs=episodes, seed=s + 1) for s in range(n)])
+    return (
+        [make_env(env_id, num_envs=num_envs, seed=s) for s in range(n)],
+        [make_env(env_id, num_envs=episodes, seed=s + 1) for s in range(n)],
+    )
 
 
 def _timed(run, warm_up) -> tuple[object, float]:
@@ -140,14 +145,28 @@ def run_row(kind: str, params: dict, iterations: int) -> dict:
         envs, eval_envs = _envs("pointmass", cfg, n)
 
         def train(total):
-            return train_ppo_seeds(envs=envs, eval_envs=eval_envs, reward_fns=[None] * n, cfg=cfg, total_steps=total,
-                                   seeds=seeds, eval_every=10**9)
+            return train_ppo_seeds(
+                envs=envs,
+                eval_envs=eval_envs,
+                reward_fns=[None] * n,
+                cfg=cfg,
+                total_steps=total,
+                seeds=seeds,
+                eval_every=10**9,
+            )
 
         results, elapsed = _timed(lambda: train(cfg.batch_size * iterations), lambda: train(cfg.batch_size * 10))
         steps = sum(r.steps for r in results)
-    row = {"kind": kind, **params, "iterations": iterations, "seconds": elapsed, "env_steps": steps,
-           "env_steps_per_s": steps / elapsed, "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-           "critic_thread": os.environ.get("BCIRL_CRITIC_THREAD", "auto")}
+    row = {
+        "kind": kind,
+        **params,
+        "iterations": iterations,
+        "seconds": elapsed,
+        "env_steps": steps,
+        "env_steps_per_s": steps / elapsed,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "critic_thread": os.environ.get("BCIRL_CRITIC_THREAD", "auto"),
+    }
     if kind == "trifinger":
         row["budget_minutes"] = TRIFINGER_BUDGET * n / row["env_steps_per_s"] / 60  # every seed's budget
         if n == 1:
@@ -181,15 +200,20 @@ def task_row(params: dict) -> dict:
         demos = load_demos(Path(__file__).resolve().parents[1] / "demos" / f"{env_id}.h5", env_id)[1]
 
     def learn(iterations: int):
-        c = cfg.model_copy(update={"total_steps": per_iteration * iterations, "eval_every": 10**9,
-                                   "probe_every": None})
+        c = cfg.model_copy(update={"total_steps": per_iteration * iterations, "eval_every": 10**9, "probe_every": None})
         return learn_bcirl(env=env, eval_env=make_env(env_id, num_envs=1, seed=1), demos=demos, cfg=c, seeds=Seeds(0))
 
     result, elapsed = _timed(lambda: learn(its), lambda: learn(2))
-    return {"kind": "task", **params, "seconds": elapsed, "env_steps": result.env_steps,
-            "env_steps_per_s": result.env_steps / elapsed, "iterations_per_s": its / elapsed,
-            "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-            "critic_thread": os.environ.get("BCIRL_CRITIC_THREAD", "auto")}
+    return {
+        "kind": "task",
+        **params,
+        "seconds": elapsed,
+        "env_steps": result.env_steps,
+        "env_steps_per_s": result.env_steps / elapsed,
+        "iterations_per_s": its / elapsed,
+        "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+        "critic_thread": os.environ.get("BCIRL_CRITIC_THREAD", "auto"),
+    }
 
 
 def trifinger_phases(env, eval_env, demos, cfg, *, n: int) -> dict[str, float]:
@@ -206,8 +230,16 @@ def trifinger_phases(env, eval_env, demos, cfg, *, n: int) -> dict[str, float]:
     psi = list(reward.parameters())
     gen = torch.Generator().manual_seed(0)
     env.reset_torch(0)
-    total = dict.fromkeys(("rollout", "inner PPO update (differentiable)", "outer BC loss + backward",
-                           "reward Adam step + detach", "evaluation (amortised)"), 0.0)
+    total = dict.fromkeys(
+        (
+            "rollout",
+            "inner PPO update (differentiable)",
+            "outer BC loss + backward",
+            "reward Adam step + detach",
+            "evaluation (amortised)",
+        ),
+        0.0,
+    )
     names = list(total)
     for it in range(n):
         t0 = time.perf_counter()
@@ -237,10 +269,17 @@ def main() -> None:
     ap.add_argument("--trifinger-iterations", type=int, default=2000)
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--rows", help="comma-separated substrings: only the rows whose name holds one")
-    ap.add_argument("--repeats", type=int, default=1, help="run the rows this many times, interleaved, and keep "
-                                                           "each row's fastest (a shared machine's load varies)")
-    ap.add_argument("--profile", metavar="ROW", help="run one row (its full name) under the torch profiler and print "
-                                                     "its ops by CPU time instead")
+    ap.add_argument(
+        "--repeats",
+        type=int,
+        default=1,
+        help="run the rows this many times, interleaved, and keep each row's fastest (a shared machine's load varies)",
+    )
+    ap.add_argument(
+        "--profile",
+        metavar="ROW",
+        help="run one row (its full name) under the torch profiler and print its ops by CPU time instead",
+    )
     ap.add_argument("--one", help=argparse.SUPPRESS)  # child mode: a row's name
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "bcirl_update.json")
     args = ap.parse_args()
@@ -275,12 +314,22 @@ def main() -> None:
     wanted = [w for w in (args.rows or "").split(",") if w]
     rows = {}
     load_before = os.getloadavg()
-    for repeat in range(args.repeats):
+    for _repeat in range(args.repeats):
         for name, (_, _, critic) in ROWS.items():
             if wanted and not any(w in name for w in wanted):
                 continue
-            cmd = [sys.executable, __file__, "--one", name, "--iterations", str(args.iterations),
-                   "--trifinger-iterations", str(args.trifinger_iterations), "--threads", str(args.threads)]
+            cmd = [
+                sys.executable,
+                __file__,
+                "--one",
+                name,
+                "--iterations",
+                str(args.iterations),
+                "--trifinger-iterations",
+                str(args.trifinger_iterations),
+                "--threads",
+                str(args.threads),
+            ]
             env = {**os.environ, "BCIRL_CRITIC_THREAD": critic}
             out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
             row = {**json.loads(out.splitlines()[-1]), "repeats": args.repeats}
@@ -290,9 +339,11 @@ def main() -> None:
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"env steps/s summed over seeds; pointmass {args.iterations} iterations, trifinger "
-                        f"{args.trifinger_iterations}; {args.threads} torch thread(s); best of {args.repeats}; load "
-                        f"{load_before[0]:.1f} at the start")
+    table = Table(
+        title=f"env steps/s summed over seeds; pointmass {args.iterations} iterations, trifinger "
+        f"{args.trifinger_iterations}; {args.threads} torch thread(s); best of {args.repeats}; load "
+        f"{load_before[0]:.1f} at the start"
+    )
     for col in ("row", "env steps/s", "x one seed", "s", "peak RSS (MB)", "500k steps per seed (min)"):
         table.add_column(col, justify="right")
     for name, r in rows.items():
@@ -302,8 +353,9 @@ def main() -> None:
             one = rows.get(name.split(", population")[0] + ", one learner")
             ratio = f"time x {r['seconds'] / one['seconds']:.2f}" if one and one is not r else "-"
         budget = f"{r['budget_minutes'] / r.get('seeds', 1):.1f}" if "budget_minutes" in r else "-"
-        table.add_row(name, f"{r['env_steps_per_s']:,.0f}", ratio, f"{r['seconds']:.1f}", f"{r['peak_rss_mb']:.0f}",
-                      budget)
+        table.add_row(
+            name, f"{r['env_steps_per_s']:,.0f}", ratio, f"{r['seconds']:.1f}", f"{r['peak_rss_mb']:.0f}", budget
+        )
     console = Console(width=140)
     console.print(table)
     tri = next((r for r in rows.values() if "phases_ms" in r), None)
@@ -315,8 +367,13 @@ def main() -> None:
             phases.add_row(name, f"{ms:.2f}")
         console.print(phases)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    payload = {"machine": platform.processor() or platform.machine(), "python": platform.python_version(),
-               "load_average_start": load_before, "load_average_end": os.getloadavg(), "results": rows}
+    payload = {
+        "machine": platform.processor() or platform.machine(),
+        "python": platform.python_version(),
+        "load_average_start": load_before,
+        "load_average_end": os.getloadavg(),
+        "results": rows,
+    }
     args.out.write_text(json.dumps(payload, indent=2) + "\n")
     print(f"wrote {args.out}")
 

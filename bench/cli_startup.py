@@ -22,13 +22,23 @@ import sys
 import time
 from pathlib import Path
 
-COMMANDS = ([], ["collect-demos"], ["learn-reward"], ["transfer"], ["report"], ["reproduce"], ["rewards"],
-            ["rewards", "verify"])
+COMMANDS = (
+    [],
+    ["collect-demos"],
+    ["learn-reward"],
+    ["transfer"],
+    ["report"],
+    ["reproduce"],
+    ["rewards"],
+    ["rewards", "verify"],
+)
 TARGET_S = 0.5
 #: imports the --help path, then says whether torch came with it
-PROBE = ("import sys, runpy; sys.argv = ['bcirl', *sys.argv[1:], '--help']\n"
-         "try:\n    runpy.run_module('bcirl_cli.cli', run_name='__main__')\nexcept SystemExit:\n    pass\n"
-         "print('TORCH' if 'torch' in sys.modules else 'NOTORCH', file=sys.stderr)")
+PROBE = (
+    "import sys, runpy; sys.argv = ['bcirl', *sys.argv[1:], '--help']\n"
+    "try:\n    runpy.run_module('bcirl_cli.cli', run_name='__main__')\nexcept SystemExit:\n    pass\n"
+    "print('TORCH' if 'torch' in sys.modules else 'NOTORCH', file=sys.stderr)"
+)
 
 
 def main() -> None:
@@ -45,29 +55,46 @@ def main() -> None:
         for _ in range(args.repeats):
             before = resource.getrusage(resource.RUSAGE_CHILDREN)
             start = time.perf_counter()
-            r = subprocess.run([sys.executable, "-c", PROBE, *cmd], capture_output=True, text=True,
-                               env={**os.environ, "COLUMNS": "100"})
+            r = subprocess.run(
+                [sys.executable, "-c", PROBE, *cmd],
+                capture_output=True,
+                text=True,
+                env={**os.environ, "COLUMNS": "100"},
+            )
             times.append(time.perf_counter() - start)
             after = resource.getrusage(resource.RUSAGE_CHILDREN)
             cpu.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
             torch_loaded |= "NOTORCH" not in r.stderr
             if r.returncode != 0 or "Usage" not in r.stdout:
                 raise SystemExit(f"bcirl {' '.join(cmd)} --help failed: {r.stderr.strip()[-300:]}")
-        rows.append({"command": " ".join(["bcirl", *cmd, "--help"]), "best_s": min(times),
-                     "median_s": statistics.median(times), "best_cpu_s": min(cpu), "imports_torch": torch_loaded,
-                     "meets_target": min(times) < TARGET_S})
+        rows.append(
+            {
+                "command": " ".join(["bcirl", *cmd, "--help"]),
+                "best_s": min(times),
+                "median_s": statistics.median(times),
+                "best_cpu_s": min(cpu),
+                "imports_torch": torch_loaded,
+                "meets_target": min(times) < TARGET_S,
+            }
+        )
     table = Table(title=f"CLI --help wall time ({args.repeats} runs each; target < {TARGET_S} s)")
     for col in ("command", "best s", "median s", "best CPU s", "imports torch", f"< {TARGET_S} s"):
         table.add_column(col)
     for r in rows:
-        table.add_row(r["command"], f"{r['best_s']:.3f}", f"{r['median_s']:.3f}", f"{r['best_cpu_s']:.3f}",
-                      str(r["imports_torch"]),
-                      "yes" if r["meets_target"] else "no")
+        table.add_row(
+            r["command"],
+            f"{r['best_s']:.3f}",
+            f"{r['median_s']:.3f}",
+            f"{r['best_cpu_s']:.3f}",
+            str(r["imports_torch"]),
+            "yes" if r["meets_target"] else "no",
+        )
     Console().print(table)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else None
-    args.out.write_text(json.dumps({"rows": rows, "python": platform.python_version(), "load_1min": load},
-                                   indent=2) + "\n")
+    args.out.write_text(
+        json.dumps({"rows": rows, "python": platform.python_version(), "load_1min": load}, indent=2) + "\n"
+    )
 
 
 if __name__ == "__main__":

@@ -56,8 +56,12 @@ def rate(env_name: str, num_envs: int, backend: str, rollouts: int) -> dict:
     torch.set_num_threads(1)
     _register()
     env = make_env(env_name, num_envs=num_envs, seed=0, backend=backend)
-    agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=PPOConfig(num_envs=num_envs,
-                         num_steps=env.horizon, minibatches=1), seed=0)
+    agent = Agent.create(
+        obs_dim=env.obs_dim,
+        act_dim=env.act_dim,
+        cfg=PPOConfig(num_envs=num_envs, num_steps=env.horizon, minibatches=1),
+        seed=0,
+    )
     env.reset_torch(0)  # start-up (subprocesses) is not timed
     start = time.perf_counter()
     with torch.no_grad():
@@ -68,8 +72,14 @@ def rate(env_name: str, num_envs: int, backend: str, rollouts: int) -> dict:
     seconds = time.perf_counter() - start
     env.close()
     steps = rollouts * env.horizon * num_envs
-    return {"env": env_name, "num_envs": num_envs, "backend": backend, "steps": steps, "seconds": round(seconds, 3),
-            "steps_per_s": round(steps / seconds)}
+    return {
+        "env": env_name,
+        "num_envs": num_envs,
+        "backend": backend,
+        "steps": steps,
+        "seconds": round(seconds, 3),
+        "steps_per_s": round(steps / seconds),
+    }
 
 
 def main() -> None:
@@ -86,8 +96,10 @@ def main() -> None:
         print(f"{r['env']:<44} {r['num_envs']:>5} {r['backend']:<7} {r['steps_per_s']:>9}")
     out = Path(__file__).parent / "results" / "gym_vector.json"
     out.parent.mkdir(exist_ok=True)
-    out.write_text(json.dumps({"machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
-                               "rows": rows}, indent=2) + "\n")
+    out.write_text(
+        json.dumps({"machine": {"cpus": os.cpu_count(), "python": platform.python_version()}, "rows": rows}, indent=2)
+        + "\n"
+    )
     print(f"wrote {out}")
 
 

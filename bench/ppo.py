@@ -38,17 +38,35 @@ def main() -> None:
     env = make_env("pointmass", num_envs=cfg.num_envs, seed=args.seed)
     eval_env = make_env("pointmass", num_envs=100, seed=args.seed + 1)
     start = time.perf_counter()
-    res = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg, total_steps=args.steps, seeds=Seeds(args.seed),
-                    eval_every=10**9)
+    res = train_ppo(
+        env=env,
+        eval_env=eval_env,
+        reward_fn=None,
+        cfg=cfg,
+        total_steps=args.steps,
+        seeds=Seeds(args.seed),
+        eval_every=10**9,
+    )
     elapsed = time.perf_counter() - start
-    row = {"steps": res.steps, "seconds": elapsed, "env_steps_per_s": res.steps / elapsed,
-           "final_distance": res.final.mean, "final_distance_se": res.final.stderr, "lr": args.lr,
-           "threads": args.threads, "machine": platform.processor() or platform.machine()}
+    row = {
+        "steps": res.steps,
+        "seconds": elapsed,
+        "env_steps_per_s": res.steps / elapsed,
+        "final_distance": res.final.mean,
+        "final_distance_se": res.final.stderr,
+        "lr": args.lr,
+        "threads": args.threads,
+        "machine": platform.processor() or platform.machine(),
+    }
     table = Table(title="PPO on pointmass (hand-engineered dense reward), 256 envs x 5 steps")
     for col in ("env steps", "wall (s)", "env steps/s", "final distance (train)"):
         table.add_column(col, justify="right")
-    table.add_row(f"{res.steps:,}", f"{elapsed:.1f}", f"{row['env_steps_per_s']:,.0f}",
-                  f"{res.final.mean:.4f} +- {res.final.stderr:.4f}")
+    table.add_row(
+        f"{res.steps:,}",
+        f"{elapsed:.1f}",
+        f"{row['env_steps_per_s']:,.0f}",
+        f"{res.final.mean:.4f} +- {res.final.stderr:.4f}",
+    )
     Console().print(table)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(row, indent=2) + "\n")

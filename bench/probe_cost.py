@@ -26,11 +26,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 #: (task, method, variant or "") -> outer iterations timed (a task's iterations differ in cost)
 ROWS = {
-    ("pointmass", "bcirl", ""): 100, ("pointmass", "airl", ""): 100, ("pointmass", "bcirl", "population"): 40,
-    ("pointmass-obstacle", "bcirl", ""): 20, ("pointmass-obstacle", "airl", ""): 20,
+    ("pointmass", "bcirl", ""): 100,
+    ("pointmass", "airl", ""): 100,
+    ("pointmass", "bcirl", "population"): 40,
+    ("pointmass-obstacle", "bcirl", ""): 20,
+    ("pointmass-obstacle", "airl", ""): 20,
     ("pointmass-obstacle", "bcirl", "population"): 8,
-    ("fetch", "bcirl", ""): 20, ("fetch", "airl", ""): 20, ("fetch", "bcirl", "population"): 8,
-    ("trifinger", "bcirl", ""): 500, ("trifinger", "airl", ""): 500, ("trifinger", "bcirl", "population"): 200,
+    ("fetch", "bcirl", ""): 20,
+    ("fetch", "airl", ""): 20,
+    ("fetch", "bcirl", "population"): 8,
+    ("trifinger", "bcirl", ""): 500,
+    ("trifinger", "airl", ""): 500,
+    ("trifinger", "bcirl", "population"): 200,
 }
 
 
@@ -52,8 +59,9 @@ def run_row(env_id: str, method: str, variant: str, iterations: int) -> dict:
     env = make_env(env_id, num_envs=cfg.rollout_envs, seed=0)
 
     def learn(n: int) -> float:
-        c = cfg.model_copy(update={"total_steps": cfg.budget_per_iteration * n, "eval_every": 10**9,
-                                   "probe_every": None})
+        c = cfg.model_copy(
+            update={"total_steps": cfg.budget_per_iteration * n, "eval_every": 10**9, "probe_every": None}
+        )
         start = time.perf_counter()
         spec.learn(env=env, eval_env=make_env(env_id, num_envs=1, seed=1), demos=demos, cfg=c, seeds=Seeds(0))
         return time.perf_counter() - start
@@ -66,10 +74,18 @@ def run_row(env_id: str, method: str, variant: str, iterations: int) -> dict:
     probe_seconds = time.perf_counter() - start
     n_probes = cfg.outer_iterations // cfg.probe_every
     run = cfg.outer_iterations * per_iteration
-    return {"env": env_id, "method": method, "variant": variant, "outer_iterations": cfg.outer_iterations,
-            "iteration_seconds": per_iteration, "probe_steps": cfg.probe_steps, "probes": n_probes,
-            "probe_seconds": probe_seconds, "run_seconds_without_probes": run,
-            "probe_share": n_probes * probe_seconds / (run + n_probes * probe_seconds)}
+    return {
+        "env": env_id,
+        "method": method,
+        "variant": variant,
+        "outer_iterations": cfg.outer_iterations,
+        "iteration_seconds": per_iteration,
+        "probe_steps": cfg.probe_steps,
+        "probes": n_probes,
+        "probe_seconds": probe_seconds,
+        "run_seconds_without_probes": run,
+        "probe_share": n_probes * probe_seconds / (run + n_probes * probe_seconds),
+    }
 
 
 def _zero_reward(obs_dim: int):
@@ -96,29 +112,55 @@ def main() -> None:
         name = " ".join(k for k in key if k)
         if wanted and not any(w in name for w in wanted):
             continue
-        out = subprocess.run([sys.executable, __file__, "--one", "|".join(key)], check=True, capture_output=True,
-                             text=True).stdout
+        out = subprocess.run(
+            [sys.executable, __file__, "--one", "|".join(key)], check=True, capture_output=True, text=True
+        ).stdout
         rows.append(json.loads(out.splitlines()[-1]))
 
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"the reward probe's share of a run at the presets; 1 torch thread; load {load[0]:.1f} "
-                        "at the start")
-    for col in ("task", "method", "iterations", "s / iteration", "probes x steps", "s / probe", "run (min)",
-                "probes' share"):
+    table = Table(
+        title=f"the reward probe's share of a run at the presets; 1 torch thread; load {load[0]:.1f} at the start"
+    )
+    for col in (
+        "task",
+        "method",
+        "iterations",
+        "s / iteration",
+        "probes x steps",
+        "s / probe",
+        "run (min)",
+        "probes' share",
+    ):
         table.add_column(col, justify="right")
     for r in rows:
         label = r["method"] + (f" ({r['variant']})" if r["variant"] else "")
         total = r["run_seconds_without_probes"] + r["probes"] * r["probe_seconds"]
-        table.add_row(r["env"], label, f"{r['outer_iterations']:,}", f"{r['iteration_seconds']:.4f}",
-                      f"{r['probes']} x {r['probe_steps']:,}", f"{r['probe_seconds']:.1f}", f"{total / 60:.1f}",
-                      f"{100 * r['probe_share']:.0f}%")
+        table.add_row(
+            r["env"],
+            label,
+            f"{r['outer_iterations']:,}",
+            f"{r['iteration_seconds']:.4f}",
+            f"{r['probes']} x {r['probe_steps']:,}",
+            f"{r['probe_seconds']:.1f}",
+            f"{total / 60:.1f}",
+            f"{100 * r['probe_share']:.0f}%",
+        )
     Console(width=140).print(table)
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"machine": platform.processor() or platform.machine(),
-                                    "load_average_start": load, "load_average_end": os.getloadavg(),
-                                    "results": rows}, indent=2) + "\n")
+    args.out.write_text(
+        json.dumps(
+            {
+                "machine": platform.processor() or platform.machine(),
+                "load_average_start": load,
+                "load_average_end": os.getloadavg(),
+                "results": rows,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     print(f"wrote {args.out}")
 
 

@@ -13,10 +13,14 @@ from bcirl_cli.rl.nets import RewardNet, RewardSpec
 
 ROOT = Path(__file__).resolve().parents[1]
 
+
 def bcirl(*args: str, registry: Path, cwd: Path | None = None) -> subprocess.CompletedProcess:
     return subprocess.run(
         [sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args],
-        capture_output=True, text=True, cwd=cwd or ROOT, timeout=600,
+        capture_output=True,
+        text=True,
+        cwd=cwd or ROOT,
+        timeout=600,
     )
 
 
@@ -45,9 +49,22 @@ def one_line(text: str) -> str:
 def tiny_registry(root: Path, *, transfers: int = 2) -> Path:
     """A registry holding r1 (a small point-mass reward) and ``transfers`` transfers of it (t1, t2, ...)."""
     with Registry(root) as reg:
-        reg.register("reward", env="pointmass", method="bcirl", config={"k": 0}, seed=0,
-                     reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))))
+        reg.register(
+            "reward",
+            env="pointmass",
+            method="bcirl",
+            config={"k": 0},
+            seed=0,
+            reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))),
+        )
         for k in range(1, transfers + 1):
-            reg.register("transfer", env="pointmass", method="ppo", config={"k": k}, seed=k, parent="r1",
-                         files={"policy.pt": bytes([k]) * 1000})
+            reg.register(
+                "transfer",
+                env="pointmass",
+                method="ppo",
+                config={"k": k},
+                seed=k,
+                parent="r1",
+                files={"policy.pt": bytes([k]) * 1000},
+            )
     return root

@@ -25,8 +25,18 @@ def write_proportional_demos(path: Path, num: int = 4) -> Path:
     term = torch.zeros(len(rows), dtype=torch.bool)
     term[-1] = True
     col = lambda k, i: torch.stack([r[k][i] for r in rows])  # noqa: E731
-    eps = [Episode(observations=col(0, i), actions=col(1, i), next_observations=col(2, i), rewards=col(3, i),
-                   terminals=term, policy_means=col(4, i)) for i in range(num)]
-    write_demos(path, DemoSet.build(eps, env_id="pointmass", dist="train", seed=0,
-                                    expert_metric=float(obs.norm(dim=-1).mean())))
+    eps = [
+        Episode(
+            observations=col(0, i),
+            actions=col(1, i),
+            next_observations=col(2, i),
+            rewards=col(3, i),
+            terminals=term,
+            policy_means=col(4, i),
+        )
+        for i in range(num)
+    ]
+    write_demos(
+        path, DemoSet.build(eps, env_id="pointmass", dist="train", seed=0, expert_metric=float(obs.norm(dim=-1).mean()))
+    )
     return path

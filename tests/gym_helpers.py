@@ -40,15 +40,31 @@ def pendulum_episodes(num: int, *, seed: int = 0, env: str = ENV) -> tuple[list[
     batched.close()
     st = {k: torch.stack(v, dim=1) for k, v in cols.items()}
     terminals = torch.zeros(batched.horizon, dtype=torch.bool)
-    eps = [Episode(observations=st["obs"][i], actions=st["act"][i], next_observations=st["next"][i],
-                   rewards=st["rew"][i], terminals=terminals, policy_means=st["act"][i]) for i in range(num)]
+    eps = [
+        Episode(
+            observations=st["obs"][i],
+            actions=st["act"][i],
+            next_observations=st["next"][i],
+            rewards=st["rew"][i],
+            terminals=terminals,
+            policy_means=st["act"][i],
+        )
+        for i in range(num)
+    ]
     return eps, step.info["distance"]
 
 
 def write_pendulum_demos(path: Path, num: int = 4, *, seed: int = 0) -> Path:
     eps, returns = pendulum_episodes(num, seed=seed)
-    ds = DemoSet.build(eps, env_id=ENV, dist="train", seed=seed, expert_metric=float(returns.mean()),
-                       expert_metric_name="episode return", expert={"scripted": "energy pump + PD"})
+    ds = DemoSet.build(
+        eps,
+        env_id=ENV,
+        dist="train",
+        seed=seed,
+        expert_metric=float(returns.mean()),
+        expert_metric_name="episode return",
+        expert={"scripted": "energy pump + PD"},
+    )
     write_demos(path, ds)
     return path
 

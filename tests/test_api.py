@@ -28,11 +28,26 @@ def root(tmp_path: Path) -> Path:
     """A registry with reward r1 (2-D, seed 0), transfer t1 of r1 and policy p1."""
     torch.manual_seed(0)
     with Registry(tmp_path / "reg") as reg:
-        reg.register("reward", env="pointmass", method="bcirl", config=preset("pointmass", "bcirl"), seed=0,
-                     reward=RewardNet(RewardSpec(obs_dim=2)), metrics={"train": 0.031, "test": 0.04},
-                     curve=[{"step": 1280, "distance": 0.8}, {"step": 2560, "distance": 0.3}])
-        reg.register("transfer", env="pointmass", method="ppo", config=preset("pointmass", "transfer"), seed=1,
-                     parent="r1", metrics={"test": 0.05}, info={"dist": "test"})
+        reg.register(
+            "reward",
+            env="pointmass",
+            method="bcirl",
+            config=preset("pointmass", "bcirl"),
+            seed=0,
+            reward=RewardNet(RewardSpec(obs_dim=2)),
+            metrics={"train": 0.031, "test": 0.04},
+            curve=[{"step": 1280, "distance": 0.8}, {"step": 2560, "distance": 0.3}],
+        )
+        reg.register(
+            "transfer",
+            env="pointmass",
+            method="ppo",
+            config=preset("pointmass", "transfer"),
+            seed=1,
+            parent="r1",
+            metrics={"test": 0.05},
+            info={"dist": "test"},
+        )
         reg.register("policy", env="pointmass", method="bc", config={"lr": 1e-4}, files={"policy.pt": b"weights"})
     return tmp_path / "reg"
 
@@ -98,8 +113,9 @@ def _shipped_net(layer: str, local: str) -> torch.nn.Module:
         return reg.load_reward(local).requires_grad_(False)
 
 
-@pytest.mark.parametrize("artefact_id, gym_id", [("reach:r1", "bcirl/FetchReach-v0"),
-                                                 ("pointmass:r2", "bcirl/PointMass-v0")])
+@pytest.mark.parametrize(
+    "artefact_id, gym_id", [("reach:r1", "bcirl/FetchReach-v0"), ("pointmass:r2", "bcirl/PointMass-v0")]
+)
 def test_shipped_ids_load_with_no_registry_given(shipped_only: Path, artefact_id: str, gym_id: str) -> None:
     want = _shipped_net(*artefact_id.split(":"))
     reward = bcirl_cli.load_reward(artefact_id)
@@ -126,8 +142,10 @@ def test_the_library_says_what_the_cli_says(shipped_only: Path, bad: str) -> Non
     res = bcirl("transfer", "--reward", bad, "--dist", "hard", registry=shipped_only / "rewards", cwd=shipped_only)
     line = one_line(res.stderr)
     assert res.returncode == 2 and line.startswith("error: ")
-    calls = [lambda: bcirl_cli.load_reward(bad),
-             lambda: bcirl_cli.LearnedRewardWrapper(gym.make("bcirl/FetchReach-v0"), bad)]
+    calls = [
+        lambda: bcirl_cli.load_reward(bad),
+        lambda: bcirl_cli.LearnedRewardWrapper(gym.make("bcirl/FetchReach-v0"), bad),
+    ]
     if bad != "r1":  # a registry of your own: the plan functions take one
         calls.append(lambda: prepare_transfer(registry=Registry(shipped_only / "mine"), reward_id=bad, dist="hard"))
     for call in calls:
@@ -187,7 +205,11 @@ def test_cli_export_rm_verify(root: Path, tmp_path: Path) -> None:
 
     res = run(root, "verify", "--json")
     assert res.exit_code == 0 and json.loads(res.stdout) == {
-        "registry": str(root), "checked": 3, "ok": True, "problems": []}
+        "registry": str(root),
+        "checked": 3,
+        "ok": True,
+        "problems": [],
+    }
 
     res = run(root, "rm", "r1", "--json")  # refused: t1 derives from it
     assert res.exit_code != 0 and isinstance(res.exception, BcirlError)

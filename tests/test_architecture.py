@@ -44,8 +44,14 @@ def test_no_module_imports_one_that_imports_it_back() -> None:
     def package_of(m: str) -> str:
         return m.rpartition(".")[0]
 
-    pairs = sorted({tuple(sorted((a, b))) for a, deps in GRAPH.items() for b in deps
-                    if a in GRAPH.get(b, ()) and package_of(b) != a and package_of(a) != b})
+    pairs = sorted(
+        {
+            tuple(sorted((a, b)))
+            for a, deps in GRAPH.items()
+            for b in deps
+            if a in GRAPH.get(b, ()) and package_of(b) != a and package_of(a) != b
+        }
+    )
     assert not pairs, f"import circles: {pairs}"
 
 
@@ -60,7 +66,7 @@ def test_no_import_circle_of_any_length() -> None:
             if d.startswith(m + "."):  # a package importing its own submodule
                 continue
             if state.get(d) == 1:
-                cycles.append(path[path.index(d):] + [d] if d in path else [m, d])
+                cycles.append(path[path.index(d) :] + [d] if d in path else [m, d])
             elif d not in state:
                 visit(d, path + [d])
         state[m] = 2
@@ -72,8 +78,14 @@ def test_no_import_circle_of_any_length() -> None:
 
 
 def test_no_module_imports_private_names_of_another() -> None:
-    bad = [(m, mod, n) for m, p in MODULES.items() for mod, names in _imports(p) if mod.startswith("bcirl_cli")
-           and mod != m for n in names if n.startswith("_") and not n.startswith("__")]
+    bad = [
+        (m, mod, n)
+        for m, p in MODULES.items()
+        for mod, names in _imports(p)
+        if mod.startswith("bcirl_cli") and mod != m
+        for n in names
+        if n.startswith("_") and not n.startswith("__")
+    ]
     allowed = {("bcirl_cli.config", "_Config")}  # the configs' base class: the presets build on it
     bad = [b for b in bad if (b[1], b[2]) not in allowed]
     assert not bad, f"private names imported: {bad}"

@@ -56,9 +56,27 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     for where in ("host", "image"):
         out[where] = base / f"{where}.xml"
         env = {**os.environ, "WHERE": where, "PYTEST_ADDOPTS": ""}
-        subprocess.run([sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", "-c", os.devnull,
-                        "--rootdir", str(base), f"--junitxml={out[where]}", "tests"],
-                       cwd=base, env=env, capture_output=True, check=True, timeout=120)
+        subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "pytest",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                "-c",
+                os.devnull,
+                "--rootdir",
+                str(base),
+                f"--junitxml={out[where]}",
+                "tests",
+            ],
+            cwd=base,
+            env=env,
+            capture_output=True,
+            check=True,
+            timeout=120,
+        )
     return out
 
 
@@ -70,10 +88,14 @@ def _known(tmp_path: Path, *lines: str) -> list:
 
 def test_junit_ids_and_outcomes(runs: dict[str, Path]) -> None:
     host, image = results.read_junit(runs["host"]), results.read_junit(runs["image"])
-    assert host == {"tests.test_extra.test_uses_the_extra": "passed", "tests.sub.test_core.test_layers[a]": "passed",
-                    "tests.sub.test_core.test_layers[b]": "passed", "tests.sub.test_core.test_needs_root": "passed",
-                    "tests.sub.test_core.test_always_skips": "skipped",
-                    "tests.sub.test_core.TestGroup.test_member": "passed"}
+    assert host == {
+        "tests.test_extra.test_uses_the_extra": "passed",
+        "tests.sub.test_core.test_layers[a]": "passed",
+        "tests.sub.test_core.test_layers[b]": "passed",
+        "tests.sub.test_core.test_needs_root": "passed",
+        "tests.sub.test_core.test_always_skips": "skipped",
+        "tests.sub.test_core.TestGroup.test_member": "passed",
+    }
     assert image["tests.test_extra"] == "skipped" and "tests.test_extra.test_uses_the_extra" not in image
     assert results.counts(host) == "5 passed, 1 skipped, 0 failed"
     assert results.counts(image) == "2 passed, 4 skipped, 0 failed"
@@ -87,14 +109,21 @@ def test_a_skip_the_host_does_not_have_fails_unless_it_is_named(runs: dict[str, 
         "passed on the host, skipped in the image: tests.sub.test_core.test_needs_root",
         "passed on the host, not run in the image: tests.test_extra.test_uses_the_extra",
     ]
-    known = _known(tmp_path, "tests/test_extra.py -- no extra", "tests/sub/test_core.py::test_layers -- no layer b",
-                   "tests/sub/test_core.py::test_needs_root -- not root", "tests/sub/test_core.py::test_gone -- old")
+    known = _known(
+        tmp_path,
+        "tests/test_extra.py -- no extra",
+        "tests/sub/test_core.py::test_layers -- no layer b",
+        "tests/sub/test_core.py::test_needs_root -- not root",
+        "tests/sub/test_core.py::test_gone -- old",
+    )
     problems, notes = results.compare(host, image, known)
     assert problems == []
-    assert notes == ["known: tests/test_extra.py (1 test(s)): no extra",
-                     "known: tests/sub/test_core.py::test_layers (1 test(s)): no layer b",
-                     "known: tests/sub/test_core.py::test_needs_root (1 test(s)): not root",
-                     "known skip that matched nothing (remove it?): tests/sub/test_core.py::test_gone"]
+    assert notes == [
+        "known: tests/test_extra.py (1 test(s)): no extra",
+        "known: tests/sub/test_core.py::test_layers (1 test(s)): no layer b",
+        "known: tests/sub/test_core.py::test_needs_root (1 test(s)): not root",
+        "known skip that matched nothing (remove it?): tests/sub/test_core.py::test_gone",
+    ]
     # a prefix names whole tests, not others that start alike; a failure in the image always counts
     assert not results.Known("tests.sub.test_core.test_layers", "", "").covers("tests.sub.test_core.test_layers_x")
     problems, _ = results.compare(host, {**image, "tests.sub.test_core.TestGroup.test_member": "failed"}, known)
@@ -103,8 +132,12 @@ def test_a_skip_the_host_does_not_have_fails_unless_it_is_named(runs: dict[str, 
 
 def test_without_host_results_every_skip_in_the_image_must_be_known(runs: dict[str, Path], tmp_path: Path) -> None:
     image = results.read_junit(runs["image"])
-    known = _known(tmp_path, "tests/test_extra.py -- no extra", "tests/sub/test_core.py::test_layers -- no b",
-                   "tests/sub/test_core.py::test_needs_root -- not root")
+    known = _known(
+        tmp_path,
+        "tests/test_extra.py -- no extra",
+        "tests/sub/test_core.py::test_layers -- no b",
+        "tests/sub/test_core.py::test_needs_root -- not root",
+    )
     problems, _ = results.compare(None, image, known)
     assert problems == ["skipped in the image: tests.sub.test_core.test_always_skips"]
 
@@ -115,10 +148,14 @@ def test_the_command_line_exit_codes_and_lines(runs: dict[str, Path], tmp_path: 
     assert cap.out.splitlines() == ["docker: tests in the image: 2 passed, 4 skipped, 0 failed"]
     assert "docker: 3 problem(s): the image's tests fall short of the host's" in cap.err
     known = tmp_path / "known.txt"
-    known.write_text("tests/test_extra.py -- no extra\ntests/sub/test_core.py::test_layers -- no b\n"
-                     "tests/sub/test_core.py::test_needs_root -- not root\n")
-    assert results.main(["compare", "--host", str(runs["host"]), "--image", str(runs["image"]),
-                         "--known", str(known)]) == 0
+    known.write_text(
+        "tests/test_extra.py -- no extra\ntests/sub/test_core.py::test_layers -- no b\n"
+        "tests/sub/test_core.py::test_needs_root -- not root\n"
+    )
+    assert (
+        results.main(["compare", "--host", str(runs["host"]), "--image", str(runs["image"]), "--known", str(known)])
+        == 0
+    )
     assert results.main(["counts", "--junit", str(runs["host"]), "--label", "CI: tests on the host"]) == 0
     assert capsys.readouterr().out.splitlines()[-1] == "CI: tests on the host: 5 passed, 1 skipped, 0 failed"
     known.write_text("tests/test_extra.py no reason given\n")
@@ -141,17 +178,28 @@ def test_the_docs_block_is_written_from_what_the_run_printed() -> None:
     # the phase lines as the two scripts print them (their format strings, checked to be theirs)
     assert 'echo "CI: phase $1 took $(($(date +%s) - phase_start)) s"' in (ROOT / ".ci" / "run").read_text()
     assert "printf 'docker: phase %-7s %6d.%d s\\n'" in (ROOT / ".ci" / "docker.sh").read_text()
-    log = "\n".join([
-        "CI: Python 3.11.7 at /usr/bin/python3", "CI: python 3.11.7, torch 2.13.0+cpu", "CI: phase setup took 102 s",
-        "CI: tests on the host: 493 passed, 2 skipped, 0 failed", "some pytest output 12 passed",
-        "docker: phase %-7s %6d.%d s" % ("tests", 391, 2), "docker: wheelhouse of 45 + 22 wheels, 359 MB",
-        "docker: tests in the image: 489 passed, 6 skipped, 0 failed",
-        "docker: known: tests/runs/test_ray_backend.py (4 test(s)): the image has no ray"])
+    log = "\n".join(
+        [
+            "CI: Python 3.11.7 at /usr/bin/python3",
+            "CI: python 3.11.7, torch 2.13.0+cpu",
+            "CI: phase setup took 102 s",
+            "CI: tests on the host: 493 passed, 2 skipped, 0 failed",
+            "some pytest output 12 passed",
+            "docker: phase %-7s %6d.%d s" % ("tests", 391, 2),
+            "docker: wheelhouse of 45 + 22 wheels, 359 MB",
+            "docker: tests in the image: 489 passed, 6 skipped, 0 failed",
+            "docker: known: tests/runs/test_ray_backend.py (4 test(s)): the image has no ray",
+        ]
+    )
     block = results.render(log)
     assert "| `.ci/run` setup | 102 |" in block and "| docker: tests | 391.2 |" in block
-    for fact in ("tests on the host: 493 passed, 2 skipped, 0 failed", "wheelhouse of 45 + 22 wheels, 359 MB",
-                 "tests in the image: 489 passed, 6 skipped, 0 failed", "python 3.11.7, torch 2.13.0+cpu",
-                 "known: tests/runs/test_ray_backend.py (4 test(s)): the image has no ray"):
+    for fact in (
+        "tests on the host: 493 passed, 2 skipped, 0 failed",
+        "wheelhouse of 45 + 22 wheels, 359 MB",
+        "tests in the image: 489 passed, 6 skipped, 0 failed",
+        "python 3.11.7, torch 2.13.0+cpu",
+        "known: tests/runs/test_ray_backend.py (4 test(s)): the image has no ray",
+    ):
         assert f"- {fact}" in block
     assert "/usr/bin" not in block and "12 passed" not in block  # no machine paths, no stray numbers
     doc = f"# head\n\n{results.BEGIN}\nold\n{results.END}\ntail\n"

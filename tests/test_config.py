@@ -11,8 +11,9 @@ from bcirl_cli.presets import preset
 
 def test_overrides_reach_nested_settings_and_keep_their_types():
     base = preset("pointmass", "airl")
-    cfg = with_overrides(base, ["logprob=executed", "ppo.lr=3e-4", "ppo.lr_decay=false", "reward_hidden=[64, 64]",
-                                "total_steps=1e6"])
+    cfg = with_overrides(
+        base, ["logprob=executed", "ppo.lr=3e-4", "ppo.lr_decay=false", "reward_hidden=[64, 64]", "total_steps=1e6"]
+    )
     assert isinstance(cfg, AIRLConfig)
     assert cfg.logprob == "executed" and cfg.ppo.lr == 3e-4 and cfg.ppo.lr_decay is False
     assert cfg.reward_hidden == (64, 64) and cfg.total_steps == 1_000_000 and isinstance(cfg.total_steps, int)
@@ -21,17 +22,20 @@ def test_overrides_reach_nested_settings_and_keep_their_types():
     assert with_overrides(base, []) == base
 
 
-@pytest.mark.parametrize("item, needle", [
-    ("logprob", "expected KEY=VALUE"),
-    ("=3", "expected KEY=VALUE"),
-    ("ppo..lr=3", "expected KEY=VALUE"),
-    ("rewardlr=1e-3", "no setting 'rewardlr'"),
-    ("ppo.lrr=1e-3", "PPOConfig has no setting 'lrr'"),
-    ("reward_lr.x=1", "reward_lr is a value"),
-    ("logprob=raww", "got 'raww'"),
-    ("reward_lr=-1", "greater than 0"),
-    ("ppo.minibatches=3", "not divisible"),
-])
+@pytest.mark.parametrize(
+    "item, needle",
+    [
+        ("logprob", "expected KEY=VALUE"),
+        ("=3", "expected KEY=VALUE"),
+        ("ppo..lr=3", "expected KEY=VALUE"),
+        ("rewardlr=1e-3", "no setting 'rewardlr'"),
+        ("ppo.lrr=1e-3", "PPOConfig has no setting 'lrr'"),
+        ("reward_lr.x=1", "reward_lr is a value"),
+        ("logprob=raww", "got 'raww'"),
+        ("reward_lr=-1", "greater than 0"),
+        ("ppo.minibatches=3", "not divisible"),
+    ],
+)
 def test_bad_overrides_are_one_line_errors_naming_the_setting(item, needle):
     with pytest.raises(BcirlError) as e:
         with_overrides(preset("pointmass", "airl"), [item])

@@ -20,8 +20,10 @@ tomllib = pytest.importorskip("tomllib", reason="Python 3.11 reads pyproject.tom
 ROOT = Path(__file__).resolve().parents[1]
 PYPROJECT = ROOT / "pyproject.toml"
 SETUPTOOLS = tomllib.loads(PYPROJECT.read_text())["tool"]["setuptools"] if PYPROJECT.is_file() else {}
-needs_source = pytest.mark.skipif(not (ROOT / "bcirl_cli").is_dir() or not SETUPTOOLS,
-                                  reason="reads the source tree (pyproject.toml, bcirl_cli/), which is not here")
+needs_source = pytest.mark.skipif(
+    not (ROOT / "bcirl_cli").is_dir() or not SETUPTOOLS,
+    reason="reads the source tree (pyproject.toml, bcirl_cli/), which is not here",
+)
 
 
 @needs_source
@@ -41,13 +43,22 @@ def test_the_readme_stays_short_and_keeps_its_two_set_up_commands() -> None:
     assert re.findall(r"```bash\n(.*?)\n```", setup, re.S) == [
         "python3 -m venv .venv && . .venv/bin/activate && pip install torch==2.13.0 && pip install -e '.[test]' "
         "&& bcirl learn-reward --env pointmass",
-        ". .venv/bin/activate && python -m pytest"]
+        ". .venv/bin/activate && python -m pytest",
+    ]
 
 
 def _sources(dest: Path) -> Path:
     """The files a clone would have (tracked, and new ones not ignored): no build/ left behind."""
-    listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                            capture_output=True, check=True).stdout.decode().split("\0")
+    listed = (
+        subprocess.run(
+            ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+            cwd=ROOT,
+            capture_output=True,
+            check=True,
+        )
+        .stdout.decode()
+        .split("\0")
+    )
     for name in filter(None, listed):
         if (ROOT / name).is_file():
             (dest / name).parent.mkdir(parents=True, exist_ok=True)
@@ -85,8 +96,11 @@ def test_the_wheel_works_from_an_empty_folder(tmp_path: Path) -> None:
     work.mkdir()
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "BCIRL_HOME", "BCIRL_SHIPPED")}
     env["PATH"] = f"{venv / 'bin'}{os.pathsep}{env.get('PATH', '')}"
-    site = Path(_run(venv / "bin" / "python", "-c", "import bcirl_cli; print(bcirl_cli.__file__)", cwd=work,
-                     env=env).stdout.strip()).parent
+    site = Path(
+        _run(
+            venv / "bin" / "python", "-c", "import bcirl_cli; print(bcirl_cli.__file__)", cwd=work, env=env
+        ).stdout.strip()
+    ).parent
     assert site.is_relative_to(venv) and not site.is_relative_to(ROOT)
     bcirl = venv / "bin" / "bcirl"
 
@@ -101,8 +115,9 @@ def test_the_wheel_works_from_an_empty_folder(tmp_path: Path) -> None:
     ids = [i for cell in table["cells"] for i in cell["ids"]]
     assert len(ids) >= 3 and all(i.startswith("reach:") for i in ids)  # the shipped runs, read from the package
 
-    res = _run(bcirl, "transfer", "--reward", "reach:r1", "--dist", "hard", "--steps", "8200", "--json", cwd=work,
-               env=env)
+    res = _run(
+        bcirl, "transfer", "--reward", "reach:r1", "--dist", "hard", "--steps", "8200", "--json", cwd=work, env=env
+    )
     moved = json.loads(res.stdout)
     assert moved["id"] == "t1" and moved["parent"] == "reach:r1" and moved["metrics"]["env_steps"] == 8200
     assert sorted(p.name for p in work.iterdir()) == ["rewards"]  # nothing else written here

@@ -40,6 +40,8 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     add_completion=False,
 )
+
+
 @app.callback()
 def _main(
     ctx: typer.Context,
@@ -57,12 +59,15 @@ def collect_demos_cmd(
     env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     num: int = typer.Option(4, "--num", help="episodes to record"),
     seed: int = SeedOpt,
-    out_path: Optional[Path] = typer.Option(None, "--out", help="HDF5 file (default: demos/ENV.h5 in the working "
-                                            "folder)"),
-    backend: str = typer.Option("torch", "--backend",
-                                help="env backend: torch | pybullet (reach tasks) | sync | async (gym:ID)"),
+    out_path: Optional[Path] = typer.Option(
+        None, "--out", help="HDF5 file (default: demos/ENV.h5 in the working folder)"
+    ),
+    backend: str = typer.Option(
+        "torch", "--backend", help="env backend: torch | pybullet (reach tasks) | sync | async (gym:ID)"
+    ),
     overrides: Optional[list[str]] = typer.Option(
-        None, "--set", help="KEY=VALUE: change one setting of the expert's preset (ppo.lr=1e-3); repeatable"),
+        None, "--set", help="KEY=VALUE: change one setting of the expert's preset (ppo.lr=1e-3); repeatable"
+    ),
     as_json: bool = JsonOpt,
 ) -> None:
     """Train (or reuse a cached) expert PPO on the hand-engineered reward; record demos to HDF5."""
@@ -70,8 +75,15 @@ def collect_demos_cmd(
 
     checks.set_determinism()
     env = env_name(env, env_kwargs)
-    plan = collect.prepare_collect(env, num=num, seed=seed, out=out_path, cache_dir=registry_root(ctx) / "experts",
-                                    backend=backend, overrides=overrides or ())
+    plan = collect.prepare_collect(
+        env,
+        num=num,
+        seed=seed,
+        out=out_path,
+        cache_dir=registry_root(ctx) / "experts",
+        backend=backend,
+        overrides=overrides or (),
+    )
     target = plan.out
     with progress_bar(f"expert PPO on {env}", plan.iterations, quiet=as_json) as bar:
         demo_set = collect.collect_demos(plan, progress=lambda it, n, steps, st: bar(it + 1, shown(st), steps))
@@ -85,24 +97,36 @@ def learn_reward_cmd(
     env: str = EnvOpt,
     env_kwargs: Optional[list[str]] = EnvKwargsOpt,
     method: str = typer.Option("bcirl", "--method", help=method_choices()),
-    demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default: demos/ENV.h5 in the "
-                                         "working folder, else the shipped ones), or minari:DATASET_ID (a locally "
-                                         "installed Minari dataset)"),
+    demos: Optional[Path] = typer.Option(
+        None,
+        "--demos",
+        help="HDF5 demos (default: demos/ENV.h5 in the "
+        "working folder, else the shipped ones), or minari:DATASET_ID (a locally "
+        "installed Minari dataset)",
+    ),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
     seed: int = SeedOpt,
-    inner_updates: Optional[int] = typer.Option(None, "--inner-updates",
-                                                help="bcirl: K differentiable PPO updates per reward step"),
+    inner_updates: Optional[int] = typer.Option(
+        None, "--inner-updates", help="bcirl: K differentiable PPO updates per reward step"
+    ),
     backend: str = typer.Option("torch", "--backend", help="env backend: torch | pybullet (reach tasks)"),
     overrides: Optional[list[str]] = typer.Option(
-        None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"),
+        None, "--set", help="KEY=VALUE: change one setting of the preset (dotted for nested: ppo.lr=3e-4); repeatable"
+    ),
     variant: Optional[str] = typer.Option(
-        None, "--variant", help="a named variant of the method (e.g. airl: executed-logprob; gcl: mixture-proposal); "
-                                "--set applies on top"),
-    resume: bool = typer.Option(False, "--resume", metavar="",
-                                help="continue the last checkpoint a killed run of this same run left"),
+        None,
+        "--variant",
+        help="a named variant of the method (e.g. airl: executed-logprob; gcl: mixture-proposal); --set applies on top",
+    ),
+    resume: bool = typer.Option(
+        False, "--resume", metavar="", help="continue the last checkpoint a killed run of this same run left"
+    ),
     seeds: Optional[str] = typer.Option(
-        None, "--seeds", help="several seeds in one process, e.g. 0,1,2, each its own artefact (bcirl: side by "
-                              "side as one batched computation, with each seed's single-run bytes); replaces --seed"),
+        None,
+        "--seeds",
+        help="several seeds in one process, e.g. 0,1,2, each its own artefact (bcirl: side by "
+        "side as one batched computation, with each seed's single-run bytes); replaces --seed",
+    ),
     as_json: bool = JsonOpt,
 ) -> None:
     """Learn a reward from demonstrations and register it as r<N> (bc: a policy, p<N>)."""
@@ -120,12 +144,28 @@ def learn_reward_cmd(
     if is_minari(demos):  # converted once into the registry's demos/ folder, then read like any file
         from bcirl_cli.demos.minari_io import materialise
 
-        learn.prepare_learn(env_id=env, method=method, demos_path=collect.default_demos(env), steps=steps,
-                               seed=seed, inner_updates=inner_updates, overrides=overrides or (), backend=backend,
-                               check_demos=False)  # every other input first: a bad one writes nothing
+        learn.prepare_learn(
+            env_id=env,
+            method=method,
+            demos_path=collect.default_demos(env),
+            steps=steps,
+            seed=seed,
+            inner_updates=inner_updates,
+            overrides=overrides or (),
+            backend=backend,
+            check_demos=False,
+        )  # every other input first: a bad one writes nothing
         demos = materialise(registry_root(ctx), str(demos), env=env)
-    plan = learn.prepare_learn(env_id=env, method=method, demos_path=demos, steps=steps, seed=seed,
-                                  inner_updates=inner_updates, overrides=overrides or (), backend=backend)
+    plan = learn.prepare_learn(
+        env_id=env,
+        method=method,
+        demos_path=demos,
+        steps=steps,
+        seed=seed,
+        inner_updates=inner_updates,
+        overrides=overrides or (),
+        backend=backend,
+    )
     # your own demos/ENV.h5 in the working folder, else the shipped ones: said once every check passed
     note = collect.demos_choice(env, plan.demos_path) if demos is None else None
     if seeds is not None:
@@ -139,48 +179,75 @@ def learn_reward_cmd(
         if not resume:
             left = learn.pending_checkpoint(registry, plan)
             if left is not None:
-                err.print(f"note: a killed run of this same run left a checkpoint at iteration {left}; "
-                          "add --resume to continue it", highlight=False, soft_wrap=True)
+                err.print(
+                    f"note: a killed run of this same run left a checkpoint at iteration {left}; "
+                    "add --resume to continue it",
+                    highlight=False,
+                    soft_wrap=True,
+                )
         with interrupted(resume_hint=True), progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
             outcome = learn.learn_reward(
-                plan, registry=registry, resume=resume,
-                progress=lambda it, n, s, st: bar(it + 1, shown(st), s),
+                plan, registry=registry, resume=resume, progress=lambda it, n, s, st: bar(it + 1, shown(st), s)
             )
     if resume:
-        err.print("resumed from iteration {}".format(outcome.resumed_from) if outcome.resumed_from is not None
-                  else "no checkpoint to resume: ran from the start", highlight=False)
-    payload = {"id": outcome.meta.id, "kind": outcome.meta.kind, "env": env, "method": method, "seed": seed,
-               "metrics": outcome.metrics}
+        err.print(
+            "resumed from iteration {}".format(outcome.resumed_from)
+            if outcome.resumed_from is not None
+            else "no checkpoint to resume: ran from the start",
+            highlight=False,
+        )
+    payload = {
+        "id": outcome.meta.id,
+        "kind": outcome.meta.kind,
+        "env": env,
+        "method": method,
+        "seed": seed,
+        "metrics": outcome.metrics,
+    }
     emit(as_json, payload, metrics_table(f"registered {outcome.meta.id}", {"id": outcome.meta.id, **outcome.metrics}))
     if not as_json:
-        err.print(f"{outcome.meta.id} is in {registry_root(ctx) / outcome.meta.id} "
-                  f"(bcirl rewards show {outcome.meta.id}); its metrics are {final_eval_words(plan)}",
-                  highlight=False, soft_wrap=True)
+        err.print(
+            f"{outcome.meta.id} is in {registry_root(ctx) / outcome.meta.id} "
+            f"(bcirl rewards show {outcome.meta.id}); its metrics are {final_eval_words(plan)}",
+            highlight=False,
+            soft_wrap=True,
+        )
 
 
 @app.command("transfer", cls=Command)
 def transfer_cmd(
     ctx: typer.Context,
-    reward: str = typer.Option(..., "--reward", help="reward id (r<N>), a policy id (p<N>, with --mode policy), "
-                               "or gt-dense / gt-sparse (the env's own reward)"),
-    dist: Optional[str] = typer.Option(None, "--dist", help="distribution to transfer to (e.g. train, test); "
-                                       "required unless --env-kwargs gives it"),
+    reward: str = typer.Option(
+        ...,
+        "--reward",
+        help="reward id (r<N>), a policy id (p<N>, with --mode policy), or gt-dense / gt-sparse (the env's own reward)",
+    ),
+    dist: Optional[str] = typer.Option(
+        None, "--dist", help="distribution to transfer to (e.g. train, test); required unless --env-kwargs gives it"
+    ),
     env_kwargs: Optional[list[str]] = typer.Option(
-        None, "--env-kwargs", help="gym:ID envs: KEY=VALUE for gymnasium.make, the new distribution (e.g. g=15); "
-        "replaces --dist"),
-    mode: str = typer.Option("reward", "--mode",
-                             help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"),
+        None,
+        "--env-kwargs",
+        help="gym:ID envs: KEY=VALUE for gymnasium.make, the new distribution (e.g. g=15); replaces --dist",
+    ),
+    mode: str = typer.Option(
+        "reward", "--mode", help="reward (new policy) | policy (zero-shot) | policy+reward (fine-tune)"
+    ),
     env: Optional[str] = typer.Option(None, "--env", help="env of a gt-dense / gt-sparse reward"),
     steps: Optional[int] = typer.Option(None, "--steps", help="env steps of PPO (default: the transfer preset)"),
     episodes: int = typer.Option(100, "--episodes", help="deterministic evaluation episodes"),
     backend: str = typer.Option("torch", "--backend", help="env backend for training"),
-    eval_backend: Optional[str] = typer.Option(None, "--eval-backend",
-                                               help="env backend for evaluation (default: --backend)"),
+    eval_backend: Optional[str] = typer.Option(
+        None, "--eval-backend", help="env backend for evaluation (default: --backend)"
+    ),
     seed: int = SeedOpt,
     seeds: Optional[str] = typer.Option(
-        None, "--seeds", help="several seeds in one process, e.g. 0,1,2 (side by side as one batched computation "
-                              "where they can, each seed's single-run bytes); with --reward r1,r2,r3 the pairs "
-                              "(r1, 0), (r2, 1), (r3, 2); replaces --seed"),
+        None,
+        "--seeds",
+        help="several seeds in one process, e.g. 0,1,2 (side by side as one batched computation "
+        "where they can, each seed's single-run bytes); with --reward r1,r2,r3 the pairs "
+        "(r1, 0), (r2, 1), (r3, 2); replaces --seed",
+    ),
     as_json: bool = JsonOpt,
 ) -> None:
     """Use a learned reward (or its policy) on a distribution; register the run as t<N>."""
@@ -197,22 +264,58 @@ def transfer_cmd(
     if seeds is not None:
         from bcirl_cli.cli.seeds import transfer_seeds
 
-        return transfer_seeds(ctx, reward, seeds, as_json=as_json, dist=dist, mode=mode, steps=steps,
-                              episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
+        return transfer_seeds(
+            ctx,
+            reward,
+            seeds,
+            as_json=as_json,
+            dist=dist,
+            mode=mode,
+            steps=steps,
+            episodes=episodes,
+            backend=backend,
+            eval_backend=eval_backend,
+            env=env,
+        )
     # a gt reward, or a shipped one (reach:r12), may start your registry; your own ids must be in it
     with open_layered(registry_root(ctx), create=reward in GT_REWARDS or ":" in reward) as registry:
-        plan = prepare_transfer(registry=registry, reward_id=reward, dist=dist, mode=mode, steps=steps,
-                                episodes=episodes, backend=backend, eval_backend=eval_backend, env=env)
+        plan = prepare_transfer(
+            registry=registry,
+            reward_id=reward,
+            dist=dist,
+            mode=mode,
+            steps=steps,
+            episodes=episodes,
+            backend=backend,
+            eval_backend=eval_backend,
+            env=env,
+        )
         registry.preflight()  # bad input fails above, before the progress bar
-        with interrupted(resume_hint=False), \
-                progress_bar(f"transfer {reward} -> {dist} ({mode})", plan.total_updates, quiet=as_json) as bar:
-            outcome = transfer(plan, registry=registry, seed=seed,
-                               progress=lambda u, n, s, st: bar(u + 1, shown(st), s))
+        with (
+            interrupted(resume_hint=False),
+            progress_bar(f"transfer {reward} -> {dist} ({mode})", plan.total_updates, quiet=as_json) as bar,
+        ):
+            outcome = transfer(
+                plan, registry=registry, seed=seed, progress=lambda u, n, s, st: bar(u + 1, shown(st), s)
+            )
     m = outcome.meta
-    payload = {"id": m.id, "parent": m.parent, "env": m.env, "method": m.method, "mode": mode, "dist": dist,
-               "seed": seed, "metrics": outcome.metrics}
-    emit(as_json, payload, metrics_table(f"registered {m.id}", {"id": m.id, "parent": m.parent or "-",
-                                                                   "mode": mode, "dist": dist, **outcome.metrics}))
+    payload = {
+        "id": m.id,
+        "parent": m.parent,
+        "env": m.env,
+        "method": m.method,
+        "mode": mode,
+        "dist": dist,
+        "seed": seed,
+        "metrics": outcome.metrics,
+    }
+    emit(
+        as_json,
+        payload,
+        metrics_table(
+            f"registered {m.id}", {"id": m.id, "parent": m.parent or "-", "mode": mode, "dist": dist, **outcome.metrics}
+        ),
+    )
 
 
 def _add_table_commands() -> None:
@@ -254,14 +357,38 @@ _add_sweep_command()
 
 #: library field -> the option that sets it, for error messages
 FLAGS = {
-    "env": "--env", "method": "--method", "dist": "--dist", "mode": "--mode", "steps": "--steps", "seed": "--seed",
-    "seeds": "--seeds", "episodes": "--episodes", "backend": "--backend", "eval_backend": "--eval-backend",
-    "inner_updates": "--inner-updates", "num": "--num", "out": "--out", "reward": "--reward", "demos": "--demos",
-    "table": "--table", "format": "--format", "figure": "--figure", "transfer": "--transfer", "methods": "--methods",
-    "steps_scale": "--steps-scale", "overrides": "--set", "variant": "--variant",
+    "env": "--env",
+    "method": "--method",
+    "dist": "--dist",
+    "mode": "--mode",
+    "steps": "--steps",
+    "seed": "--seed",
+    "seeds": "--seeds",
+    "episodes": "--episodes",
+    "backend": "--backend",
+    "eval_backend": "--eval-backend",
+    "inner_updates": "--inner-updates",
+    "num": "--num",
+    "out": "--out",
+    "reward": "--reward",
+    "demos": "--demos",
+    "table": "--table",
+    "format": "--format",
+    "figure": "--figure",
+    "transfer": "--transfer",
+    "methods": "--methods",
+    "steps_scale": "--steps-scale",
+    "overrides": "--set",
+    "variant": "--variant",
     "reward_inputs": "--set reward_inputs",
-    "env_kwargs": "--env-kwargs", "stack": "--stack", "transfer_kwargs": "--transfer-kwargs", "id": "--id",
-    "grid": "--grid", "address": "--address", "num_cpus": "--num-cpus", "env_backend": "--env-backend",
+    "env_kwargs": "--env-kwargs",
+    "stack": "--stack",
+    "transfer_kwargs": "--transfer-kwargs",
+    "id": "--id",
+    "grid": "--grid",
+    "address": "--address",
+    "num_cpus": "--num-cpus",
+    "env_backend": "--env-backend",
 }
 
 
@@ -310,4 +437,3 @@ def _click_exceptions() -> tuple[type[Exception], ...]:
     else:
         classes.append(Vendored)
     return tuple(classes)
-

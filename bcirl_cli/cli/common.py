@@ -19,9 +19,14 @@ from rich.table import Table
 out = Console()
 err = Console(stderr=True)
 
-EnvOpt = typer.Option(..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger | gym:ID (any gymnasium env)")
-EnvKwargsOpt = typer.Option(None, "--env-kwargs", help="KEY=VALUE passed to gymnasium.make for a gym:ID env; repeatable "
-                            "or comma-separated (g=15,m=1.5)")
+EnvOpt = typer.Option(
+    ..., "--env", help="pointmass | pointmass-obstacle | fetch | trifinger | gym:ID (any gymnasium env)"
+)
+EnvKwargsOpt = typer.Option(
+    None,
+    "--env-kwargs",
+    help="KEY=VALUE passed to gymnasium.make for a gym:ID env; repeatable or comma-separated (g=15,m=1.5)",
+)
 SeedOpt = typer.Option(0, "--seed", help="random seed (same seed, same result on CPU)")
 JsonOpt = typer.Option(False, "--json", metavar="", help="print one JSON object on stdout")
 
@@ -47,9 +52,15 @@ def emit(as_json: bool, payload: dict[str, Any], table: Table | None = None) -> 
 def progress_bar(description: str, total: int, *, quiet: bool = False) -> Iterator[Any]:
     """A rich progress bar on stderr; yields a callback(completed, fields, steps)."""
     progress = Progress(
-        TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.completed}/{task.total}"),
-        TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TimeRemainingColumn(),
-        console=err, disable=quiet, transient=False,
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total}"),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        TimeRemainingColumn(),
+        console=err,
+        disable=quiet,
+        transient=False,
     )
     with progress:
         task = progress.add_task(description, total=total, info="")
@@ -76,8 +87,11 @@ def shown(stats: dict[str, float]) -> dict[str, float]:
 
 def final_eval_words(plan: Any) -> str:
     episodes = getattr(plan.cfg, "eval_episodes", None)
-    return (f"of {episodes} deterministic train-distribution episodes after training" if episodes
-            else "those of the method's own final step")
+    return (
+        f"of {episodes} deterministic train-distribution episodes after training"
+        if episodes
+        else "those of the method's own final step"
+    )
 
 
 @contextmanager
@@ -86,10 +100,13 @@ def interrupted(*, resume_hint: bool) -> Iterator[None]:
     try:
         yield
     except KeyboardInterrupt:
-        how = ("the last checkpoint is kept: rerun the same command with --resume to continue"
-               if resume_hint else "rerun the same command to start it again")
+        how = (
+            "the last checkpoint is kept: rerun the same command with --resume to continue"
+            if resume_hint
+            else "rerun the same command to start it again"
+        )
         err.print(f"interrupted: nothing was registered; {how}", highlight=False, soft_wrap=True)
-        raise typer.Exit(130)
+        raise typer.Exit(130) from None
 
 
 def metrics_table(title: str, rows: dict[str, Any]) -> Table:

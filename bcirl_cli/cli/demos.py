@@ -47,7 +47,9 @@ def import_cmd(
 def export_cmd(
     path: Path = typer.Argument(..., help="HDF5 demos file"),
     fmt: str = typer.Option("minari", "--format", help="minari"),
-    dataset: str = typer.Option(..., "--id", help="new Minari dataset id, NAMESPACE/NAME-vN (e.g. bcirl/pendulum-expert-v0)"),
+    dataset: str = typer.Option(
+        ..., "--id", help="new Minari dataset id, NAMESPACE/NAME-vN (e.g. bcirl/pendulum-expert-v0)"
+    ),
     author: Optional[str] = typer.Option(None, "--author", help="author recorded in the dataset"),
 ) -> None:
     """Write a demos file as a new local Minari dataset (actions in the env's own units)."""
@@ -58,5 +60,15 @@ def export_cmd(
         raise BcirlError(f"--format: unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
     demo_set = read_demos(path)
     ds = export_minari(demo_set, dataset, author=author)
-    sys.stdout.write(json.dumps({"id": dataset, "episodes": int(ds.total_episodes), "steps": int(ds.total_steps),
-                                 "source": str(path), "sha256": demo_set.sha256}) + "\n")
+    sys.stdout.write(
+        json.dumps(
+            {
+                "id": dataset,
+                "episodes": int(ds.total_episodes),
+                "steps": int(ds.total_steps),
+                "source": str(path),
+                "sha256": demo_set.sha256,
+            }
+        )
+        + "\n"
+    )

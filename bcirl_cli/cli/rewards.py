@@ -23,8 +23,10 @@ if TYPE_CHECKING:  # the registry (and torch behind it) loads when a command run
 
 rewards_app = typer.Typer(
     cls=Group,
-    name="rewards", help="Inspect and manage the artefact registry (rewards, transfer runs, policies).",
-    no_args_is_help=True, add_completion=False,
+    name="rewards",
+    help="Inspect and manage the artefact registry (rewards, transfer runs, policies).",
+    no_args_is_help=True,
+    add_completion=False,
 )
 
 JsonOpt = typer.Option(False, "--json", metavar="", help="Print one JSON object on stdout.")
@@ -64,8 +66,15 @@ def _fmt(x: float | None) -> str:
 
 def _summary(m: ArtefactMeta) -> dict[str, Any]:
     return {
-        "id": m.id, "kind": m.kind, "env": m.env, "method": m.method, "seed": m.seed, "parent": m.parent,
-        "created_at": m.created_at, "config_hash": m.config_hash, "metrics": m.metrics,
+        "id": m.id,
+        "kind": m.kind,
+        "env": m.env,
+        "method": m.method,
+        "seed": m.seed,
+        "parent": m.parent,
+        "created_at": m.created_at,
+        "config_hash": m.config_hash,
+        "metrics": m.metrics,
     }
 
 
@@ -84,17 +93,33 @@ def list_cmd(
     for p in problems:
         err.print(f"warning: {p.message}", markup=False)
     if unindexed:
-        err.print(f"warning: folder(s) {', '.join(unindexed)} have no index row (an interrupted run?); "
-                  "`bcirl rewards verify` says what they are and `verify --clean` adopts the complete ones", markup=False)
+        err.print(
+            f"warning: folder(s) {', '.join(unindexed)} have no index row (an interrupted run?); "
+            "`bcirl rewards verify` says what they are and `verify --clean` adopts the complete ones",
+            markup=False,
+        )
     if as_json:
-        emit({"registry": str(reg.root), "artefacts": [_summary(m) for m in metas],
-               "problems": [p.model_dump() for p in problems]})
+        emit(
+            {
+                "registry": str(reg.root),
+                "artefacts": [_summary(m) for m in metas],
+                "problems": [p.model_dump() for p in problems],
+            }
+        )
         return
     table = Table("id", "kind", "env", "method", "seed", "parent", "created (UTC)", "metrics", title=str(reg.root))
     for m in metas:
         metrics = ", ".join(f"{k}={_fmt(v)}" for k, v in list(m.metrics.items())[:4])
-        table.add_row(m.id, m.kind, m.env, m.method, "-" if m.seed is None else str(m.seed), m.parent or "-",
-                      m.created_at[:16].replace("T", " "), metrics)
+        table.add_row(
+            m.id,
+            m.kind,
+            m.env,
+            m.method,
+            "-" if m.seed is None else str(m.seed),
+            m.parent or "-",
+            m.created_at[:16].replace("T", " "),
+            metrics,
+        )
     out.print(table)
     if not metas:
         err.print("no artefacts match")
@@ -111,11 +136,19 @@ def show_cmd(ctx: typer.Context, artefact_id: str = typer.Argument(..., metavar=
         return
     head = Table.grid(padding=(0, 2))
     for k, v in [
-        ("id", meta.id), ("kind", meta.kind), ("env", meta.env), ("method", meta.method), ("seed", meta.seed),
-        ("created", meta.created_at), ("lineage", " <- ".join(lineage)), ("children", ", ".join(children) or "-"),
+        ("id", meta.id),
+        ("kind", meta.kind),
+        ("env", meta.env),
+        ("method", meta.method),
+        ("seed", meta.seed),
+        ("created", meta.created_at),
+        ("lineage", " <- ".join(lineage)),
+        ("children", ", ".join(children) or "-"),
         ("demos", meta.demos and f"{meta.demos} (sha256 {(meta.demos_sha256 or '?')[:12]})"),
         ("version", f"bcirl {meta.package_version}, git {meta.git_revision or 'unknown'}"),
-        ("config", meta.config_hash[:16]), ("path", str(folder)), ("curve", f"{len(meta.curve)} points"),
+        ("config", meta.config_hash[:16]),
+        ("path", str(folder)),
+        ("curve", f"{len(meta.curve)} points"),
     ]:
         head.add_row(f"[bold]{k}[/bold]", "-" if v is None else str(v))
     out.print(head)
@@ -159,8 +192,10 @@ def rm_cmd(
     if as_json:
         emit({"removed": artefact_id, "orphaned_children": orphans})
     else:
-        err.print(f"removed {artefact_id}" + (f" (children left without parent: {', '.join(orphans)})" if orphans else ""),
-                  markup=False)
+        err.print(
+            f"removed {artefact_id}" + (f" (children left without parent: {', '.join(orphans)})" if orphans else ""),
+            markup=False,
+        )
 
 
 @rewards_app.command("reindex", cls=Command)
@@ -173,8 +208,13 @@ def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
     root = ctx.obj.get("registry") if isinstance(ctx.obj, dict) else None
     result = reindex(Path(root) if root is not None else _default_root())
     if as_json:
-        emit({"indexed": result.indexed, "previous_index": None if result.previous is None else str(result.previous),
-               "problems": [p.model_dump() for p in result.problems]})
+        emit(
+            {
+                "indexed": result.indexed,
+                "previous_index": None if result.previous is None else str(result.previous),
+                "problems": [p.model_dump() for p in result.problems],
+            }
+        )
     else:
         for p in result.problems:
             err.print(str(p), markup=False)
@@ -187,8 +227,12 @@ def reindex_cmd(ctx: typer.Context, as_json: bool = JsonOpt) -> None:
 @rewards_app.command("verify", cls=Command)
 def verify_cmd(
     ctx: typer.Context,
-    clean: bool = typer.Option(False, "--clean", metavar="", help="adopt complete artefacts without an index row; delete "
-                               "abandoned temporary folders and incomplete ones"),
+    clean: bool = typer.Option(
+        False,
+        "--clean",
+        metavar="",
+        help="adopt complete artefacts without an index row; delete abandoned temporary folders and incomplete ones",
+    ),
     as_json: bool = JsonOpt,
 ) -> None:
     """Re-hash every file of every artefact and check the index against the folders.
@@ -199,8 +243,14 @@ def verify_cmd(
         checked = reg.db["artefacts"].count
     errors = [p for p in problems if p.severity == "error"]
     if as_json:
-        emit({"registry": str(reg.root), "checked": checked, "ok": not errors,
-               "problems": [p.model_dump() for p in problems]})
+        emit(
+            {
+                "registry": str(reg.root),
+                "checked": checked,
+                "ok": not errors,
+                "problems": [p.model_dump() for p in problems],
+            }
+        )
     else:
         for p in problems:
             err.print(str(p), markup=False)

@@ -16,12 +16,20 @@ from rich.text import Text
 from bcirl_cli.methods import method_choices
 
 BackendOpt = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray")
-AddressOpt = typer.Option(None, "--address", help="ray: address of an existing Ray cluster (default: start a "
-                          "local Ray); its nodes need bcirl installed, not a shared filesystem")
+AddressOpt = typer.Option(
+    None,
+    "--address",
+    help="ray: address of an existing Ray cluster (default: start a "
+    "local Ray); its nodes need bcirl installed, not a shared filesystem",
+)
 NumCpusOpt = typer.Option(None, "--num-cpus", help="ray: CPUs of the local Ray, one run each (default: the machine's)")
-StackOpt = typer.Option(False, "--stack", metavar="",
-                        help="serial: runs that differ only in their seed go side by side "
-                        "as one computation (each run's bytes the same; a stack keeps no checkpoints)")
+StackOpt = typer.Option(
+    False,
+    "--stack",
+    metavar="",
+    help="serial: runs that differ only in their seed go side by side "
+    "as one computation (each run's bytes the same; a stack keeps no checkpoints)",
+)
 
 _STATE_STYLE = {"queued": "dim", "running": "yellow", "done": "green", "reused": "cyan", "failed": "red"}
 
@@ -49,8 +57,10 @@ class RunBoard:
 
     def __call__(self, ev: Any) -> None:
         """A ``backends.RunEvent``."""
-        row = self.rows.setdefault(ev.key, {"label": ev.label, "state": "queued", "steps": 0, "total": ev.total,
-                                            "info": "", "t0": None, "t1": None})
+        row = self.rows.setdefault(
+            ev.key,
+            {"label": ev.label, "state": "queued", "steps": 0, "total": ev.total, "info": "", "t0": None, "t1": None},
+        )
         now = time.perf_counter()
         if ev.event in ("start", "progress") and row["t0"] is None:
             row["state"], row["t0"] = "running", now
@@ -63,8 +73,9 @@ class RunBoard:
             row.update(state="failed", info=ev.error, t1=now)
         if ev.event in ("start", "done", "failed") and not self.quiet and not self.console.is_terminal:
             parts = (f"{row['steps']:,}/{row['total']:,} env steps", self._elapsed(row, now), row["info"])
-            self.console.print(f"{row['state']:7} {row['label']}: " + ", ".join(p for p in parts if p),
-                               highlight=False, soft_wrap=True)
+            self.console.print(
+                f"{row['state']:7} {row['label']}: " + ", ".join(p for p in parts if p), highlight=False, soft_wrap=True
+            )
 
     @staticmethod
     def _elapsed(row: dict[str, Any], now: float) -> str:
@@ -72,8 +83,12 @@ class RunBoard:
 
     def _summary(self) -> Text:
         counts = {s: sum(r["state"] == s for r in self.rows.values()) for s in _STATE_STYLE}
-        return Text(f"{self.title}: " + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
-                    + f"  ({time.perf_counter() - self.start:,.0f} s)", style="bold")
+        return Text(
+            f"{self.title}: "
+            + ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+            + f"  ({time.perf_counter() - self.start:,.0f} s)",
+            style="bold",
+        )
 
     def _render(self) -> Any:
         rows = list(self.rows.values())
@@ -88,10 +103,19 @@ class RunBoard:
         now = time.perf_counter()
         for r in shown:
             elapsed = self._elapsed(r, now)
-            bar = ProgressBar(total=max(r["total"], 1), completed=r["steps"] if r["total"] else
-                              (1 if r["state"] in ("done", "reused") else 0), width=16)
-            table.add_row(r["label"], Text(r["state"], style=_STATE_STYLE[r["state"]]),
-                          f"{r['steps']:,}/{r['total']:,}", bar, elapsed, r["info"])
+            bar = ProgressBar(
+                total=max(r["total"], 1),
+                completed=r["steps"] if r["total"] else (1 if r["state"] in ("done", "reused") else 0),
+                width=16,
+            )
+            table.add_row(
+                r["label"],
+                Text(r["state"], style=_STATE_STYLE[r["state"]]),
+                f"{r['steps']:,}/{r['total']:,}",
+                bar,
+                elapsed,
+                r["info"],
+            )
         more = [Text(f"... and {len(rows) - len(shown)} more", style="dim")] if len(shown) < len(rows) else []
         return Group(self._summary(), table, *more)
 
@@ -103,8 +127,19 @@ class RunBoard:
             if ev.message:
                 self.console.print(ev.message, highlight=False)
             return
-        self(RunEvent(ev.event, ev.index, ev.run.label, steps=ev.run_steps, total=ev.run.steps, stats=ev.stats,
-                      artefact_id=ev.artefact_id, reused=ev.reused, error=ev.error))
+        self(
+            RunEvent(
+                ev.event,
+                ev.index,
+                ev.run.label,
+                steps=ev.run_steps,
+                total=ev.run.steps,
+                stats=ev.stats,
+                artefact_id=ev.artefact_id,
+                reused=ev.reused,
+                error=ev.error,
+            )
+        )
 
 
 #: the training stats a board row shows
@@ -120,14 +155,20 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         env: str = env_opt,
         env_kwargs: Optional[list[str]] = env_kwargs_opt,
         method: str = typer.Option("bcirl", "--method", help=method_choices()),
-        grid: Optional[list[str]] = typer.Option(None, "--grid", help="KEY=V1,V2,...: one axis of the grid (the runs "
-                                                 "are every combination of the axes, times the seeds); repeatable"),
+        grid: Optional[list[str]] = typer.Option(
+            None,
+            "--grid",
+            help="KEY=V1,V2,...: one axis of the grid (the runs "
+            "are every combination of the axes, times the seeds); repeatable",
+        ),
         seeds: str = typer.Option("0", "--seeds", help="comma-separated seeds, each point run once per seed"),
         overrides: Optional[list[str]] = typer.Option(
-            None, "--set", help="KEY=VALUE: a setting of every run (dotted for nested: ppo.epochs=2); repeatable"),
+            None, "--set", help="KEY=VALUE: a setting of every run (dotted for nested: ppo.epochs=2); repeatable"
+        ),
         steps: Optional[int] = typer.Option(None, "--steps", help="env steps of reward learning (default: preset)"),
-        demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default: demos/ENV.h5 in the working "
-                                                 "folder, else the shipped ones)"),
+        demos: Optional[Path] = typer.Option(
+            None, "--demos", help="HDF5 demos (default: demos/ENV.h5 in the working folder, else the shipped ones)"
+        ),
         env_backend: str = typer.Option("torch", "--env-backend", help="env backend: torch | pybullet (reach tasks)"),
         backend: str = BackendOpt,
         address: Optional[str] = AddressOpt,
@@ -147,8 +188,16 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
         runner = make_backend(backend, address=address, num_cpus=num_cpus, stack=stack)
         env = env_name(env, env_kwargs)
         # every point planned and checked before anything is written
-        plan = plan_sweep(env_id=env, method=method, grid=grid or (), seeds=checks.parse_seeds(seeds),
-                          overrides=overrides or (), steps=steps, demos_path=demos, backend=env_backend)
+        plan = plan_sweep(
+            env_id=env,
+            method=method,
+            grid=grid or (),
+            seeds=checks.parse_seeds(seeds),
+            overrides=overrides or (),
+            steps=steps,
+            demos_path=demos,
+            backend=env_backend,
+        )
         title = f"sweep {method} on {env}: {len(plan.points)} runs ({runner.name})"
         with runner, Registry(registry_root(ctx)) as registry:  # ray: Ray starts before the registry opens
             registry.preflight()
@@ -162,21 +211,34 @@ def sweep_command(*, env_opt: Any, env_kwargs_opt: Any, json_opt: Any) -> Callab
                         board(RunEvent("queued", i, p.label, total=p.steps))
                     outcome = sweep(plan, registry=registry, backend=runner, emit=board)
             except KeyboardInterrupt:
-                err.print("interrupted: finished runs are registered; rerun the same command to resume",
-                          highlight=False)
+                err.print(
+                    "interrupted: finished runs are registered; rerun the same command to resume", highlight=False
+                )
                 raise typer.Exit(130) from None
             metas = [registry.get(r.artefact_id) for r in outcome.runs]
         keys = [k for k, _ in plan.axes]
         shown = list(dict.fromkeys(k for m in metas for k in m.metrics if not k.endswith("_se")))[:4]
-        rows = [{"id": m.id, "seed": p.seed, "settings": dict(s.split("=", 1) for s in p.settings), "reused": r.reused,
-                 "metrics": m.metrics} for p, r, m in zip(plan.points, outcome.runs, metas)]
+        rows = [
+            {
+                "id": m.id,
+                "seed": p.seed,
+                "settings": dict(s.split("=", 1) for s in p.settings),
+                "reused": r.reused,
+                "metrics": m.metrics,
+            }
+            for p, r, m in zip(plan.points, outcome.runs, metas)
+        ]
         table = Table(title=f"sweep: {method} on {env}")
         for col in (*keys, "seed", "id", "run", *shown):
             table.add_column(col)
         for row in rows:
-            table.add_row(*(row["settings"][k] for k in keys), str(row["seed"]), row["id"],
-                          "reused" if row["reused"] else "made",
-                          *("-" if row["metrics"].get(k) is None else f"{row['metrics'][k]:.4f}" for k in shown))
+            table.add_row(
+                *(row["settings"][k] for k in keys),
+                str(row["seed"]),
+                row["id"],
+                "reused" if row["reused"] else "made",
+                *("-" if row["metrics"].get(k) is None else f"{row['metrics'][k]:.4f}" for k in shown),
+            )
         made = sum(not r.reused for r in outcome.runs)
         emit(as_json, {"env": env, "method": method, "runs": rows, "made": made, "reused": len(rows) - made}, table)
         if not as_json:

@@ -19,19 +19,29 @@ from bcirl_cli.util import is_gym
 def report_cmd(
     ctx: typer.Context,
     table: Optional[str] = typer.Option(
-        None, "--table",
-        help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger"),
+        None,
+        "--table",
+        help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger",
+    ),
     fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json (tables)"),
-    figure: Optional[str] = typer.Option(None, "--figure",
-                                         help="reward | rollouts | curves | frames | table; with --table: "
-                                              "table, probes (every learner's reward probe), or reward | "
-                                              "rollouts | curves of every column"),
+    figure: Optional[str] = typer.Option(
+        None,
+        "--figure",
+        help="reward | rollouts | curves | frames | table; with --table: "
+        "table, probes (every learner's reward probe), or reward | "
+        "rollouts | curves of every column",
+    ),
     reward: Optional[str] = typer.Option(None, "--reward", help="reward id for --figure"),
     transfer: Optional[str] = typer.Option(None, "--transfer", help="transfer id for --figure (rollouts, curves)"),
-    out_path: Optional[Path] = typer.Option(None, "--out",
-                                            help="table: file to write; figure: folder (default figures/)"),
-    claims: bool = typer.Option(False, "--claims", metavar="", help="check the paper's claims on the registry's runs "
-                                                        "(with --table: that table's claims)"),
+    out_path: Optional[Path] = typer.Option(
+        None, "--out", help="table: file to write; figure: folder (default figures/)"
+    ),
+    claims: bool = typer.Option(
+        False,
+        "--claims",
+        metavar="",
+        help="check the paper's claims on the registry's runs (with --table: that table's claims)",
+    ),
 ) -> None:
     """The paper's tables, claims and figures from what the registry holds."""
     from bcirl_cli.cli.common import env_name, err, registry_root
@@ -91,8 +101,9 @@ def report_cmd(
         from bcirl_cli.report.figures import make_figure
 
         assert figure is not None
-        paths = make_figure(figure, registry=registry, reward_id=reward, transfer_id=transfer,
-                            out_dir=out_path or Path("figures"))
+        paths = make_figure(
+            figure, registry=registry, reward_id=reward, transfer_id=transfer, out_dir=out_path or Path("figures")
+        )
     for p in paths:
         sys.stdout.write(f"{p}\n")
 
@@ -102,29 +113,44 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
 
     def reproduce_cmd(
         ctx: typer.Context,
-        table: str = typer.Option("pointmass", "--table",
-                                  help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | "
-                                       "reach-demos | trifinger"),
+        table: str = typer.Option(
+            "pointmass",
+            "--table",
+            help="pointmass | pointmass-obstacle | reach | reach-adapt | reach-lr | reach-demos | trifinger",
+        ),
         env: Optional[str] = typer.Option(None, "--env", help="reproduce a table for a gymnasium env (gym:ID) instead"),
         env_kwargs: Optional[list[str]] = env_kwargs_opt,
         transfer_kwargs: Optional[list[str]] = typer.Option(
-            None, "--transfer-kwargs",
-            help="with --env gym:ID, a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable"),
+            None,
+            "--transfer-kwargs",
+            help="with --env gym:ID, a distribution to transfer to, as KEY=VALUE[,KEY=VALUE]; repeatable",
+        ),
         methods: Optional[str] = typer.Option(
-            None, "--methods", help="comma-separated, from " + method_choices("reward") + " (default: the table's)"),
+            None, "--methods", help="comma-separated, from " + method_choices("reward") + " (default: the table's)"
+        ),
         seeds: int = typer.Option(3, "--seeds", help="seeds 0..N-1 per method"),
         steps_scale: float = typer.Option(1.0, "--steps-scale", help="multiply every run's env-step budget"),
-        demos: Optional[Path] = typer.Option(None, "--demos", help="HDF5 demos (default: demos/ENV.h5 in the "
-                                             "working folder, else the shipped ones; recorded there if neither)"),
+        demos: Optional[Path] = typer.Option(
+            None,
+            "--demos",
+            help="HDF5 demos (default: demos/ENV.h5 in the "
+            "working folder, else the shipped ones; recorded there if neither)",
+        ),
         episodes: int = typer.Option(100, "--episodes", help="evaluation episodes per transfer run"),
         fmt: str = typer.Option("rich", "--format", help="rich | markdown | latex | csv | json"),
         out_path: Optional[Path] = typer.Option(None, "--out", help="also write the table to this file"),
         backend: str = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray"),
-        address: Optional[str] = typer.Option(None, "--address",
-                                              help="ray: an existing cluster (default: a local Ray)"),
+        address: Optional[str] = typer.Option(
+            None, "--address", help="ray: an existing cluster (default: a local Ray)"
+        ),
         num_cpus: Optional[int] = typer.Option(None, "--num-cpus", help="ray: CPUs of the local Ray (default: all)"),
-        stack: bool = typer.Option(False, "--stack", metavar="", help="serial: each run's seeds side by side as one "
-                                   "computation (the same bytes; a stack keeps no checkpoints)"),
+        stack: bool = typer.Option(
+            False,
+            "--stack",
+            metavar="",
+            help="serial: each run's seeds side by side as one "
+            "computation (the same bytes; a stack keeps no checkpoints)",
+        ),
     ) -> None:
         """Run (or reuse) every run a paper table needs, then print the table. Rerun to resume."""
         from bcirl_cli.cli.common import env_name, err, registry_root
@@ -146,8 +172,13 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
             raise BcirlError("--env-kwargs and --transfer-kwargs need --env gym:ID")
         wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None
         progress = Progress(
-            TextColumn("[bold]{task.description}"), BarColumn(), TextColumn("{task.percentage:>5.1f}%"),
-            TextColumn("{task.fields[info]}"), TimeElapsedColumn(), TimeRemainingColumn(), console=err,
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.percentage:>5.1f}%"),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=err,
         )
         task = progress.add_task(f"reproduce {table}", total=None, info="")
 
@@ -159,12 +190,14 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
                 return
             info = f"run {ev.index + 1}/{ev.runs}"
             if ev.event == "done":
-                progress.console.print(f"{'reused' if ev.reused else 'registered'} {ev.artefact_id}: {ev.run.label}",
-                                       highlight=False)
+                progress.console.print(
+                    f"{'reused' if ev.reused else 'registered'} {ev.artefact_id}: {ev.run.label}", highlight=False
+                )
             elif "train_distance" in ev.stats:
                 info += f"  dist {ev.stats['train_distance']:.3f}"
-            progress.update(task, total=max(ev.steps_total, 1), completed=ev.steps_done, info=info,
-                            description=ev.run.label)
+            progress.update(
+                task, total=max(ev.steps_total, 1), completed=ev.steps_done, info=info, description=ev.run.label
+            )
 
         display, events = progress, on_event
         if runner.name == "ray":  # runs side by side: a row each, not one bar
@@ -175,11 +208,24 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
         try:
             with runner, Registry(registry_root(ctx)) as registry, display:
                 registry.preflight()
-                outcome = reproduce(registry=registry, table=table, methods=wanted, seeds=seeds,
-                                    steps_scale=steps_scale, demos_path=demos, episodes=episodes, progress=events,
-                                    backend=runner)
-                assembled = build_table(registry, table, methods=outcome.methods, reward_ids=outcome.rewards.values(),
-                                        transfer_ids=outcome.transfers.values())
+                outcome = reproduce(
+                    registry=registry,
+                    table=table,
+                    methods=wanted,
+                    seeds=seeds,
+                    steps_scale=steps_scale,
+                    demos_path=demos,
+                    episodes=episodes,
+                    progress=events,
+                    backend=runner,
+                )
+                assembled = build_table(
+                    registry,
+                    table,
+                    methods=outcome.methods,
+                    reward_ids=outcome.rewards.values(),
+                    transfer_ids=outcome.transfers.values(),
+                )
         except KeyboardInterrupt:
             err.print("interrupted: finished runs are registered; rerun the same command to resume")
             raise typer.Exit(130) from None

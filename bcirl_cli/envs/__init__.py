@@ -24,8 +24,9 @@ def env_class(name: str) -> type[BatchedEnv]:
     try:
         return ENVS[name]
     except KeyError:
-        raise BcirlError(f"unknown env {name!r}; choose one of {', '.join(sorted(ENVS))} "
-                         "or gym:ID (a gymnasium env)", field="env") from None
+        raise BcirlError(
+            f"unknown env {name!r}; choose one of {', '.join(sorted(ENVS))} or gym:ID (a gymnasium env)", field="env"
+        ) from None
 
 
 def make_env(
@@ -34,14 +35,14 @@ def make_env(
     return env_class(name)(num_envs=num_envs, dist=dist, seed=seed, backend=backend)
 
 
-def make_single(env: str, dist: str = "train", backend: str = "torch", seed: int | None = None,
-                **_: Any) -> SingleEnv:
+def make_single(env: str, dist: str = "train", backend: str = "torch", seed: int | None = None, **_: Any) -> SingleEnv:
     """gymnasium's entry point for ``bcirl/...`` ids (``bcirl_cli.GYM_IDS``)."""
     return SingleEnv(env_class(env)(num_envs=1, dist=dist, seed=seed, backend=backend))
 
 
-def make_vector(env: str, num_envs: int = 1, dist: str = "train", backend: str = "torch", seed: int | None = None,
-                **_: Any) -> BatchedEnv:
+def make_vector(
+    env: str, num_envs: int = 1, dist: str = "train", backend: str = "torch", seed: int | None = None, **_: Any
+) -> BatchedEnv:
     """gymnasium's vector entry point: the batched env itself is a ``VectorEnv``."""
     return env_class(env)(num_envs=num_envs, dist=dist, seed=seed, backend=backend)
 

@@ -54,17 +54,12 @@ class BatchedEnv(gym.vector.VectorEnv):
     variable_length: ClassVar[bool] = False
     metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
-    def __init__(
-        self,
-        *,
-        num_envs: int,
-        dist: str = "train",
-        seed: int | None = None,
-        backend: str = "torch",
-    ) -> None:
+    def __init__(self, *, num_envs: int, dist: str = "train", seed: int | None = None, backend: str = "torch") -> None:
         if dist not in self.distributions:
-            raise BcirlError(f"unknown distribution {dist!r} for env {self.env_id!r}; "
-                             f"choose one of {', '.join(self.distributions)}", field="dist")
+            raise BcirlError(
+                f"unknown distribution {dist!r} for env {self.env_id!r}; choose one of {', '.join(self.distributions)}",
+                field="dist",
+            )
         self.check_backend(backend)
         if num_envs < 1:
             raise BcirlError(f"num_envs must be at least 1, got {num_envs}")
@@ -101,14 +96,16 @@ class BatchedEnv(gym.vector.VectorEnv):
     def check_backend(cls, backend: str, field: str = "backend") -> None:
         """The one check of a backend's name: planning calls it before any env is made."""
         if backend not in cls.backends:
-            raise BcirlError(f"env {cls.env_id!r} has no backend {backend!r}; choose one of {', '.join(cls.backends)}",
-                             field=field)
+            raise BcirlError(
+                f"env {cls.env_id!r} has no backend {backend!r}; choose one of {', '.join(cls.backends)}", field=field
+            )
 
     def sibling(self, *, num_envs: int | None = None, seed: int | None = None) -> "BatchedEnv":
         """A new env of this task, distribution and backend with its own copies and start stream
         (a population's members, a reward probe's envs)."""
-        return type(self)(num_envs=self.num_envs if num_envs is None else num_envs, dist=self.dist, seed=seed,
-                          backend=self.backend)
+        return type(self)(
+            num_envs=self.num_envs if num_envs is None else num_envs, dist=self.dist, seed=seed, backend=self.backend
+        )
 
     def task_reward(self, next_obs: torch.Tensor, kind: str = "dense") -> torch.Tensor:
         """Hand-engineered reward of the state reached: dense = -distance, sparse = success."""
@@ -156,8 +153,9 @@ class BatchedEnv(gym.vector.VectorEnv):
             env.state = rows
             done = env._advance()
         lead = (len(envs), first.num_envs)
-        return StepResult(obs=obs.view(*lead, -1), reward=-dist.view(lead), done=done,
-                          info={"distance": dist.view(lead)})
+        return StepResult(
+            obs=obs.view(*lead, -1), reward=-dist.view(lead), done=done, info={"distance": dist.view(lead)}
+        )
 
     def _check_step(self, action: torch.Tensor) -> None:
         if self.state is None or self._needs_reset:

@@ -53,9 +53,7 @@ def fetch_expert(
     return dq.to(obs.dtype)
 
 
-def trifinger_ik(
-    env: TriFingerReachEnv, q: torch.Tensor, *, iters: int = 10, damping: float = 0.01
-) -> torch.Tensor:
+def trifinger_ik(env: TriFingerReachEnv, q: torch.Tensor, *, iters: int = 10, damping: float = 0.01) -> torch.Tensor:
     """Joint angles (N, 9) that put every fingertip on its goal: DLS iterations on the model."""
     q = q.double().clone()
     goals = env.goal.double().view(3, 3)

@@ -84,8 +84,9 @@ def _split_items(text: str) -> list[str]:
 
 def kwargs_label(kwargs: Mapping[str, Any]) -> str:
     """Canonical text of kwargs (sorted keys), as used in env names and distribution labels."""
-    return ",".join(f"{k}={v if isinstance(v, str) else json.dumps(v, sort_keys=True)}"
-                    for k, v in sorted(kwargs.items()))
+    return ",".join(
+        f"{k}={v if isinstance(v, str) else json.dumps(v, sort_keys=True)}" for k, v in sorted(kwargs.items())
+    )
 
 
 def env_name(gym_id: str, kwargs: Mapping[str, Any] | None = None) -> str:
@@ -144,11 +145,13 @@ def _make_single(gym_id: str, kwargs: Mapping[str, Any], what: str, field: str =
     except gym.error.Error as e:  # NameNotFound, VersionNotFound, NamespaceNotFound, ...
         raise BcirlError(f"{what}: gymnasium cannot make {gym_id!r}: {_first_line(e)}", field=field) from None
     except TypeError as e:  # a keyword the env's constructor does not take
-        raise BcirlError(f"{what}: {gym_id!r} rejects kwargs {kwargs_label(kwargs) or '(none)'}: "
-                         f"{_first_line(e)}", field=field) from None
+        raise BcirlError(
+            f"{what}: {gym_id!r} rejects kwargs {kwargs_label(kwargs) or '(none)'}: {_first_line(e)}", field=field
+        ) from None
     except Exception as e:  # noqa: BLE001 - an env package's own error (a bad value, a missing dependency)
-        raise BcirlError(f"{what}: gymnasium.make({gym_id!r}) failed: {type(e).__name__}: {_first_line(e)}",
-                         field=field) from None
+        raise BcirlError(
+            f"{what}: gymnasium.make({gym_id!r}) failed: {type(e).__name__}: {_first_line(e)}", field=field
+        ) from None
 
 
 def _first_line(e: BaseException) -> str:
@@ -159,15 +162,22 @@ def _first_line(e: BaseException) -> str:
 def _box_dims(env: gym.Env, what: str, field: str = "env") -> tuple[int, int, np.ndarray, np.ndarray, int]:
     obs_space, act_space = env.observation_space, env.action_space
     if not isinstance(obs_space, gym.spaces.Box):
-        raise BcirlError(f"{what}: observation space is {type(obs_space).__name__}; only Box observations are supported",
-                         field=field)
+        raise BcirlError(
+            f"{what}: observation space is {type(obs_space).__name__}; only Box observations are supported", field=field
+        )
     if not isinstance(act_space, gym.spaces.Box):
-        raise BcirlError(f"{what}: action space is {type(act_space).__name__}; only continuous (Box) actions are "
-                         "supported (BC-IRL differentiates the policy's Gaussian mean)", field=field)
+        raise BcirlError(
+            f"{what}: action space is {type(act_space).__name__}; only continuous (Box) actions are "
+            "supported (BC-IRL differentiates the policy's Gaussian mean)",
+            field=field,
+        )
     low, high = act_space.low.astype(np.float64).ravel(), act_space.high.astype(np.float64).ravel()
     if not (np.isfinite(low).all() and np.isfinite(high).all()) or (high <= low).any():
-        raise BcirlError(f"{what}: action box must be bounded and non-empty in every dimension "
-                         f"(low {low.tolist()}, high {high.tolist()})", field=field)
+        raise BcirlError(
+            f"{what}: action box must be bounded and non-empty in every dimension "
+            f"(low {low.tolist()}, high {high.tolist()})",
+            field=field,
+        )
     horizon = env.spec.max_episode_steps if env.spec is not None else None
     if not horizon:
         raise BcirlError(f"{what}: the env has no time limit; give one as the kwarg max_episode_steps=N", field=field)
@@ -187,8 +197,17 @@ def gym_env_class(name: str) -> type["GymEnv"]:
         obs_dim, act_dim, low, high, horizon = _box_dims(probe, what)
     finally:
         probe.close()
-    attrs = dict(env_id=canonical, gym_id=canonical, make_id=gym_id, base_kwargs=kwargs, obs_dim=obs_dim,
-                 act_dim=act_dim, horizon=horizon, action_low=low, action_high=high)
+    attrs = dict(
+        env_id=canonical,
+        gym_id=canonical,
+        make_id=gym_id,
+        base_kwargs=kwargs,
+        obs_dim=obs_dim,
+        act_dim=act_dim,
+        horizon=horizon,
+        action_low=low,
+        action_high=high,
+    )
     cls = type(f"GymEnv[{canonical}]", (GymEnv,), attrs)
     _CLASSES[name] = _CLASSES[canonical] = cls
     return cls
@@ -244,9 +263,11 @@ class GymEnv(BatchedEnv):
             finally:
                 probe.close()
             if dims[:2] != (cls.obs_dim, cls.act_dim) or dims[4] != cls.horizon:
-                raise BcirlError(f"{dist}: {cls.make_id} with these kwargs has obs/action size {dims[0]}/{dims[1]} "
-                                 f"and horizon {dims[4]}; the env has {cls.obs_dim}/{cls.act_dim} and {cls.horizon}",
-                                 field="dist")
+                raise BcirlError(
+                    f"{dist}: {cls.make_id} with these kwargs has obs/action size {dims[0]}/{dims[1]} "
+                    f"and horizon {dims[4]}; the env has {cls.obs_dim}/{cls.act_dim} and {cls.horizon}",
+                    field="dist",
+                )
         return kwargs
 
     # -- action scaling (also used by demo import/export) ------------------------------------------
@@ -300,12 +321,15 @@ class GymEnv(BatchedEnv):
         self.terminated = self.terminated | ended
         done = self.t >= self.horizon
         self._needs_reset = done
-        return StepResult(obs=self.state, reward=reward, done=done,
-                          info={"distance": self.returns.clone(), "alive": alive.clone()})
+        return StepResult(
+            obs=self.state, reward=reward, done=done, info={"distance": self.returns.clone(), "alive": alive.clone()}
+        )
 
     def task_reward(self, next_obs: torch.Tensor, kind: str = "dense") -> torch.Tensor:
-        raise BcirlError(f"env {self.env_id!r}: its own reward is the env's step reward (it reads the action "
-                         f"too); use gt-dense through the env itself, gt-sparse is not defined here")
+        raise BcirlError(
+            f"env {self.env_id!r}: its own reward is the env's step reward (it reads the action "
+            f"too); use gt-dense through the env itself, gt-sparse is not defined here"
+        )
 
     def distance(self, obs: torch.Tensor) -> torch.Tensor:
         raise BcirlError(f"env {self.env_id!r} has no distance: its metric is the episode return")
@@ -317,5 +341,13 @@ class GymEnv(BatchedEnv):
             self.envs = None
 
 
-__all__ = ["GymEnv", "env_name", "gym_env_class", "is_gym_name", "kwargs_label", "parse_kwargs", "split_name",
-           "with_kwargs"]
+__all__ = [
+    "GymEnv",
+    "env_name",
+    "gym_env_class",
+    "is_gym_name",
+    "kwargs_label",
+    "parse_kwargs",
+    "split_name",
+    "with_kwargs",
+]

@@ -154,6 +154,7 @@ class Chain:
         n = q.shape[0]
         pos = q.new_zeros(3, n)
         origins, world_axes = [], []
+        rot = pos  # bound on the first joint (i == 0 reads rhs alone)
         for i in range(self.dof):
             prod = rhs[0][:, :, None].expand(3, 11, n) if i == 0 else rhs_t[i] @ rot  # (3, 11, N)
             pos = pos + prod[:, 9]

@@ -44,8 +44,10 @@ MPC_ENVS = ("pointmass", "pointmass-obstacle")
 def _mpc_envs(env_id: str, obs_dim: int) -> str | None:
     if env_id in MPC_ENVS:
         return None
-    return (f"bcirl-mpc plans through the env's known differentiable dynamics, which env {env_id!r} does not "
-            f"offer; it runs on {', '.join(MPC_ENVS)}")
+    return (
+        f"bcirl-mpc plans through the env's known differentiable dynamics, which env {env_id!r} does not "
+        f"offer; it runs on {', '.join(MPC_ENVS)}"
+    )
 
 
 def _maxent_grid(env_id: str, obs_dim: int) -> str | None:
@@ -124,26 +126,72 @@ _M = "bcirl_cli.methods."
 METHODS: dict[str, MethodSpec] = {
     s.name: s
     for s in (
-        MethodSpec("bcirl", "BC-IRL", C.BCIRLConfig, _M + "bcirl:learn_bcirl", "reward",
-                   "BC loss of the PPO-updated policy, differentiated through the update", inner_updates=True,
-                   learn_seeds_ref=_M + "bcirl:learn_bcirl_seeds",
-                   stackable=lambda cfg: cfg.population == 1),
-        MethodSpec("airl", "AIRL", C.AIRLConfig, _M + "airl:learn_airl", "reward",
-                   "adversarial IRL; the state-only term g is registered"),
-        MethodSpec("gail", "GAIL", C.GAILConfig, _M + "gail:learn_gail", "reward",
-                   "adversarial imitation; the discriminator logit is a pseudo-reward",
-                   info={"pseudo_reward": True}),  # GAIL is judged by its policy
-        MethodSpec("gcl", "GCL", C.GCLConfig, _M + "gcl:learn_gcl", "reward",
-                   "guided cost learning, importance-sampled partition function"),
-        MethodSpec("maxent", "MaxEnt", C.MaxEntConfig, _M + "maxent:learn_maxent", "reward",
-                   "exact MaxEnt IRL, partition function on a state grid; no policy",
-                   trains_policy=False, has_train_row=False, unsupported=_maxent_grid),
-        MethodSpec("firl", "f-IRL", C.FIRLConfig, _M + "firl:learn_firl", "reward",
-                   "f-IRL, Jensen-Shannon divergence of state marginals"),
+        MethodSpec(
+            "bcirl",
+            "BC-IRL",
+            C.BCIRLConfig,
+            _M + "bcirl:learn_bcirl",
+            "reward",
+            "BC loss of the PPO-updated policy, differentiated through the update",
+            inner_updates=True,
+            learn_seeds_ref=_M + "bcirl:learn_bcirl_seeds",
+            stackable=lambda cfg: cfg.population == 1,
+        ),
+        MethodSpec(
+            "airl",
+            "AIRL",
+            C.AIRLConfig,
+            _M + "airl:learn_airl",
+            "reward",
+            "adversarial IRL; the state-only term g is registered",
+        ),
+        MethodSpec(
+            "gail",
+            "GAIL",
+            C.GAILConfig,
+            _M + "gail:learn_gail",
+            "reward",
+            "adversarial imitation; the discriminator logit is a pseudo-reward",
+            info={"pseudo_reward": True},
+        ),  # GAIL is judged by its policy
+        MethodSpec(
+            "gcl",
+            "GCL",
+            C.GCLConfig,
+            _M + "gcl:learn_gcl",
+            "reward",
+            "guided cost learning, importance-sampled partition function",
+        ),
+        MethodSpec(
+            "maxent",
+            "MaxEnt",
+            C.MaxEntConfig,
+            _M + "maxent:learn_maxent",
+            "reward",
+            "exact MaxEnt IRL, partition function on a state grid; no policy",
+            trains_policy=False,
+            has_train_row=False,
+            unsupported=_maxent_grid,
+        ),
+        MethodSpec(
+            "firl",
+            "f-IRL",
+            C.FIRLConfig,
+            _M + "firl:learn_firl",
+            "reward",
+            "f-IRL, Jensen-Shannon divergence of state marginals",
+        ),
         MethodSpec("bc", "BC", C.BCConfig, _M + "bc:learn_bc", "policy", "behaviour cloning; no reward"),
-        MethodSpec("bcirl-mpc", "BC-IRL (MPC)", C.BCIRLMPCConfig, _M + "bcirl_mpc:learn_bcirl_mpc", "reward",
-                   "BC-IRL with gradient-based MPC through the known dynamics as inner loop",
-                   trains_policy=False, unsupported=_mpc_envs),
+        MethodSpec(
+            "bcirl-mpc",
+            "BC-IRL (MPC)",
+            C.BCIRLMPCConfig,
+            _M + "bcirl_mpc:learn_bcirl_mpc",
+            "reward",
+            "BC-IRL with gradient-based MPC through the known dynamics as inner loop",
+            trains_policy=False,
+            unsupported=_mpc_envs,
+        ),
     )
 }
 

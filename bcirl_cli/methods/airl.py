@@ -27,15 +27,19 @@ from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob, gaussian_logprob
 class AIRLObjective:
     def __init__(self, *, obs_dim: int, horizon: int, cfg: AIRLConfig) -> None:
         gains = dict(out_gain=cfg.reward_init_gain, in_gain=cfg.reward_feature_gain)
-        self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs), **gains)
-        self.shaping = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.shaping_hidden, inputs=cfg.reward_inputs),
-                                 **gains)
+        self.reward = RewardNet(
+            RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs), **gains
+        )
+        self.shaping = RewardNet(
+            RewardSpec(obs_dim=obs_dim, hidden=cfg.shaping_hidden, inputs=cfg.reward_inputs), **gains
+        )
         self.opt = torch.optim.Adam([*self.reward.parameters(), *self.shaping.parameters()], lr=cfg.reward_lr)
         self.horizon, self.gamma, self.batch = horizon, cfg.ppo.gamma, cfg.reward_batch
         self.raw, self.none = cfg.logprob == "raw", cfg.logprob == "none"
 
-    def log_pi(self, agent: Agent, obs: torch.Tensor, actions: torch.Tensor,
-               stored: torch.Tensor | None = None) -> torch.Tensor:
+    def log_pi(
+        self, agent: Agent, obs: torch.Tensor, actions: torch.Tensor, stored: torch.Tensor | None = None
+    ) -> torch.Tensor:
         """log pi(a|s) under the current actor (no graph), of any leading shape. ``stored``: the
         rollout's own log-probs of these actions, which are the raw density, used as they are."""
         if self.none:

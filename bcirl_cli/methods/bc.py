@@ -48,16 +48,27 @@ def learn_bc(
         opt.step()
         return {"bc_loss": float(loss.detach())}
 
-    loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(agent=agent, opt=opt, generator=gen,
-                    eval_env=eval_env), seeds=seeds, eval_every=cfg.eval_every,
-                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), curve_stats=("bc_loss",),
-                    progress=progress, checkpoint=checkpoint)
+    loop = run_loop(
+        iterations=cfg.iterations,
+        step=iteration,
+        parts=dict(agent=agent, opt=opt, generator=gen, eval_env=eval_env),
+        seeds=seeds,
+        eval_every=cfg.eval_every,
+        evaluate=lambda seed: evaluate(eval_env, agent, seed=seed),
+        curve_stats=("bc_loss",),
+        progress=progress,
+        checkpoint=checkpoint,
+    )
 
     final = loop.final
     params.grad = None
     agent.actor_params = params.detach().requires_grad_(True)  # no optimiser state hangs off it
     with torch.no_grad():
         final_bc = float(bc_loss(agent, agent.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware))
-    metrics: dict[str, float | None] = {"train_distance": final.mean, "train_distance_se": final.stderr,
-                                        "train_success": final.success_rate, "bc_loss": final_bc}
+    metrics: dict[str, float | None] = {
+        "train_distance": final.mean,
+        "train_distance_se": final.stderr,
+        "train_success": final.success_rate,
+        "bc_loss": final_bc,
+    }
     return MethodResult(reward=None, agent=agent, curve=loop.curve, metrics=metrics, env_steps=0)

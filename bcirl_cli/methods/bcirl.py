@@ -84,8 +84,16 @@ def learn_bcirl(
 ) -> MethodResult:
     """``checkpoint`` snapshots the loop (see ``rl.resume``) and may hold one to continue from;
     ``probe`` measures the reward as it is learnt (``rl.probe``)."""
-    (result,) = learn_bcirl_seeds(envs=[env], eval_envs=[eval_env], demos=demos, cfg=cfg, seeds=[seeds],
-                                  progress=progress, checkpoint=checkpoint, probe=probe)
+    (result,) = learn_bcirl_seeds(
+        envs=[env],
+        eval_envs=[eval_env],
+        demos=demos,
+        cfg=cfg,
+        seeds=[seeds],
+        progress=progress,
+        checkpoint=checkpoint,
+        probe=probe,
+    )
     return result
 
 
@@ -107,11 +115,14 @@ def learn_bcirl_seeds(
     members are stacked like seeds, but share the one reward, whose gradient is the sum of their
     BC losses'. Populations of several seeds run one after another."""
     if not (len(envs) == len(eval_envs) == len(seeds) >= 1):
-        raise ValueError(f"one env and eval env per seed: {len(envs)} envs, {len(eval_envs)} eval envs, "
-                         f"{len(seeds)} seeds")
+        raise ValueError(
+            f"one env and eval env per seed: {len(envs)} envs, {len(eval_envs)} eval envs, {len(seeds)} seeds"
+        )
     if cfg.population > 1 and len(seeds) > 1:
-        return [learn_bcirl(env=e, eval_env=v, demos=demos, cfg=cfg, seeds=s, progress=progress)
-                for e, v, s in zip(envs, eval_envs, seeds)]
+        return [
+            learn_bcirl(env=e, eval_env=v, demos=demos, cfg=cfg, seeds=s, progress=progress)
+            for e, v, s in zip(envs, eval_envs, seeds)
+        ]
     demos.check_env(envs[0])
     ppo = cfg.ppo
     size = cfg.population
@@ -141,14 +152,25 @@ def learn_bcirl_seeds(
 
     def iteration(it: int) -> dict[str, float | list[float]]:
         for k, generation in restarts.due(it):
-            restart(agent, k, fresh_agent(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seeds=learners[k],
-                                          generation=generation))
+            restart(
+                agent,
+                k,
+                fresh_agent(
+                    obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=ppo, seeds=learners[k], generation=generation
+                ),
+            )
         if cfg.inner_adam == "fresh":
             agent.actor_opt = AdamState.zeros_like(agent.actor_params)
         for k in range(cfg.inner_updates):
             ro = rollout(env, agent, generator=gen)
-            lr = restarts.learning_rates(ppo.lr, decay=ppo.lr_decay, it=it, update=k,
-                                         updates_per_iteration=cfg.inner_updates, total_updates=total_updates)
+            lr = restarts.learning_rates(
+                ppo.lr,
+                decay=ppo.lr_decay,
+                it=it,
+                update=k,
+                updates_per_iteration=cfg.inner_updates,
+                total_updates=total_updates,
+            )
             stats = differentiable_inner_update(agent, reward, ro, ppo, lr=lr, generator=gen)
         train_distance = per_seed(lead(ro.final_distance.mean(-1)))
 
@@ -160,8 +182,9 @@ def learn_bcirl_seeds(
         if cfg.reward_lr_decay:  # to 0 at reward_lr_decay_fraction of the run; frozen after it
             decay_its = max(1, round(iterations * cfg.reward_lr_decay_fraction))
             for group in reward_opt.param_groups:
-                group["lr"] = learning_rate(cfg.reward_lr, decay=True, update=min(it, decay_its),
-                                            total_updates=decay_its)
+                group["lr"] = learning_rate(
+                    cfg.reward_lr, decay=True, update=min(it, decay_its), total_updates=decay_its
+                )
         reward_opt.step()
         agent.detach_()
         out = {**stats, "bc_loss": per_seed(lead(loss)), "train_distance": train_distance}
@@ -174,26 +197,38 @@ def learn_bcirl_seeds(
     parts = dict(agent=agent, reward=reward, reward_opt=reward_opt, generator=gen, env=env, eval_env=eval_env)
     # a population's members have no single runs whose bytes to keep: its layers batch every shape
     with shared_arithmetic() if size > 1 else contextlib.nullcontext():
-        loop = run_loop(iterations=iterations, step=iteration, parts=parts,
-                        seeds=seeds[0] if len(seeds) == 1 else seeds, eval_every=cfg.eval_every,
-                        evaluate=lambda seed: evaluate(eval_env, registered(), seed=seed),
-                        steps_per_iteration=cfg.env_steps_per_iteration,
-                        curve_stats=("bc_loss",) + (("population_bc_loss",) if size > 1 else ()), progress=progress,
-                        checkpoint=checkpoint, probe=_bound(probe, envs, rewards, seeds))
+        loop = run_loop(
+            iterations=iterations,
+            step=iteration,
+            parts=parts,
+            seeds=seeds[0] if len(seeds) == 1 else seeds,
+            eval_every=cfg.eval_every,
+            evaluate=lambda seed: evaluate(eval_env, registered(), seed=seed),
+            steps_per_iteration=cfg.env_steps_per_iteration,
+            curve_stats=("bc_loss",) + (("population_bc_loss",) if size > 1 else ()),
+            progress=progress,
+            checkpoint=checkpoint,
+            probe=_bound(probe, envs, rewards, seeds),
+        )
 
     members_ = [registered()] if len(seeds) == 1 else [agent.member(i) for i in range(len(seeds))]
     results = []
     for one, net, curve, final in zip(members_, rewards, loop.curves, loop.finals):
         with torch.no_grad():
             final_bc = float(bc_loss(one, one.actor_params, demos.obs, demos.actions, clip_aware=cfg.clip_aware_bc))
-        metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,
-                   "train_success": final.success_rate, "bc_loss": final_bc}
+        metrics = {
+            "train_distance": final.mean,
+            "train_distance_se": final.stderr,
+            "train_success": final.success_rate,
+            "bc_loss": final_bc,
+        }
         results.append(MethodResult(reward=net, agent=one, curve=curve, metrics=metrics, env_steps=loop.steps))
     return results
 
 
-def _bound(probe: Probe | None, envs: Sequence[BatchedEnv], rewards: list[RewardNet],
-           seeds: Sequence[Seeds]) -> BoundProbe | StackProbe | None:
+def _bound(
+    probe: Probe | None, envs: Sequence[BatchedEnv], rewards: list[RewardNet], seeds: Sequence[Seeds]
+) -> BoundProbe | StackProbe | None:
     """The run's reward probe on its reward (a population's one), or each stacked seed's on its own."""
     if probe is None:
         return None

@@ -35,8 +35,11 @@ SUPPORTED = MPC_ENVS
 
 def check_env(env: BatchedEnv) -> None:
     if env.env_id not in SUPPORTED:
-        raise BcirlError(f"bcirl-mpc plans through the env's known differentiable dynamics, which env "
-                         f"{env.env_id!r} does not offer; it runs on {', '.join(SUPPORTED)}", field="method")
+        raise BcirlError(
+            f"bcirl-mpc plans through the env's known differentiable dynamics, which env "
+            f"{env.env_id!r} does not offer; it runs on {', '.join(SUPPORTED)}",
+            field="method",
+        )
 
 
 def plan(
@@ -79,8 +82,9 @@ def plan(
     return a if create_graph else a.detach()
 
 
-def demo_bc_loss(reward: RewardNet, env: BatchedEnv, demos: Demos, idx: torch.Tensor, cfg: BCIRLMPCConfig,
-                 create_graph: bool = True) -> torch.Tensor:
+def demo_bc_loss(
+    reward: RewardNet, env: BatchedEnv, demos: Demos, idx: torch.Tensor, cfg: BCIRLMPCConfig, create_graph: bool = True
+) -> torch.Tensor:
     """BC loss of the planned first action at demo transitions ``idx``. Demos are whole episodes
     in order, so transition i is at step i % horizon and has horizon - that steps left."""
     steps_left = env.horizon - idx % env.horizon
@@ -132,13 +136,24 @@ def learn_bcirl_mpc(
         opt.step()
         return {"bc_loss": float(loss.detach())}
 
-    loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(reward=reward, opt=opt, generator=gen,
-                    eval_env=eval_env), seeds=seeds, eval_every=cfg.eval_every,
-                    evaluate=lambda seed: evaluate_planner(reward, eval_env, cfg, seed=seed), curve_stats=("bc_loss",),
-                    progress=progress, checkpoint=checkpoint,
-                    probe=None if probe is None else probe.on(env, reward))
+    loop = run_loop(
+        iterations=cfg.iterations,
+        step=iteration,
+        parts=dict(reward=reward, opt=opt, generator=gen, eval_env=eval_env),
+        seeds=seeds,
+        eval_every=cfg.eval_every,
+        evaluate=lambda seed: evaluate_planner(reward, eval_env, cfg, seed=seed),
+        curve_stats=("bc_loss",),
+        progress=progress,
+        checkpoint=checkpoint,
+        probe=None if probe is None else probe.on(env, reward),
+    )
     final = loop.final
     final_bc = float(demo_bc_loss(reward, env, demos, torch.arange(len(demos)), cfg, create_graph=False))
-    metrics = {"train_distance": final.mean, "train_distance_se": final.stderr,
-               "train_success": final.success_rate, "bc_loss": final_bc}
+    metrics = {
+        "train_distance": final.mean,
+        "train_distance_se": final.stderr,
+        "train_success": final.success_rate,
+        "bc_loss": final_bc,
+    }
     return MethodResult(reward=reward, agent=None, curve=loop.curve, metrics=metrics, env_steps=0)

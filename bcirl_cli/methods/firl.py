@@ -31,8 +31,9 @@ def js_h(logit: torch.Tensor) -> torch.Tensor:
 
 class FIRLObjective(StateRewardObjective):
     def __init__(self, *, obs_dim: int, cfg: FIRLConfig) -> None:
-        self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, clamp=cfg.reward_clamp,
-                                           inputs=cfg.reward_inputs))
+        self.reward = RewardNet(
+            RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, clamp=cfg.reward_clamp, inputs=cfg.reward_inputs)
+        )
         self.disc = mlp((obs_dim, *cfg.disc_hidden, 1))  # logit of "expert state"
         self.opt = torch.optim.Adam(self.reward.parameters(), lr=cfg.reward_lr)
         self.disc_opt = torch.optim.Adam(self.disc.parameters(), lr=cfg.disc_lr)

@@ -20,8 +20,11 @@ from bcirl_cli.rl.ppo import Agent, Rollout
 
 class GAILObjective(StateRewardObjective):
     def __init__(self, *, obs_dim: int, cfg: GAILConfig) -> None:
-        self.reward = RewardNet(RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs),
-                                out_gain=cfg.reward_init_gain, in_gain=cfg.reward_feature_gain)  # the logit
+        self.reward = RewardNet(
+            RewardSpec(obs_dim=obs_dim, hidden=cfg.reward_hidden, inputs=cfg.reward_inputs),
+            out_gain=cfg.reward_init_gain,
+            in_gain=cfg.reward_feature_gain,
+        )  # the logit
         self.opt = torch.optim.Adam(self.reward.parameters(), lr=cfg.reward_lr)
         self.batch = cfg.reward_batch
 

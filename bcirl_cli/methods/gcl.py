@@ -23,8 +23,9 @@ from bcirl_cli.rl.nets import RewardNet, RewardSpec, mlp
 from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
 
 
-def _per_trajectory(logprob: Callable[[torch.Tensor, torch.Tensor], torch.Tensor],
-                    obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
+def _per_trajectory(
+    logprob: Callable[[torch.Tensor, torch.Tensor], torch.Tensor], obs: torch.Tensor, actions: torch.Tensor
+) -> torch.Tensor:
     """sum_t logprob(s_t, a_t) for (B, T, ...) trajectories, in one batched call (no graph)."""
     B, T = obs.shape[:2]
     with torch.no_grad():

@@ -60,8 +60,12 @@ def sample_transitions(ro: Rollout, n: int, generator: torch.Generator) -> dict[
     T, N = ro.obs.shape[:2]
     idx = torch.randint(T * N, (n,), generator=generator)
     flat = lambda x: x.reshape(T * N, *x.shape[2:])[idx]  # noqa: E731
-    return {"obs": flat(ro.obs), "actions": flat(ro.actions), "next_obs": flat(ro.next_obs),
-            "logprobs": flat(ro.logprobs)}
+    return {
+        "obs": flat(ro.obs),
+        "actions": flat(ro.actions),
+        "next_obs": flat(ro.next_obs),
+        "logprobs": flat(ro.logprobs),
+    }
 
 
 def sample_demos(demos: Demos, n: int, generator: torch.Generator) -> Demos:
@@ -84,13 +88,29 @@ def irl_learner(make_objective: Callable[[BatchedEnv, Demos, IRLConfig], Objecti
     """A method's learn function from its objective's factory (which checks env and demos)."""
 
     def learn(
-        *, env: BatchedEnv, eval_env: BatchedEnv, demos: Demos, cfg: IRLConfig, seeds: Seeds,
-        progress: Progress | None = None, checkpoint: Checkpoint | None = None, probe: Probe | None = None,
+        *,
+        env: BatchedEnv,
+        eval_env: BatchedEnv,
+        demos: Demos,
+        cfg: IRLConfig,
+        seeds: Seeds,
+        progress: Progress | None = None,
+        checkpoint: Checkpoint | None = None,
+        probe: Probe | None = None,
     ) -> MethodResult:
         seeds.seed_reward_init()  # the nets the objective builds
         objective = make_objective(env, demos, cfg)
-        return learn_with_objective(env=env, eval_env=eval_env, demos=demos, cfg=cfg, objective=objective,
-                                    seeds=seeds, progress=progress, checkpoint=checkpoint, probe=probe)
+        return learn_with_objective(
+            env=env,
+            eval_env=eval_env,
+            demos=demos,
+            cfg=cfg,
+            objective=objective,
+            seeds=seeds,
+            progress=progress,
+            checkpoint=checkpoint,
+            probe=probe,
+        )
 
     return learn
 
@@ -128,11 +148,24 @@ def learn_with_objective(
         return stats
 
     parts = dict(agent=agent, objective=objective, generator=gen, env=env, eval_env=eval_env)
-    loop = run_loop(iterations=iterations, step=iteration, parts=parts, seeds=seeds, eval_every=cfg.eval_every,
-                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=cfg.env_steps_per_iteration,
-                    curve_stats=("loss",), progress=progress, checkpoint=checkpoint,
-                    probe=None if probe is None else probe.on(env, objective.reward))
+    loop = run_loop(
+        iterations=iterations,
+        step=iteration,
+        parts=parts,
+        seeds=seeds,
+        eval_every=cfg.eval_every,
+        evaluate=lambda seed: evaluate(eval_env, agent, seed=seed),
+        steps_per_iteration=cfg.env_steps_per_iteration,
+        curve_stats=("loss",),
+        progress=progress,
+        checkpoint=checkpoint,
+        probe=None if probe is None else probe.on(env, objective.reward),
+    )
     final = loop.final
-    metrics = {"train_distance": final.mean, "train_distance_se": final.stderr, "train_success": final.success_rate,
-               "loss": loop.stats.get("loss")}
+    metrics = {
+        "train_distance": final.mean,
+        "train_distance_se": final.stderr,
+        "train_success": final.success_rate,
+        "loss": loop.stats.get("loss"),
+    }
     return MethodResult(reward=objective.reward, agent=agent, curve=loop.curve, metrics=metrics, env_steps=loop.steps)

@@ -43,9 +43,11 @@ def grid_unsupported(env_id: str, obs_dim: int | None = None) -> str | None:
     if box is not None and (obs_dim is None or obs_dim == len(box)):
         return None
     dims = f"{obs_dim}-D observations" if obs_dim is not None else "no grid box"
-    return (f"maxent needs a state space it can grid: env {env_id!r} has {dims}, and exact MaxEnt sums its "
-            f"partition function over a 2-D grid; it works on {', '.join(GRID_BOXES)} (use gcl for the sampled "
-            f"MaxEnt variant)")
+    return (
+        f"maxent needs a state space it can grid: env {env_id!r} has {dims}, and exact MaxEnt sums its "
+        f"partition function over a 2-D grid; it works on {', '.join(GRID_BOXES)} (use gcl for the sampled "
+        f"MaxEnt variant)"
+    )
 
 
 def grid_box(env_id: str, obs_dim: int | None = None) -> Box:
@@ -78,8 +80,9 @@ def grid_states(env_id: str, n: int) -> tuple[torch.Tensor, float]:
 _CHUNK = 4096
 
 
-def log_partition(reward: RewardNet, grid: torch.Tensor, log_area: float,
-                  *, grad: bool = False) -> tuple[torch.Tensor, list[torch.Tensor] | None]:
+def log_partition(
+    reward: RewardNet, grid: torch.Tensor, log_area: float, *, grad: bool = False
+) -> tuple[torch.Tensor, list[torch.Tensor] | None]:
     """log Z = logsumexp_grid r + log(cell area), and (if ``grad``) d log Z / d psi.
 
     Chunks combine exactly: d log Z = sum_c softmax_c(log Z_c) d log Z_c, and psi is small (a few
@@ -101,8 +104,9 @@ def log_partition(reward: RewardNet, grid: torch.Tensor, log_area: float,
     return log_z, [g.view_as(p) for g, p in zip(flat.split([p.numel() for p in params]), params)]
 
 
-def _step(reward: RewardNet, opt: torch.optim.Optimizer, demo_states: torch.Tensor, grid: torch.Tensor,
-          log_area: float) -> tuple[float, float]:
+def _step(
+    reward: RewardNet, opt: torch.optim.Optimizer, demo_states: torch.Tensor, grid: torch.Tensor, log_area: float
+) -> tuple[float, float]:
     """One Adam step on the negative log-likelihood log Z - mean r(s'); returns (loss, log Z)."""
     log_z, dlog_z = log_partition(reward, grid, log_area, grad=True)
     opt.zero_grad(set_to_none=True)
@@ -145,10 +149,17 @@ def learn_maxent(
         loss, log_z = _step(reward, opt, states[idx], grid, log_area)
         return {"loss": loss, "log_partition": log_z}
 
-    loop = run_loop(iterations=cfg.iterations, step=iteration, parts=dict(reward=reward, opt=opt, generator=gen),
-                    seeds=seeds, eval_every=cfg.eval_every, curve_stats=("loss", "log_partition"), progress=progress,
-                    checkpoint=checkpoint,
-                    probe=None if probe is None else probe.on(env, reward))
+    loop = run_loop(
+        iterations=cfg.iterations,
+        step=iteration,
+        parts=dict(reward=reward, opt=opt, generator=gen),
+        seeds=seeds,
+        eval_every=cfg.eval_every,
+        curve_stats=("loss", "log_partition"),
+        progress=progress,
+        checkpoint=checkpoint,
+        probe=None if probe is None else probe.on(env, reward),
+    )
 
     with torch.no_grad():
         # The loss cannot see a constant offset of r, and Adam's normalised steps on its ~0
@@ -157,6 +168,9 @@ def learn_maxent(
         log_z, _ = log_partition(reward, grid, log_area)
         reward.net[-1].bias -= log_z
         loss = log_partition(reward, grid, log_area)[0] - reward(states).mean()  # on every demo state
-    metrics: dict[str, float | None] = {"train_distance": None, "loss": float(loss),
-                                        "log_partition": float(log_z)}  # the offset removed
+    metrics: dict[str, float | None] = {
+        "train_distance": None,
+        "loss": float(loss),
+        "log_partition": float(log_z),
+    }  # the offset removed
     return MethodResult(reward=reward, agent=None, curve=loop.curve, metrics=metrics, env_steps=0)

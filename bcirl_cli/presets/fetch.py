@@ -8,8 +8,9 @@ from bcirl_cli.config import AIRLConfig, BCConfig, BCIRLConfig, GAILConfig, PPOC
 # the paper; rollouts here are whole 20-step episodes, so 205 envs x 20 steps = 4100 (the nearest
 # multiple of 20 that splits into 4 minibatches). 4 minibatches x 4 epochs, entropy 0, policy lr
 # 3e-4 without decay, reward lr 3e-4, reward batch 128, 1M env steps per run.
-PPO = PPOConfig(num_envs=205, num_steps=20, lr=3e-4, lr_decay=False, epochs=4, minibatches=4, ent_coef=0.0,
-                hidden=(128,))
+PPO = PPOConfig(
+    num_envs=205, num_steps=20, lr=3e-4, lr_decay=False, epochs=4, minibatches=4, ent_coef=0.0, hidden=(128,)
+)
 # Expert (the paper gives none): lr 1e-3 and an initial log-std of -1 (std 0.37 of the action
 # box), with which every seed reaches the goals; with the policy's own settings some do not.
 EXPERT_PPO = PPO.model_copy(update={"lr": 1e-3, "init_log_std": -1.0})
@@ -27,12 +28,14 @@ BCIRL_PPO = PPO.model_copy(update={"init_log_std": -1.0})
 ADVERSARIAL_PPO = PPO.model_copy(update={"lr": 1e-4, "lr_decay": True, "init_log_std": -1.0})
 
 PRESETS: dict[str, _Config] = {
-    "bcirl": BCIRLConfig(ppo=BCIRL_PPO, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128,
-                         reward_lr_decay=False, **REWARD_SHAPE),
+    "bcirl": BCIRLConfig(
+        ppo=BCIRL_PPO, total_steps=1_000_000, reward_lr=3e-4, reward_batch=128, reward_lr_decay=False, **REWARD_SHAPE
+    ),
     "expert": TrainConfig(ppo=EXPERT_PPO, total_steps=1_000_000),
     "transfer": TrainConfig(ppo=PPO, total_steps=1_000_000, reward="learned"),
-    "airl": AIRLConfig(ppo=ADVERSARIAL_PPO, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, logprob="none",
-                       **REWARD_SHAPE),
+    "airl": AIRLConfig(
+        ppo=ADVERSARIAL_PPO, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, logprob="none", **REWARD_SHAPE
+    ),
     "gail": GAILConfig(ppo=ADVERSARIAL_PPO, total_steps=1_000_000, reward_lr=1e-4, reward_batch=128, **REWARD_SHAPE),
     "bc": BCConfig(ppo=PPO.model_copy(update={"lr": 1e-4, "lr_decay": False}), lr=1e-4, batch=128),
 }

@@ -15,10 +15,20 @@ from bcirl_cli.errors import BcirlError
 #: transitions per PPO batch the env count is chosen for
 TARGET_BATCH = 4096
 STEPS = 1_000_000
+
+
 def gym_ppo(horizon: int, **kw: object) -> C.PPOConfig:
     num_envs = max(4, 4 * round(TARGET_BATCH / horizon / 4))
-    base = dict(num_envs=num_envs, num_steps=horizon, lr=3e-4, lr_decay=True, epochs=4, minibatches=4,
-                ent_coef=0.0, hidden=(128, 128))
+    base = dict(
+        num_envs=num_envs,
+        num_steps=horizon,
+        lr=3e-4,
+        lr_decay=True,
+        epochs=4,
+        minibatches=4,
+        ent_coef=0.0,
+        hidden=(128, 128),
+    )
     return C.PPOConfig(**{**base, **kw})  # type: ignore[arg-type]
 
 
@@ -34,14 +44,22 @@ def gym_preset(env_id: str, method: str) -> C._Config:
     ppo = gym_ppo(horizon)
     # a reward that starts near zero (output layer x 0.01), as on every built-in task: PPO does not
     # first climb a random landscape; BC-IRL's policy mean is tanh-squashed as there
-    adv = dict(total_steps=STEPS, reward_lr=3e-4, reward_batch=256, reward_init_gain=0.01, eval_every=10,
-               eval_episodes=20)
+    adv = dict(
+        total_steps=STEPS, reward_lr=3e-4, reward_batch=256, reward_init_gain=0.01, eval_every=10, eval_episodes=20
+    )
     presets: dict[str, C._Config] = {
         "expert": C.TrainConfig(ppo=ppo, total_steps=STEPS, eval_every=10, eval_episodes=20),
         "transfer": C.TrainConfig(ppo=ppo, total_steps=STEPS, reward="learned", eval_every=10, eval_episodes=20),
-        "bcirl": C.BCIRLConfig(ppo=gym_ppo(horizon, squash_mean=True), total_steps=STEPS, reward_lr=3e-4,
-                               reward_batch=256, reward_init_gain=0.01, eval_every=10, eval_episodes=20,
-                               checkpoint_every=50),
+        "bcirl": C.BCIRLConfig(
+            ppo=gym_ppo(horizon, squash_mean=True),
+            total_steps=STEPS,
+            reward_lr=3e-4,
+            reward_batch=256,
+            reward_init_gain=0.01,
+            eval_every=10,
+            eval_episodes=20,
+            checkpoint_every=50,
+        ),
         "airl": C.AIRLConfig(ppo=ppo, checkpoint_every=50, **adv),
         "gail": C.GAILConfig(ppo=ppo, checkpoint_every=50, **adv),
         "gcl": C.GCLConfig(ppo=ppo, checkpoint_every=50, **adv),
@@ -55,5 +73,6 @@ def gym_preset(env_id: str, method: str) -> C._Config:
     try:
         return presets[method]
     except KeyError:
-        raise BcirlError(f"env {env_id!r} has no preset for method {method!r} "
-                         f"(have: {', '.join(sorted(presets))})", field="method") from None
+        raise BcirlError(
+            f"env {env_id!r} has no preset for method {method!r} (have: {', '.join(sorted(presets))})", field="method"
+        ) from None

@@ -24,8 +24,13 @@ from bcirl_cli.config import (
 # - reward_init_gain 0.01: the reward starts flat, not as a random tilt PPO climbs to a wall;
 # - reward_feature_gain 4: tanh units that bend within ~0.4 of state, so the reward can peak at the goal.
 POINTMASS: dict[str, _Config] = {
-    "bcirl": BCIRLConfig(ppo=PPOConfig(lr=1e-4, lr_decay=True, squash_mean=True), reward_lr=1e-4, reward_batch=20,
-                         reward_init_gain=0.01, reward_feature_gain=4.0),
+    "bcirl": BCIRLConfig(
+        ppo=PPOConfig(lr=1e-4, lr_decay=True, squash_mean=True),
+        reward_lr=1e-4,
+        reward_batch=20,
+        reward_init_gain=0.01,
+        reward_feature_gain=4.0,
+    ),
     "expert": TrainConfig(ppo=PPOConfig(lr=3e-4, lr_decay=True), total_steps=1_000_000),
     "transfer": TrainConfig(ppo=PPOConfig(lr=1e-4, lr_decay=True), total_steps=5_000_000, reward="learned"),
 }
@@ -37,8 +42,14 @@ _OBSTACLE_PPO = dict(num_envs=128, num_steps=50, lr=3e-4, lr_decay=True)
 # the policy is pushed into the obstacle and stays); reward lr 3e-4, which the paper does not
 # give for this task (docs/obstacle.md compares it with 1e-4).
 OBSTACLE: dict[str, _Config] = {
-    "bcirl": BCIRLConfig(ppo=PPOConfig(**_OBSTACLE_PPO, squash_mean=True), total_steps=15_000_000, reward_lr=3e-4,
-                         reward_batch=256, reward_init_gain=0.01, reward_feature_gain=4.0),
+    "bcirl": BCIRLConfig(
+        ppo=PPOConfig(**_OBSTACLE_PPO, squash_mean=True),
+        total_steps=15_000_000,
+        reward_lr=3e-4,
+        reward_batch=256,
+        reward_init_gain=0.01,
+        reward_feature_gain=4.0,
+    ),
     "expert": TrainConfig(ppo=PPOConfig(**_OBSTACLE_PPO), total_steps=5_000_000),
     "transfer": TrainConfig(ppo=PPOConfig(**_OBSTACLE_PPO), total_steps=5_000_000, reward="learned"),
 }

@@ -113,5 +113,3 @@ class RunCheckpoints:
 
 def run_key(*, env: str, backend: str, method: str, seed: int, config_hash: str, demos_sha256: str | None) -> str:
     return f"{env}-{backend}-{method}-s{seed}-{config_hash[:12]}-{(demos_sha256 or 'none')[:12]}"
-
-

@@ -66,7 +66,6 @@ from bcirl_cli.rl.nets import RewardNet
 log = logging.getLogger("bcirl.registry")
 
 
-
 def default_root() -> Path:
     """``$BCIRL_HOME`` if set, else ``./rewards``."""
     return Path(os.environ.get("BCIRL_HOME") or "rewards")
@@ -104,7 +103,8 @@ class Registry(Reading, Upkeep):
         n = len(artefact_folders(self.root))
         raise BcirlError(
             f"registry {self.root}: its index {DB_FILE} is {state} but {n} artefact folder(s) are beside it; "
-            f"nothing was changed: run `bcirl --registry {self.root} rewards reindex` to rebuild the index from them")
+            f"nothing was changed: run `bcirl --registry {self.root} rewards reindex` to rebuild the index from them"
+        )
 
     @sqlite_errors
     def preflight(self, *, also_writable: Sequence[Path] = ()) -> None:
@@ -112,7 +112,9 @@ class Registry(Reading, Upkeep):
         back), and the registry folder (and ``also_writable``) accept a new file."""
         check = self.db.execute("PRAGMA quick_check").fetchone()[0]
         if check != "ok":
-            raise BcirlError(sqlite_advice(self.root, sqlite3.DatabaseError(f"database disk image is malformed: {check}")))
+            raise BcirlError(
+                sqlite_advice(self.root, sqlite3.DatabaseError(f"database disk image is malformed: {check}"))
+            )
         self.db.execute("BEGIN IMMEDIATE")
         try:
             self.db.execute("INSERT OR REPLACE INTO counters (kind, last) VALUES ('.preflight', 0)")
@@ -176,8 +178,11 @@ class Registry(Reading, Upkeep):
         if kind not in PREFIX:
             raise BcirlError(f"unknown artefact kind {kind!r}; choose one of {', '.join(PREFIX)}")
         if (kind == "reward") != (reward is not None):
-            raise BcirlError("a reward artefact needs reward=RewardNet" if kind == "reward"
-                             else f"a {kind} artefact cannot hold a reward network; register a reward")
+            raise BcirlError(
+                "a reward artefact needs reward=RewardNet"
+                if kind == "reward"
+                else f"a {kind} artefact cannot hold a reward network; register a reward"
+            )
         files = dict(files or {})
         for name in files:
             check_name(name)
@@ -191,11 +196,19 @@ class Registry(Reading, Upkeep):
                 raise BcirlError(f"demos file {demos} does not exist")
             demos_sha256 = sha256_file(Path(demos))
         fields = dict(
-            kind=kind, env=env, method=method, seed=seed, config=cfg, config_hash=config_hash(cfg),
-            demos=None if demos is None else str(demos), demos_sha256=demos_sha256,
-            package_version=package_version(), git_revision=git_revision(),
+            kind=kind,
+            env=env,
+            method=method,
+            seed=seed,
+            config=cfg,
+            config_hash=config_hash(cfg),
+            demos=None if demos is None else str(demos),
+            demos_sha256=demos_sha256,
+            package_version=package_version(),
+            git_revision=git_revision(),
             metrics=clean_metrics(metrics or {}),
-            curve=json_data([dict(c) for c in curve], "curve"), parent=parent,
+            curve=json_data([dict(c) for c in curve], "curve"),
+            parent=parent,
             info=json_data(dict(info or {}), "info"),
         )
         try:  # validate everything before touching the disk
@@ -217,8 +230,10 @@ class Registry(Reading, Upkeep):
         files' bytes, checked against each other. It gets the next id here (its own with
         ``keep_id``, which must be free); everything else, lineage and creation time included, is kept."""
         if set(files) != set(meta.files):
-            raise BcirlError(f"artefact {meta.id}: the files sent ({', '.join(sorted(files)) or 'none'}) are not "
-                             f"those its {META_FILE} lists ({', '.join(sorted(meta.files)) or 'none'})")
+            raise BcirlError(
+                f"artefact {meta.id}: the files sent ({', '.join(sorted(files)) or 'none'}) are not "
+                f"those its {META_FILE} lists ({', '.join(sorted(meta.files)) or 'none'})"
+            )
         for name, data in files.items():
             check_name(name)
             if hashlib.sha256(data).hexdigest() != meta.files[name]:
@@ -233,11 +248,19 @@ class Registry(Reading, Upkeep):
                 write_file(tmp / name, data, name)
 
         fields = meta.model_dump(exclude={"format", "id", "created_at", "files"})
-        return self._store(meta.kind, fields, write, num=parse_id(meta.id)[1] if keep_id else None,
-                           created_at=meta.created_at)
+        return self._store(
+            meta.kind, fields, write, num=parse_id(meta.id)[1] if keep_id else None, created_at=meta.created_at
+        )
 
-    def _store(self, kind: str, fields: dict[str, Any], write: Callable[[Path], None], *, num: int | None = None,
-               created_at: str | None = None) -> ArtefactMeta:
+    def _store(
+        self,
+        kind: str,
+        fields: dict[str, Any],
+        write: Callable[[Path], None],
+        *,
+        num: int | None = None,
+        created_at: str | None = None,
+    ) -> ArtefactMeta:
         """Write an artefact's files with ``write`` into a private folder, hash them, then allocate
         its id (or take ``num``), write meta.json, rename and index it in one transaction."""
         tmp = self.root / f".tmp-{uuid.uuid4().hex}"
@@ -266,8 +289,9 @@ class Registry(Reading, Upkeep):
                     if taken and (self._row(taken) is not None or (self.root / taken).exists()):
                         raise BcirlError(f"{taken} is already in registry {self.root}")
                     n = self._next_num(kind) if num is None else num
-                    meta = ArtefactMeta(id=f"{PREFIX[kind]}{n}", created_at=created_at or utc_now(), files=hashes,
-                                        **fields)
+                    meta = ArtefactMeta(
+                        id=f"{PREFIX[kind]}{n}", created_at=created_at or utc_now(), files=hashes, **fields
+                    )
                     (tmp / META_FILE).write_text(meta.model_dump_json(indent=2) + "\n")
                     fsync(tmp / META_FILE)
                     meta_sha = sha256_file(tmp / META_FILE)
@@ -278,8 +302,9 @@ class Registry(Reading, Upkeep):
                     fault_point("register-renamed")
                     self.db["artefacts"].insert(index_row(meta, meta_sha))
                     last = list(self.db["counters"].rows_where("kind = ?", [kind]))
-                    self.db["counters"].upsert({"kind": kind, "last": max(n, last[0]["last"] if last else 0)},
-                                               pk="kind")
+                    self.db["counters"].upsert(
+                        {"kind": kind, "last": max(n, last[0]["last"] if last else 0)}, pk="kind"
+                    )
                     fault_point("register-inserted")
                 fault_point("register-committed")
             except BaseException:
@@ -290,5 +315,3 @@ class Registry(Reading, Upkeep):
             shutil.rmtree(tmp, ignore_errors=True)
             os.close(owner)
         return meta
-
-

@@ -70,9 +70,17 @@ def check_folder(root: Path, aid: str) -> tuple[ArtefactMeta | None, str]:
 
 def index_row(meta: ArtefactMeta, meta_sha: str) -> dict[str, Any]:
     return {
-        "id": meta.id, "kind": meta.kind, "num": parse_id(meta.id)[1], "env": meta.env, "method": meta.method,
-        "seed": meta.seed, "created_at": meta.created_at, "parent": meta.parent,
-        "config_hash": meta.config_hash, "metrics": json.dumps(meta.metrics), "path": meta.id,
+        "id": meta.id,
+        "kind": meta.kind,
+        "num": parse_id(meta.id)[1],
+        "env": meta.env,
+        "method": meta.method,
+        "seed": meta.seed,
+        "created_at": meta.created_at,
+        "parent": meta.parent,
+        "config_hash": meta.config_hash,
+        "metrics": json.dumps(meta.metrics),
+        "path": meta.id,
         "meta_sha256": meta_sha,
     }
 

@@ -13,8 +13,9 @@ from bcirl_cli.rl.ppo import Agent
 POLICY_FILE = "policy.pt"
 
 
-def agent_from_state(state: dict[str, dict[str, torch.Tensor]], obs_dim: int, act_dim: int, ppo: PPOConfig,
-                     seed: int, where: str) -> Agent:
+def agent_from_state(
+    state: dict[str, dict[str, torch.Tensor]], obs_dim: int, act_dim: int, ppo: PPOConfig, seed: int, where: str
+) -> Agent:
     agent = Agent.create(obs_dim=obs_dim, act_dim=act_dim, cfg=ppo, seed=seed)
     try:
         agent.load_state(state)
@@ -34,8 +35,10 @@ def load_policy(registry: Registry, artefact_id: str) -> Agent:
     if meta.kind == "transfer" and POLICY_FILE not in meta.files and meta.parent and meta.info.get("mode") == "policy":
         return load_policy(registry, meta.parent)
     if POLICY_FILE not in meta.files:
-        raise BcirlError(f"artefact {artefact_id} has no policy ({POLICY_FILE}); "
-                         f"it was registered without the policy trained with it")
+        raise BcirlError(
+            f"artefact {artefact_id} has no policy ({POLICY_FILE}); "
+            f"it was registered without the policy trained with it"
+        )
     ppo_raw = meta.config.get("ppo") if meta.kind in ("reward", "policy") else meta.info.get("agent_ppo")
     if ppo_raw is None:
         raise BcirlError(f"artefact {artefact_id}: no PPO config to rebuild its policy from")

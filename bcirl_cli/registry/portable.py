@@ -28,8 +28,10 @@ class PortableReward(nn.Module):
     def __init__(self, net: nn.Module, obs_dim: int) -> None:
         super().__init__()
         self.net, self.obs_dim = net, obs_dim
-        self.message = (f"reward.pt2 takes observations of {obs_dim} features: a batch (N, {obs_dim}) or one "
-                        f"({obs_dim},), float32 or float64")
+        self.message = (
+            f"reward.pt2 takes observations of {obs_dim} features: a batch (N, {obs_dim}) or one "
+            f"({obs_dim},), float32 or float64"
+        )
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         x = torch.ops.aten._to_copy.default(obs, dtype=torch.float32)  # `.to` would assert float32 input

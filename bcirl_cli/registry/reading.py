@@ -87,14 +87,25 @@ class Reading:
 
     @sqlite_errors
     def scan(
-        self, kind: str | None = None, env: str | None = None, method: str | None = None, *,
-        config_hash: str | None = None, seed: int | None = None,
+        self,
+        kind: str | None = None,
+        env: str | None = None,
+        method: str | None = None,
+        *,
+        config_hash: str | None = None,
+        seed: int | None = None,
     ) -> tuple[list[ArtefactMeta], list[Problem]]:
         """Artefacts matching the filters, and a problem for each matching one that cannot be read."""
         if kind is not None and kind not in PREFIX:
             raise BcirlError(f"unknown artefact kind {kind!r}; choose one of {', '.join(PREFIX)}")
         where, args = [], []
-        for col, val in (("kind", kind), ("env", env), ("method", method), ("config_hash", config_hash), ("seed", seed)):
+        for col, val in (
+            ("kind", kind),
+            ("env", env),
+            ("method", method),
+            ("config_hash", config_hash),
+            ("seed", seed),
+        ):
             if val is not None:
                 where.append(f"{col} = ?")
                 args.append(val)
@@ -115,8 +126,14 @@ class Reading:
         return metas
 
     def find(
-        self, kind: str, *, env: str | None = None, method: str | None = None,
-        config: BaseModel | Mapping[str, Any] | None = None, config_hash: str | None = None, seed: int | None = None,
+        self,
+        kind: str,
+        *,
+        env: str | None = None,
+        method: str | None = None,
+        config: BaseModel | Mapping[str, Any] | None = None,
+        config_hash: str | None = None,
+        seed: int | None = None,
     ) -> list[ArtefactMeta]:
         """Artefacts of ``kind`` with the given env / method / config (or its hash) / seed."""
         if config is not None:

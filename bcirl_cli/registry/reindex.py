@@ -58,8 +58,13 @@ def reindex(root: Path) -> ReindexOutcome:
         for folder in artefact_folders(root):
             aid = folder.name
             if (root / f".removing-{aid}").exists():
-                out.problems.append(Problem(severity="warning", id=aid, message=(
-                    "an interrupted removal: not indexed (`rewards verify --clean` finishes it)")))
+                out.problems.append(
+                    Problem(
+                        severity="warning",
+                        id=aid,
+                        message=("an interrupted removal: not indexed (`rewards verify --clean` finishes it)"),
+                    )
+                )
                 continue
             meta, why = check_folder(root, aid)
             if meta is None:

@@ -94,8 +94,9 @@ class LayeredRegistry:
 
     @staticmethod
     def _named(name: str, meta: ArtefactMeta) -> ArtefactMeta:
-        return meta.model_copy(update={"id": f"{name}:{meta.id}",
-                                       "parent": f"{name}:{meta.parent}" if meta.parent else None})
+        return meta.model_copy(
+            update={"id": f"{name}:{meta.id}", "parent": f"{name}:{meta.parent}" if meta.parent else None}
+        )
 
     def _need_user(self) -> Registry:
         if self.user is None:
@@ -182,8 +183,7 @@ class LayeredRegistry:
 def open_layered(root: Path, *, create: bool) -> LayeredRegistry:
     """The user's registry at ``root`` (None if it does not exist and ``create`` is False) over
     the shipped ones (except ``root`` itself, when it is one of them)."""
-    layers = {name: ReadOnlyRegistry(p) for name, p in shipped_roots().items()
-              if p.resolve() != Path(root).resolve()}
+    layers = {name: ReadOnlyRegistry(p) for name, p in shipped_roots().items() if p.resolve() != Path(root).resolve()}
     if not create and not (Path(root) / DB_FILE).is_file():
         if not layers:
             Registry(root, create=False)  # the usual one-line error
@@ -196,8 +196,10 @@ def with_shipped(registry: Registry | LayeredRegistry, *artefact_ids: str) -> Re
     has none yet: so the library's functions take every id the CLI takes."""
     if isinstance(registry, LayeredRegistry) or all(_local(i)[0] is None for i in artefact_ids):
         return registry
-    return LayeredRegistry(registry, {name: ReadOnlyRegistry(p) for name, p in shipped_roots().items()
-                                      if p.resolve() != registry.root.resolve()})
+    return LayeredRegistry(
+        registry,
+        {name: ReadOnlyRegistry(p) for name, p in shipped_roots().items() if p.resolve() != registry.root.resolve()},
+    )
 
 
 def ids(metas: Iterable[ArtefactMeta]) -> list[str]:

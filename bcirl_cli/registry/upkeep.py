@@ -43,8 +43,13 @@ class Upkeep:
                 continue
             meta, why = check_folder(self.root, aid)
             if meta is None:
-                problems.append(Problem(severity="error", id=aid, message=(
-                    f"folder {folder} has no index row and is not a complete artefact: {why}")))
+                problems.append(
+                    Problem(
+                        severity="error",
+                        id=aid,
+                        message=(f"folder {folder} has no index row and is not a complete artefact: {why}"),
+                    )
+                )
                 continue
             num = parse_id(aid)[1]
             self.db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
@@ -89,7 +94,6 @@ class Upkeep:
             self._trash(artefact_id, folder)
         marker.unlink(missing_ok=True)
         return kids
-
 
     def export(self, artefact_id: str, dest: str | Path) -> Path:
         """Copy the artefact's folder to ``dest`` (into it, if it is a folder), or its reward.pt2
@@ -139,10 +143,13 @@ class Upkeep:
                 adopted, broken = self._adopt_orphans()
                 for p in broken:
                     self._trash(p.id or "", self.root / (p.id or ""))
-            problems += [Problem(severity="warning", id=a, message="complete artefact without an index row: adopted")
-                         for a in adopted]
-            problems += [Problem(severity="warning", id=p.id, message=p.message.split(": ", 1)[-1] + "; deleted")
-                         for p in broken]
+            problems += [
+                Problem(severity="warning", id=a, message="complete artefact without an index row: adopted")
+                for a in adopted
+            ]
+            problems += [
+                Problem(severity="warning", id=p.id, message=p.message.split(": ", 1)[-1] + "; deleted") for p in broken
+            ]
         rows = {r["id"]: r for r in self.db["artefacts"].rows_where(order_by="kind, num")}
         for aid in rows:
             try:
@@ -156,32 +163,58 @@ class Upkeep:
                 if not p.is_file():
                     problems.append(Problem(severity="error", id=aid, file=name, message="file is missing"))
                 elif sha256_file(p) != sha:
-                    problems.append(Problem(severity="error", id=aid, file=name, message="file is damaged (sha256 mismatch)"))
+                    problems.append(
+                        Problem(severity="error", id=aid, file=name, message="file is damaged (sha256 mismatch)")
+                    )
             for p in sorted(folder.rglob("*")):
                 name = p.relative_to(folder).as_posix()
                 if p.is_file() and name != META_FILE and name not in meta.files:
-                    problems.append(Problem(severity="warning", id=aid, file=name, message="file is not listed in meta.json"))
+                    problems.append(
+                        Problem(severity="warning", id=aid, file=name, message="file is not listed in meta.json")
+                    )
             if meta.parent and meta.parent not in rows and ":" not in meta.parent:  # reach:r1 is a shipped one
-                problems.append(Problem(severity="warning", id=aid, message=f"parent {meta.parent} is no longer registered"))
+                problems.append(
+                    Problem(severity="warning", id=aid, message=f"parent {meta.parent} is no longer registered")
+                )
         for entry in sorted(self.root.iterdir()):
             if parse_id(entry.name) and entry.is_dir() and entry.name not in rows:
                 if (self.root / f".removing-{entry.name}").exists():
-                    problems.append(Problem(severity="warning", id=entry.name, message=(
-                        "left by an interrupted removal; `rewards verify --clean` finishes it")))
+                    problems.append(
+                        Problem(
+                            severity="warning",
+                            id=entry.name,
+                            message=("left by an interrupted removal; `rewards verify --clean` finishes it"),
+                        )
+                    )
                     continue
                 meta, why = check_folder(self.root, entry.name)
-                problems.append(Problem(severity="warning", id=entry.name, message=(
-                    "complete artefact without an index row (an interrupted registration); "
-                    "`rewards verify --clean` adopts it" if meta is not None else
-                    f"folder without an index row that is not a complete artefact ({why}); "
-                    "`rewards verify --clean` deletes it")))
+                problems.append(
+                    Problem(
+                        severity="warning",
+                        id=entry.name,
+                        message=(
+                            "complete artefact without an index row (an interrupted registration); "
+                            "`rewards verify --clean` adopts it"
+                            if meta is not None
+                            else f"folder without an index row that is not a complete artefact ({why}); "
+                            "`rewards verify --clean` deletes it"
+                        ),
+                    )
+                )
             elif entry.name.startswith((".tmp-", ".trash-")) and entry.is_dir():
                 if entry.name.startswith(".tmp-") and owner_alive(entry):
                     continue  # a registration in progress
                 size = sum(p.stat().st_size for p in entry.rglob("*") if p.is_file())
                 if clean:
                     shutil.rmtree(entry, ignore_errors=True)
-                problems.append(Problem(severity="warning", file=entry.name, message=(
-                    f"abandoned temporary folder ({size} bytes, from an interrupted run) "
-                    + ("deleted" if clean else "(harmless; `rewards verify --clean` deletes it)"))))
+                problems.append(
+                    Problem(
+                        severity="warning",
+                        file=entry.name,
+                        message=(
+                            f"abandoned temporary folder ({size} bytes, from an interrupted run) "
+                            + ("deleted" if clean else "(harmless; `rewards verify --clean` deletes it)")
+                        ),
+                    )
+                )
         return problems

@@ -43,8 +43,10 @@ def _betacf(a: float, b: float, x: float) -> float:
     d = 1.0 / (d if abs(d) > tiny else tiny)
     h = d
     for m in range(1, 300):
-        for num in (m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
-                    -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1))):
+        for num in (
+            m * (b - m) * x / ((a + 2 * m - 1) * (a + 2 * m)),
+            -(a + m) * (a + b + m) * x / ((a + 2 * m) * (a + 2 * m + 1)),
+        ):
             d = 1.0 + num * d
             d = 1.0 / (d if abs(d) > tiny else tiny)
             c = 1.0 + num / c
@@ -155,13 +157,32 @@ def check_claim(claim: dict[str, Any], table: PaperTable) -> list[Verdict]:
             else:
                 verdict, detail = FAILS, "the 95% interval contains zero"
         paper = claim.get("paper", {})
-        out.append(Verdict(
-            claim=claim["id"], text=claim["text"], table=table.table, row=claim["row"], better=better,
-            than=other, better_label=table.label(better), than_label=table.label(other), verdict=verdict,
-            better_mean=a.mean, than_mean=b.mean, better_seeds=a.n, than_seeds=b.n, diff=diff, low=low, high=high,
-            paper_better=paper.get("better") if better == claim["better"] else None,
-            paper_than=paper.get("than") if (better, other) == (claim["better"], claim["than"]) else None,
-            source=paper.get("source", ""), detail=detail, digits=table.digits, paper_digits=table.paper_digits))
+        out.append(
+            Verdict(
+                claim=claim["id"],
+                text=claim["text"],
+                table=table.table,
+                row=claim["row"],
+                better=better,
+                than=other,
+                better_label=table.label(better),
+                than_label=table.label(other),
+                verdict=verdict,
+                better_mean=a.mean,
+                than_mean=b.mean,
+                better_seeds=a.n,
+                than_seeds=b.n,
+                diff=diff,
+                low=low,
+                high=high,
+                paper_better=paper.get("better") if better == claim["better"] else None,
+                paper_than=paper.get("than") if (better, other) == (claim["better"], claim["than"]) else None,
+                source=paper.get("source", ""),
+                detail=detail,
+                digits=table.digits,
+                paper_digits=table.paper_digits,
+            )
+        )
     return out
 
 
@@ -171,8 +192,11 @@ def check_claims(registry: Registry, *, table: str | None = None) -> list[Verdic
     if table is not None:
         claims = [c for c in claims if c["table"] == table]
         if not claims:
-            raise BcirlError(f"no claims about table {table!r} (claims are about: "
-                             f"{', '.join(sorted({c['table'] for c in load_claims()}))})", field="table")
+            raise BcirlError(
+                f"no claims about table {table!r} (claims are about: "
+                f"{', '.join(sorted({c['table'] for c in load_claims()}))})",
+                field="table",
+            )
     tables: dict[str, PaperTable] = {}
     out: list[Verdict] = []
     for c in claims:
@@ -187,8 +211,10 @@ def check_claims(registry: Registry, *, table: str | None = None) -> list[Verdic
 
 
 # -- rendering: one line per claim and per variant, the same numbers in every format --------------
-_NOTE = ("95% interval: Welch's t interval (unequal variances, Welch-Satterthwaite df) for the difference of the "
-         "means over seeds, signed so that > 0 is the claim's way round; holds = the interval is above zero")
+_NOTE = (
+    "95% interval: Welch's t interval (unequal variances, Welch-Satterthwaite df) for the difference of the "
+    "means over seeds, signed so that > 0 is the claim's way round; holds = the interval is above zero"
+)
 _HEAD = ["claim", "row", "comparison", "verdict", "means (seeds)", "difference [95% interval]", "paper"]
 
 
@@ -200,9 +226,15 @@ def _cells(v: Verdict) -> list[str]:
     d, p = v.digits, v.paper_digits
     paper = f"{_f(v.paper_better, p)} vs {_f(v.paper_than, p)}" if v.paper_than is not None else "not given"
     interval = "-" if v.diff is None else f"{_f(v.diff, d)} [{_f(v.low, d)}, {_f(v.high, d)}]"
-    return [v.claim, v.row, f"{v.better_label} vs {v.than_label}", v.verdict,
-            f"{_f(v.better_mean, d)} ({v.better_seeds}) vs {_f(v.than_mean, d)} ({v.than_seeds})", interval,
-            f"{paper} ({v.source})" if v.source else paper]
+    return [
+        v.claim,
+        v.row,
+        f"{v.better_label} vs {v.than_label}",
+        v.verdict,
+        f"{_f(v.better_mean, d)} ({v.better_seeds}) vs {_f(v.than_mean, d)} ({v.than_seeds})",
+        interval,
+        f"{paper} ({v.source})" if v.source else paper,
+    ]
 
 
 def render_claims(verdicts: list[Verdict], fmt: str = "markdown") -> str:
@@ -222,7 +254,7 @@ def render_claims(verdicts: list[Verdict], fmt: str = "markdown") -> str:
         lines += ["| " + " | ".join(r) + " |" for r in rows]
         return "\n".join(lines + ["", f"- {_NOTE}"]) + "\n"
     if fmt == "latex":
-        esc = (lambda s: s.replace("_", "\\_").replace("%", "\\%").replace("&", "\\&"))
+        esc = lambda s: s.replace("_", "\\_").replace("%", "\\%").replace("&", "\\&")
         lines = ["\\begin{tabular}{" + "l" * len(_HEAD) + "}", "\\toprule", " & ".join(_HEAD) + " \\\\", "\\midrule"]
         lines += [" & ".join(esc(c) for c in r) + " \\\\" for r in rows]
         return "\n".join(lines + ["\\bottomrule", "\\end{tabular}", f"% {_NOTE}"]) + "\n"

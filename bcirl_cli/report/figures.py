@@ -46,8 +46,9 @@ def obstacle_corners() -> np.ndarray:
     along = np.array([math.cos(a), math.sin(a)])
     across = np.array([-math.sin(a), math.cos(a)])
     c = np.array([cx, cy])
-    return np.stack([c + sx * length / 2 * along + sy * thick / 2 * across
-                     for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    return np.stack(
+        [c + sx * length / 2 * along + sy * thick / 2 * across for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
+    )
 
 
 def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
@@ -62,8 +63,9 @@ def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
 
 def _require_pointmass(meta: ArtefactMeta, figure: str) -> None:
     if meta.env not in POINTMASS_ENVS:
-        raise BcirlError(f"figure {figure!r} draws the 2-D point-mass arena; {meta.id} is for {meta.env!r} "
-                         f"(use --figure curves)")
+        raise BcirlError(
+            f"figure {figure!r} draws the 2-D point-mass arena; {meta.id} is for {meta.env!r} (use --figure curves)"
+        )
 
 
 def reward_grid(registry: Registry, reward_id: str, n: int = GRID) -> tuple[np.ndarray, np.ndarray]:
@@ -108,16 +110,26 @@ def _demo_paths(meta: ArtefactMeta) -> list[np.ndarray]:
 def _arena(ax: Any, meta: ArtefactMeta, *, starts: bool = True) -> None:
     cls = env_class(meta.env)
     if meta.env == "pointmass-obstacle":
-        ax.add_patch(Polygon(obstacle_corners(), closed=True, facecolor="0.15", edgecolor="white", lw=1.0,
-                             zorder=4, label="obstacle"))
+        ax.add_patch(
+            Polygon(
+                obstacle_corners(), closed=True, facecolor="0.15", edgecolor="white", lw=1.0, zorder=4, label="obstacle"
+            )
+        )
     if starts:
         for dist, style in (("train", "-"), ("test", "--")):
             angles = getattr(cls, "start_angles", {}).get(dist, ())
             noise = getattr(cls, "start_noise", {}).get(dist, 0.0)
             for k, deg in enumerate(angles):
                 th = np.linspace(math.radians(deg) - noise, math.radians(deg) + noise, 20)
-                ax.plot(np.cos(th), np.sin(th), style, color="red" if dist == "train" else "orange", lw=4,
-                        zorder=5, label=f"{dist} starts" if k == 0 else None)
+                ax.plot(
+                    np.cos(th),
+                    np.sin(th),
+                    style,
+                    color="red" if dist == "train" else "orange",
+                    lw=4,
+                    zorder=5,
+                    label=f"{dist} starts" if k == 0 else None,
+                )
     ax.plot([0], [0], marker="*", ms=14, color="gold", mec="black", zorder=6, ls="", label="goal")
     ax.set_xlim(-ARENA, ARENA)
     ax.set_ylim(-ARENA, ARENA)
@@ -126,11 +138,26 @@ def _arena(ax: Any, meta: ArtefactMeta, *, starts: bool = True) -> None:
     ax.set_ylabel("y")
 
 
-def _heatmap(ax: Any, fig: Figure, registry: Registry, meta: ArtefactMeta, *, alpha: float = 1.0, cmap: str = "viridis",
-             colorbar: bool = True) -> None:
+def _heatmap(
+    ax: Any,
+    fig: Figure,
+    registry: Registry,
+    meta: ArtefactMeta,
+    *,
+    alpha: float = 1.0,
+    cmap: str = "viridis",
+    colorbar: bool = True,
+) -> None:
     _, values = reward_grid(registry, meta.id)
-    im = ax.imshow(values, origin="lower", extent=(-ARENA, ARENA, -ARENA, ARENA), cmap=cmap, alpha=alpha,
-                   interpolation="bilinear", zorder=0)
+    im = ax.imshow(
+        values,
+        origin="lower",
+        extent=(-ARENA, ARENA, -ARENA, ARENA),
+        cmap=cmap,
+        alpha=alpha,
+        interpolation="bilinear",
+        zorder=0,
+    )
     if colorbar:
         fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="learned reward r(s')")
 
@@ -144,8 +171,17 @@ def reward_figure(registry: Registry, reward_id: str, out_dir: Path) -> list[Pat
     ax = fig.add_subplot()
     _heatmap(ax, fig, registry, meta)
     for k, path in enumerate(_demo_paths(meta)):
-        ax.plot(path[:, 0], path[:, 1], "-o", color="white", mec="black", ms=3, lw=1.2, zorder=3,
-                label="demos" if k == 0 else None)
+        ax.plot(
+            path[:, 0],
+            path[:, 1],
+            "-o",
+            color="white",
+            mec="black",
+            ms=3,
+            lw=1.2,
+            zorder=3,
+            label="demos" if k == 0 else None,
+        )
     _arena(ax, meta)
     ax.set_title(f"{meta.id}: {meta.method} reward on {meta.env} (seed {meta.seed})")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
@@ -181,8 +217,15 @@ def _cmap(name: str) -> Callable[[float], Any]:
     return colormaps[name]
 
 
-def rollouts_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
-                    episodes: int = 24, seed: int = 0) -> list[Path]:
+def rollouts_figure(
+    registry: Registry,
+    reward_id: str | None,
+    out_dir: Path,
+    *,
+    transfer_id: str | None = None,
+    episodes: int = 24,
+    seed: int = 0,
+) -> list[Path]:
     from bcirl_cli.registry.policy_store import load_policy
 
     if transfer_id is not None:
@@ -232,8 +275,9 @@ def _mean_band(curves: list[list[dict[str, Any]]], key: str) -> tuple[np.ndarray
     return steps, vals.mean(axis=0), se
 
 
-def _plot_group(ax: Any, curves: list[list[dict[str, Any]]], key: str, label: str, *, style: str = "-o",
-                colour: str | None = None) -> bool:
+def _plot_group(
+    ax: Any, curves: list[list[dict[str, Any]]], key: str, label: str, *, style: str = "-o", colour: str | None = None
+) -> bool:
     band = _mean_band(curves, key)
     if band is None:
         return False
@@ -245,7 +289,9 @@ def _plot_group(ax: Any, curves: list[list[dict[str, Any]]], key: str, label: st
     return True
 
 
-def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None) -> list[Path]:
+def curves_figure(
+    registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None
+) -> list[Path]:
     chosen = None
     if transfer_id is not None:
         chosen = registry.get(transfer_id)
@@ -265,22 +311,36 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
     ids = {s.id for s in siblings}
     transfers = [t for t in registry.find("transfer", env=meta.env) if t.parent in ids]
     if chosen is not None:
-        transfers = [t for t in registry.find("transfer", env=chosen.env, config_hash=chosen.config_hash)
-                     if t.parent == chosen.parent or t.parent in ids or t.id == chosen.id]
+        transfers = [
+            t
+            for t in registry.find("transfer", env=chosen.env, config_hash=chosen.config_hash)
+            if t.parent == chosen.parent or t.parent in ids or t.id == chosen.id
+        ]
     groups: dict[tuple[str, str, str], list[list[dict[str, Any]]]] = {}
     for t in transfers:
-        key = (str(t.config.get("mode", t.info.get("mode"))), str(t.config.get("dist", t.info.get("dist"))), t.config_hash)
+        key = (
+            str(t.config.get("mode", t.info.get("mode"))),
+            str(t.config.get("dist", t.info.get("dist"))),
+            t.config_hash,
+        )
         groups.setdefault(key, []).append(t.curve)
     metric = env_class(meta.env).metric_name
     key = "success" if metric == "success rate" else "distance"
     fig = Figure(figsize=(11, 4.2))
     ax1, ax2 = fig.add_subplot(1, 2, 1), fig.add_subplot(1, 2, 2)
-    if siblings and not _plot_group(ax1, [s.curve for s in siblings], key, f"{meta.method}'s own policy on train",
-                                    colour="C0"):
+    if siblings and not _plot_group(
+        ax1, [s.curve for s in siblings], key, f"{meta.method}'s own policy on train", colour="C0"
+    ):
         ax1.text(0.5, 0.5, "no curve recorded", transform=ax1.transAxes, ha="center")
     if siblings:  # the reward probe (rl/probe.py): a new policy trained on the reward as it was then
-        _plot_group(ax1, [s.curve for s in siblings], f"probe_{key}", "probe: a new policy on the reward so far",
-                    style="--s", colour="C3")
+        _plot_group(
+            ax1,
+            [s.curve for s in siblings],
+            f"probe_{key}",
+            "probe: a new policy on the reward so far",
+            style="--s",
+            colour="C3",
+        )
     elif not siblings:
         ax1.text(0.5, 0.5, "no reward runs", transform=ax1.transAxes, ha="center")
     ax1.set_title(f"reward learning ({meta.method}, {len(siblings)} seed(s))", fontsize=10)
@@ -300,8 +360,16 @@ def curves_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
     return _save(fig, out_dir, f"curves-{transfer_id or reward_id}")
 
 
-def frames_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, transfer_id: str | None = None,
-                  dist: str = "train", count: int = 5, seed: int = 0) -> list[Path]:
+def frames_figure(
+    registry: Registry,
+    reward_id: str | None,
+    out_dir: Path,
+    *,
+    transfer_id: str | None = None,
+    dist: str = "train",
+    count: int = 5,
+    seed: int = 0,
+) -> list[Path]:
     """``count`` frames, evenly spaced over one episode, rendered by pybullet's camera."""
     from bcirl_cli.registry.policy_store import load_policy
 
@@ -333,12 +401,20 @@ def frames_figure(registry: Registry, reward_id: str | None, out_dir: Path, *, t
         ax.imshow(img)
         ax.set_axis_off()
         ax.set_title(f"step {step_no}", fontsize=9)
-    fig.suptitle(f"{source} on {meta.env} ({dist}), final distance {float(step.info['distance'][0]):.3f} m", fontsize=10)
+    fig.suptitle(
+        f"{source} on {meta.env} ({dist}), final distance {float(step.info['distance'][0]):.3f} m", fontsize=10
+    )
     return _save(fig, out_dir, f"frames-{source}")
 
 
-def make_figure(name: str, *, registry: Registry, reward_id: str | None, transfer_id: str | None = None,
-                out_dir: Path = Path("figures")) -> list[Path]:
+def make_figure(
+    name: str,
+    *,
+    registry: Registry,
+    reward_id: str | None,
+    transfer_id: str | None = None,
+    out_dir: Path = Path("figures"),
+) -> list[Path]:
     """Write figure ``name`` as PNG and PDF into ``out_dir``; returns the paths."""
     if name == "reward":
         if reward_id is None:

@@ -15,10 +15,22 @@ METRIC = "mean episode return of the env's own reward (higher is better)"
 
 
 def gym_table(env: str, dists: Iterable[str]) -> TableDef:
-    rows = (Row("Train", "train", learning=True), Row("Eval (train)", "train"),
-            *(Row(f"Eval ({d})", d) for d in dict.fromkeys(dists) if d != "train"))
-    return TableDef(name=env, env=env, title=env, metric=METRIC, learn_metric="train_distance",
-                    transfer_metric="distance", rows=rows, default_methods=("bcirl", "airl"), digits=1)
+    rows = (
+        Row("Train", "train", learning=True),
+        Row("Eval (train)", "train"),
+        *(Row(f"Eval ({d})", d) for d in dict.fromkeys(dists) if d != "train"),
+    )
+    return TableDef(
+        name=env,
+        env=env,
+        title=env,
+        metric=METRIC,
+        learn_metric="train_distance",
+        transfer_metric="distance",
+        rows=rows,
+        default_methods=("bcirl", "airl"),
+        digits=1,
+    )
 
 
 def register_gym_table(env: str, dists: Iterable[str]) -> str:

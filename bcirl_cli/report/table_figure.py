@@ -1,5 +1,6 @@
 """A paper table as a bar chart: one group per row, one bar per column (mean over seeds, +-1 s.e.),
-the paper's value as a black bar across its bar (error bars are grey). Drawn from the same cells ``report --table`` prints."""
+the paper's value as a black bar across its bar (error bars are grey). Drawn from the same cells
+``report --table`` prints."""
 
 from __future__ import annotations
 
@@ -27,11 +28,26 @@ def table_figure(t: PaperTable, out_dir: Path) -> list[Path]:
                 means.append(c.mean)
                 errs.append(c.se or 0.0)
             if c.paper_given and c.paper is not None:
-                ax.plot([x - width / 2, x + width / 2], [c.paper, c.paper], color="black", lw=2.5,
-                        label=None if paper_drawn else "paper", zorder=3)
+                ax.plot(
+                    [x - width / 2, x + width / 2],
+                    [c.paper, c.paper],
+                    color="black",
+                    lw=2.5,
+                    label=None if paper_drawn else "paper",
+                    zorder=3,
+                )
                 paper_drawn = True
         n = max((t.cell(r, key).n for r in rows), default=0)
-        ax.bar(xs, means, width=width * 0.95, yerr=errs, capsize=2, color=colours[j], ecolor="0.45", label=f"{t.label(key)} (n={n})")
+        ax.bar(
+            xs,
+            means,
+            width=width * 0.95,
+            yerr=errs,
+            capsize=2,
+            color=colours[j],
+            ecolor="0.45",
+            label=f"{t.label(key)} (n={n})",
+        )
     ax.set_xticks(range(len(rows)), rows)
     metric = t.metric.split(" (")[0]
     ax.set_ylabel(metric)

@@ -73,12 +73,16 @@ def column_runs(registry: Registry, t: PaperTable) -> list[ColumnRuns]:
 def _table(registry: Registry, table: str) -> tuple[PaperTable, list[ColumnRuns]]:
     t = build_table(registry, table)
     if t.env not in F.POINTMASS_ENVS:
-        raise BcirlError(f"table {table!r} is on {t.env!r}: its reward and rollouts figures need the 2-D point-mass "
-                         f"arena (use --figure table)", field="figure")
+        raise BcirlError(
+            f"table {table!r} is on {t.env!r}: its reward and rollouts figures need the 2-D point-mass "
+            f"arena (use --figure table)",
+            field="figure",
+        )
     cols = column_runs(registry, t)
     if not cols:
-        raise BcirlError(f"table {table!r} has no runs in this registry yet (bcirl reproduce --table {table})",
-                         field="table")
+        raise BcirlError(
+            f"table {table!r} has no runs in this registry yet (bcirl reproduce --table {table})", field="table"
+        )
     return t, cols
 
 
@@ -96,8 +100,15 @@ def _legend_below(fig: Figure, axes: list, ncol: int) -> None:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(lab, h)
     if seen:
-        fig.legend(list(seen.values()), list(seen.keys()), loc="upper center", bbox_to_anchor=(0.5, 0.0),
-                   ncol=min(ncol, len(seen)), fontsize=8, frameon=False)
+        fig.legend(
+            list(seen.values()),
+            list(seen.keys()),
+            loc="upper center",
+            bbox_to_anchor=(0.5, 0.0),
+            ncol=min(ncol, len(seen)),
+            fontsize=8,
+            frameon=False,
+        )
 
 
 def _seed_of(col: ColumnRuns, seed: int) -> int | None:
@@ -117,13 +128,21 @@ def reward_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 
         meta = registry.get(col.rewards[s])
         F._heatmap(ax, fig, registry, meta)
         for k, path in enumerate(F._demo_paths(meta)):
-            ax.plot(path[:, 0], path[:, 1], "-o", color="white", mec="black", ms=2.5, lw=1.0, zorder=3,
-                    label="demos" if k == 0 else None)
+            ax.plot(
+                path[:, 0],
+                path[:, 1],
+                "-o",
+                color="white",
+                mec="black",
+                ms=2.5,
+                lw=1.0,
+                zorder=3,
+                label="demos" if k == 0 else None,
+            )
         F._arena(ax, meta)
         ax.set_title(f"{col.label}\n{meta.id}", fontsize=9)
     _legend_below(fig, axes, 5)
-    fig.suptitle(f"{t.title}: learned reward r(s') of each method, seed {seed} (colour scale per panel)",
-                 fontsize=11)
+    fig.suptitle(f"{t.title}: learned reward r(s') of each method, seed {seed} (colour scale per panel)", fontsize=11)
     fig.tight_layout()
     return F._save(fig, out_dir, f"reward-{table}")
 
@@ -151,9 +170,12 @@ def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int =
         F._arena(ax, _any_meta(registry, col), starts=False)
         ax.set_title(f"{col.label}\nfinal distance: {', '.join(parts)}", fontsize=8.5)
     _legend_below(fig, axes, 3)
-    fig.suptitle(f"{t.title}: policies trained from scratch on each frozen reward (seed {seed})\n"
-                 f"{episodes} deterministic episodes per start set, early steps darker; "
-                 f"grey: the reward (darker = higher)", fontsize=10)
+    fig.suptitle(
+        f"{t.title}: policies trained from scratch on each frozen reward (seed {seed})\n"
+        f"{episodes} deterministic episodes per start set, early steps darker; "
+        f"grey: the reward (darker = higher)",
+        fontsize=10,
+    )
     fig.tight_layout()
     return F._save(fig, out_dir, f"rollouts-{table}")
 
@@ -167,7 +189,8 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
     t, cols = _table(registry, table)
     tdef = table_def(table)
     panels = [("reward learning: its own policy on train", None)] + [
-        (f"transfer: new policy on {r.dist} starts", r.dist) for r in tdef.rows if not r.learning]
+        (f"transfer: new policy on {r.dist} starts", r.dist) for r in tdef.rows if not r.learning
+    ]
     fig = Figure(figsize=(4.3 * len(panels), 4.3))
     axes = [fig.add_subplot(1, len(panels), 1)]
     axes += [fig.add_subplot(1, len(panels), i + 1, sharey=axes[0]) for i in range(1, len(panels))]
@@ -200,8 +223,9 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
             ax.text(0.5, 0.5, "no curves recorded", transform=ax.transAxes, ha="center")
     axes[0].set_ylabel("final distance to the goal (log scale)")
     _legend_below(fig, axes, 2)
-    fig.suptitle(f"{t.title}: learning curves, mean over seeds (per panel), band = ±1 s.e. (lower is better)",
-                 fontsize=11)
+    fig.suptitle(
+        f"{t.title}: learning curves, mean over seeds (per panel), band = ±1 s.e. (lower is better)", fontsize=11
+    )
     fig.tight_layout()
     return F._save(fig, out_dir, f"curves-{table}")
 
@@ -212,8 +236,9 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
     (left) and the reward probe's new policy (right, ``rl/probe.py``), mean over seeds +- 1 s.e.,
     against the env steps each learner took (a population's steps divided by its size)."""
     t, tdef = build_table(registry, table), table_def(table)
-    columns = {c.key: c for c in tdef.columns or tdef.method_columns(list(dict.fromkeys(k.split("/")[0]
-                                                                                      for k in t.methods)))}
+    columns = {
+        c.key: c for c in tdef.columns or tdef.method_columns(list(dict.fromkeys(k.split("/")[0] for k in t.methods)))
+    }
     learners: dict[tuple[str, str], tuple[str, set[str]]] = {}  # (method, variant) -> (label, reward ids)
     for key in t.methods:
         col = columns[key]
@@ -227,8 +252,10 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
                     label = col.label.replace(" (Reward)", "").replace(" (Policy)", "").replace(", pybullet", "")
                     learners.setdefault((col.method, col.variant), (label, set()))[1].add(rid)
     if not learners:
-        raise BcirlError(f"table {table!r} has no reward-learning runs in this registry yet "
-                         f"(bcirl reproduce --table {table})", field="table")
+        raise BcirlError(
+            f"table {table!r} has no reward-learning runs in this registry yet (bcirl reproduce --table {table})",
+            field="table",
+        )
     metric = env_class(t.env).metric_name
     key = "success" if metric == "success rate" else "distance"
     fig = Figure(figsize=(11, 4.6))
@@ -238,8 +265,11 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
         metas = [registry.get(i) for i in sorted(ids)]
         colour, counts = f"C{j % 10}", []
         for ax, k in zip(axes, (key, f"probe_{key}")):
-            curves = [[{**pt, "step": pt["step"] / m.config.get("population", 1)} for pt in m.curve] for m in metas
-                      if any(pt.get(k) is not None for pt in m.curve)]
+            curves = [
+                [{**pt, "step": pt["step"] / m.config.get("population", 1)} for pt in m.curve]
+                for m in metas
+                if any(pt.get(k) is not None for pt in m.curve)
+            ]
             counts.append(len(curves))
             band = F._mean_band(curves, k)
             if band is None:
@@ -249,8 +279,10 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
             if len(curves) > 1:
                 ax.fill_between(steps / 1e6, mean - se, mean + se, color=colour, alpha=0.2)
         axes[0].plot([], [], "-", color=colour, lw=1.5, label=f"{label}: seeds {counts[0]} / probed {counts[1]}")
-    titles = ("the policy learnt alongside the reward (train)",
-              "probe: a new policy trained on the reward so far (train)")
+    titles = (
+        "the policy learnt alongside the reward (train)",
+        "probe: a new policy trained on the reward so far (train)",
+    )
     for ax, title in zip(axes, titles):
         ax.set_title(title, fontsize=10)
         ax.set_xlabel("reward learning: env steps per learner (millions)")
@@ -261,8 +293,10 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
         axes[0].set_yscale("log")
     axes[0].set_ylabel(metric)
     _legend_below(fig, axes, 2)
-    fig.suptitle(f"{t.title}: does the reward train a new policy while it is learnt? Mean over seeds, "
-                 f"band = ±1 s.e.", fontsize=11)
+    fig.suptitle(
+        f"{t.title}: does the reward train a new policy while it is learnt? Mean over seeds, band = ±1 s.e.",
+        fontsize=11,
+    )
     fig.tight_layout()
     return F._save(fig, out_dir, f"probes-{table}")
 
@@ -277,5 +311,7 @@ def table_figure(name: str, *, registry: Registry, table: str, out_dir: Path) ->
         return rollout_panels(registry, table, out_dir)
     if name == "curves":
         return curve_panels(registry, table, out_dir)
-    raise BcirlError(f"figure {name!r} is not drawn per table; with --table choose one of table, "
-                     f"{', '.join(TABLE_FIGURES)}", field="figure")
+    raise BcirlError(
+        f"figure {name!r} is not drawn per table; with --table choose one of table, {', '.join(TABLE_FIGURES)}",
+        field="figure",
+    )

@@ -80,8 +80,19 @@ class Cell:
         return math.sqrt(var / self.n)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"row": self.row, "method": self.method, "mean": self.mean, "se": self.se, "n": self.n, "na": self.na,
-                "paper": self.paper, "paper_given": self.paper_given, "values": self.values, "seeds": self.seeds, "ids": self.ids}
+        return {
+            "row": self.row,
+            "method": self.method,
+            "mean": self.mean,
+            "se": self.se,
+            "n": self.n,
+            "na": self.na,
+            "paper": self.paper,
+            "paper_given": self.paper_given,
+            "values": self.values,
+            "seeds": self.seeds,
+            "ids": self.ids,
+        }
 
 
 @dataclass
@@ -105,9 +116,16 @@ class PaperTable:
         return self.labels.get(key) or METHOD_LABELS.get(key, key)
 
     def as_dict(self) -> dict[str, Any]:
-        return {"table": self.table, "env": self.env, "metric": self.metric, "rows": list(self.rows),
-                "methods": self.methods, "labels": {m: self.label(m) for m in self.methods}, "notes": self.notes,
-                "cells": [self.cells[(r, m)].as_dict() for r in self.rows for m in self.methods]}
+        return {
+            "table": self.table,
+            "env": self.env,
+            "metric": self.metric,
+            "rows": list(self.rows),
+            "methods": self.methods,
+            "labels": {m: self.label(m) for m in self.methods},
+            "notes": self.notes,
+            "cells": [self.cells[(r, m)].as_dict() for r in self.rows for m in self.methods],
+        }
 
 
 # -- assembly ------------------------------------------------------------------------------------
@@ -171,8 +189,12 @@ def _transfer_key(t: ArtefactMeta) -> tuple[str | None, str, str, str]:
 
 
 def build_table(
-    registry: Registry, table: str, *, methods: Iterable[str] | None = None,
-    reward_ids: Iterable[str] | None = None, transfer_ids: Iterable[str] | None = None,
+    registry: Registry,
+    table: str,
+    *,
+    methods: Iterable[str] | None = None,
+    reward_ids: Iterable[str] | None = None,
+    transfer_ids: Iterable[str] | None = None,
 ) -> PaperTable:
     """Assemble ``table`` from the registry.
 
@@ -216,15 +238,20 @@ def build_table(
             base_hash = config_hash(preset(env, method))
         except BcirlError:
             base_hash = None
-        kept, dropped = _latest_per_seed((m for m in learned if m.method == method and named.get(m.id) not in taken),
-                                         prefer=base_hash)
+        kept, dropped = _latest_per_seed(
+            (m for m in learned if m.method == method and named.get(m.id) not in taken), prefer=base_hash
+        )
         if dropped and not tdef.variants:  # in a study the runs of a seed are different variants
-            notes.append(f"{label}: {dropped} older reward run(s) of a seed already "
-                         f"counted were left out (per seed: the latest run of the preset, else the latest run)")
+            notes.append(
+                f"{label}: {dropped} older reward run(s) of a seed already "
+                f"counted were left out (per seed: the latest run of the preset, else the latest run)"
+            )
         budgets = sorted({r.config.get("total_steps") for r in kept if r.config.get("total_steps")})
         if len({r.config_hash for r in kept}) > 1 and not tdef.variants:
-            notes.append(f"{label}: runs with different configs are mixed "
-                         f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)")
+            notes.append(
+                f"{label}: runs with different configs are mixed "
+                f"(reward-learning budgets {', '.join(f'{b:,}' for b in budgets)} env steps)"
+            )
         changed = [] if tdef.variants else _preset_changes(env, method, kept)
         if changed:
             notes.append(f"{label}: not the preset config ({', '.join(changed)})")
@@ -237,14 +264,19 @@ def build_table(
                     runs_here = _latest_per_seed(m for m in learned if named.get(m.id) == col.variant)[0]
                 elif tdef.variants:  # a study's cell: only runs of its variant (the preset's, if none)
                     want = variant_config(env, method, row, col).model_dump(mode="json")
-                    runs_here = _latest_per_seed(m for m in learned if m.method == method
-                                                 and _is_variant(m.config, want))[0]
+                    runs_here = _latest_per_seed(
+                        m for m in learned if m.method == method and _is_variant(m.config, want)
+                    )[0]
                     study_budgets.update((r.config.get("total_steps"), want.get("total_steps")) for r in runs_here)
                 from_learning = row.learning and not col.train_by_transfer
                 paper = tdef.paper.get((row.label, col.key), _NOT_GIVEN)
-                cell = Cell(row=row.label, method=col.key, paper=None if paper is _NOT_GIVEN else paper,  # type: ignore[arg-type]
-                            paper_given=paper is not _NOT_GIVEN,
-                            na=from_learning and method in METHODS and not METHODS[method].has_train_row)
+                cell = Cell(
+                    row=row.label,
+                    method=col.key,
+                    paper=None if paper is _NOT_GIVEN else paper,  # type: ignore[arg-type]
+                    paper_given=paper is not _NOT_GIVEN,
+                    na=from_learning and method in METHODS and not METHODS[method].has_train_row,
+                )
                 for r in runs_here:
                     if from_learning:
                         value, source = r.metrics.get(tdef.learn_metric), r
@@ -264,14 +296,24 @@ def build_table(
                 cells[(row.label, col.key)] = cell
     off_budget = sorted({b for b, want in study_budgets if b != want and b is not None})
     if off_budget:
-        notes.append("reward-learning budgets other than the preset's: " + ", ".join(f"{b:,}" for b in off_budget)
-                     + " env steps")
+        notes.append(
+            "reward-learning budgets other than the preset's: " + ", ".join(f"{b:,}" for b in off_budget) + " env steps"
+        )
     if episodes:
         notes.append("evaluation episodes per transfer run: " + ", ".join(str(e) for e in sorted(episodes)))
-    return PaperTable(table=table, env=env, methods=[c.key for c in cols], cells=cells,
-                      rows=tuple(r.label for r in tdef.rows), metric=tdef.metric, notes=notes,
-                      labels={c.key: c.label for c in cols}, title=tdef.title, digits=tdef.digits,
-                      paper_digits=tdef.paper_digits)
+    return PaperTable(
+        table=table,
+        env=env,
+        methods=[c.key for c in cols],
+        cells=cells,
+        rows=tuple(r.label for r in tdef.rows),
+        metric=tdef.metric,
+        notes=notes,
+        labels={c.key: c.label for c in cols},
+        title=tdef.title,
+        digits=tdef.digits,
+        paper_digits=tdef.paper_digits,
+    )
 
 
 # -- rendering -----------------------------------------------------------------------------------
@@ -318,8 +360,12 @@ def rich_table(t: PaperTable) -> Table:
 
 
 def _markdown(t: PaperTable) -> str:
-    lines = [f"**{_title(t)}**", "", "| | " + " | ".join(t.label(m) for m in t.methods) + " |",
-             "|---|" + "---|" * len(t.methods)]
+    lines = [
+        f"**{_title(t)}**",
+        "",
+        "| | " + " | ".join(t.label(m) for m in t.methods) + " |",
+        "|---|" + "---|" * len(t.methods),
+    ]
     for row in t.rows:
         cells = []
         for m in t.methods:
@@ -332,8 +378,13 @@ def _markdown(t: PaperTable) -> str:
 
 
 def _latex(t: PaperTable) -> str:
-    lines = [f"% {_title(t)}", "\\begin{tabular}{l" + "c" * len(t.methods) + "}", "\\toprule",
-             " & " + " & ".join(t.label(m) for m in t.methods) + " \\\\", "\\midrule"]
+    lines = [
+        f"% {_title(t)}",
+        "\\begin{tabular}{l" + "c" * len(t.methods) + "}",
+        "\\toprule",
+        " & " + " & ".join(t.label(m) for m in t.methods) + " \\\\",
+        "\\midrule",
+    ]
     for row in t.rows:
         cells = []
         for m in t.methods:
@@ -353,9 +404,19 @@ def _csv(t: PaperTable) -> str:
     for row in t.rows:
         for m in t.methods:
             c = t.cell(row, m)
-            w.writerow([t.table, row, m, "" if c.mean is None else repr(c.mean), "" if c.se is None else repr(c.se),
-                        c.n, "" if c.paper is None else repr(c.paper),
-                        " ".join(str(s) for s in c.seeds), " ".join(c.ids)])
+            w.writerow(
+                [
+                    t.table,
+                    row,
+                    m,
+                    "" if c.mean is None else repr(c.mean),
+                    "" if c.se is None else repr(c.se),
+                    c.n,
+                    "" if c.paper is None else repr(c.paper),
+                    " ".join(str(s) for s in c.seeds),
+                    " ".join(c.ids),
+                ]
+            )
     return buf.getvalue()
 
 
@@ -376,5 +437,21 @@ def render(t: PaperTable, fmt: str = "markdown", *, width: int = 160) -> str:
     raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
 
 
-__all__ = ["FORMATS", "PAPER", "PAPER_ORDER", "ROWS", "TABLES", "Cell", "Column", "PaperTable", "Row", "TableDef",
-           "build_table", "cell_text", "order_methods", "render", "rich_table", "table_def"]
+__all__ = [
+    "FORMATS",
+    "PAPER",
+    "PAPER_ORDER",
+    "ROWS",
+    "TABLES",
+    "Cell",
+    "Column",
+    "PaperTable",
+    "Row",
+    "TableDef",
+    "build_table",
+    "cell_text",
+    "order_methods",
+    "render",
+    "rich_table",
+    "table_def",
+]

@@ -101,8 +101,14 @@ def run_loop(
             else:
                 evs = evaluations("curve_eval")
                 for i, (curve, ev) in enumerate(zip(curves, evs)):
-                    curve.append({"step": x, "distance": ev.mean, "success": ev.success_rate,
-                                  **{k: member_stat(stats, k, i) for k in curve_stats}})
+                    curve.append(
+                        {
+                            "step": x,
+                            "distance": ev.mean,
+                            "success": ev.success_rate,
+                            **{k: member_stat(stats, k, i) for k in curve_stats},
+                        }
+                    )
                 stats["eval_distance"] = [ev.mean for ev in evs] if stacked else evs[0].mean
         if probe is not None and probe.due(it):
             x = steps if steps_per_iteration else it + 1

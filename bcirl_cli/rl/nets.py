@@ -111,8 +111,10 @@ def _batched_is_bitwise(seeds: int, rows: int, in_dim: int, out_dim: int, dtype:
     if out_dim == 1 or in_dim == 1:  # matrix-vector kernels: never the batched one's sums
         return False
     gen = torch.Generator().manual_seed(rows * 7919 + in_dim * 104729 + out_dim)
-    x, w, b = (torch.randn(*shape, generator=gen, dtype=dtype)
-               for shape in ((seeds, rows, in_dim), (seeds, out_dim, in_dim), (seeds, out_dim)))
+    x, w, b = (
+        torch.randn(*shape, generator=gen, dtype=dtype)
+        for shape in ((seeds, rows, in_dim), (seeds, out_dim, in_dim), (seeds, out_dim))
+    )
     g = torch.randn(seeds, rows, out_dim, generator=gen, dtype=dtype)
     with torch.enable_grad():
         outs = []
@@ -140,7 +142,12 @@ class Actor(nn.Module):
     """Gaussian policy: unsquashed tanh-MLP mean, state-independent log-std."""
 
     def __init__(
-        self, *, obs_dim: int, act_dim: int, hidden: tuple[int, ...], init_log_std: float = 0.0,
+        self,
+        *,
+        obs_dim: int,
+        act_dim: int,
+        hidden: tuple[int, ...],
+        init_log_std: float = 0.0,
         squash_mean: bool = False,
     ):
         super().__init__()
@@ -190,8 +197,10 @@ class RewardNet(nn.Module):
         self.spec = spec
         self.inputs = reward_input(spec.inputs)
         if self.inputs is not None and self.inputs.in_dim != spec.obs_dim:
-            raise ValueError(f"reward input {spec.inputs!r} takes {self.inputs.in_dim}-D observations, "
-                             f"the reward spec says {spec.obs_dim}")
+            raise ValueError(
+                f"reward input {spec.inputs!r} takes {self.inputs.in_dim}-D observations, "
+                f"the reward spec says {spec.obs_dim}"
+            )
         # PyTorch's default (uniform fan-in) init, not the policy's orthogonal one: on a 2-D input
         # an orthogonal layer scaled by sqrt(2) has rows of norm ~0.18, so every tanh unit is
         # nearly linear over the arena and the reward starts as a tilted plane. BC-IRL then only

@@ -41,8 +41,9 @@ class Restarts:
         since = (it - off) % self.lifetime
         return since, self.lifetime
 
-    def learning_rates(self, base: float, *, decay: bool, it: int, update: int, updates_per_iteration: int,
-                       total_updates: int) -> float | torch.Tensor:
+    def learning_rates(
+        self, base: float, *, decay: bool, it: int, update: int, updates_per_iteration: int, total_updates: int
+    ) -> float | torch.Tensor:
         """The policy lr of every member at inner update ``update`` of iteration ``it``: member 0's
         on the run's schedule, each restarting member's on its own life's (decaying to 0 at its end,
         as a transfer's does over its budget), so that a member born late still learns."""
@@ -52,8 +53,14 @@ class Restarts:
         rates = [run]
         for k in range(1, self.size):
             age, length = self.life(k, it)
-            rates.append(learning_rate(base, decay=True, update=age * updates_per_iteration + update,
-                                       total_updates=length * updates_per_iteration))
+            rates.append(
+                learning_rate(
+                    base,
+                    decay=True,
+                    update=age * updates_per_iteration + update,
+                    total_updates=length * updates_per_iteration,
+                )
+            )
         return torch.tensor(rates, dtype=torch.float64)
 
     def due(self, it: int) -> list[tuple[int, int]]:

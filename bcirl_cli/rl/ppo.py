@@ -44,8 +44,15 @@ class Agent:
     @staticmethod
     def create(*, obs_dim: int, act_dim: int, cfg: PPOConfig, seed: int) -> "Agent":
         torch.manual_seed(seed)
-        actor = Functional(Actor(obs_dim=obs_dim, act_dim=act_dim, hidden=cfg.hidden, init_log_std=cfg.init_log_std,
-                                 squash_mean=cfg.squash_mean))
+        actor = Functional(
+            Actor(
+                obs_dim=obs_dim,
+                act_dim=act_dim,
+                hidden=cfg.hidden,
+                init_log_std=cfg.init_log_std,
+                squash_mean=cfg.squash_mean,
+            )
+        )
         critic = Functional(Critic(obs_dim=obs_dim, hidden=cfg.hidden, out_gain=cfg.critic_init_gain))
         ap, cp = actor.init_params(), critic.init_params()
         return Agent(actor, critic, ap, cp, AdamState.zeros_like(ap), AdamState.zeros_like(cp))
@@ -58,16 +65,27 @@ class Agent:
         cat = lambda xs: torch.stack([x.detach() for x in xs]).requires_grad_(True)  # noqa: E731
         opt = lambda xs: AdamState(xs[0].step, torch.stack([x.m for x in xs]), torch.stack([x.v for x in xs]))  # noqa: E731
         first = agents[0]
-        return Agent(first.actor, first.critic, cat([a.actor_params for a in agents]),
-                     cat([a.critic_params for a in agents]), opt([a.actor_opt for a in agents]),
-                     opt([a.critic_opt for a in agents]))
+        return Agent(
+            first.actor,
+            first.critic,
+            cat([a.actor_params for a in agents]),
+            cat([a.critic_params for a in agents]),
+            opt([a.actor_opt for a in agents]),
+            opt([a.critic_opt for a in agents]),
+        )
 
     def member(self, i: int) -> "Agent":
         """Seed ``i`` of a stacked agent, as its own agent."""
         one = lambda x: x[i].detach().clone().requires_grad_(True)  # noqa: E731
         opt = lambda s: AdamState(s.step, s.m[i].detach().clone(), s.v[i].detach().clone())  # noqa: E731
-        return Agent(self.actor, self.critic, one(self.actor_params), one(self.critic_params), opt(self.actor_opt),
-                     opt(self.critic_opt))
+        return Agent(
+            self.actor,
+            self.critic,
+            one(self.actor_params),
+            one(self.critic_params),
+            opt(self.actor_opt),
+            opt(self.critic_opt),
+        )
 
     def detach_(self) -> None:
         """Cut the graph to earlier updates (BC-IRL warm-starts the next iteration from here)."""
@@ -223,8 +241,15 @@ class Batch:
         return Batch(flat(ro.obs), flat(ro.actions), flat(ro.logprobs), adv, ret)
 
 
-def actor_loss(actor: Functional, params: Params, obs: torch.Tensor, actions: torch.Tensor, old_logprobs: torch.Tensor,
-               advantages: torch.Tensor, cfg: PPOConfig) -> tuple[torch.Tensor, dict]:
+def actor_loss(
+    actor: Functional,
+    params: Params,
+    obs: torch.Tensor,
+    actions: torch.Tensor,
+    old_logprobs: torch.Tensor,
+    advantages: torch.Tensor,
+    cfg: PPOConfig,
+) -> tuple[torch.Tensor, dict]:
     mean, log_std = actor(params, obs)
     logratio = gaussian_logprob(mean, log_std, actions) - old_logprobs
     ratio = logratio.exp()
@@ -237,8 +262,9 @@ def actor_loss(actor: Functional, params: Params, obs: torch.Tensor, actions: to
     return loss, {"clipfrac": clipfrac, "approx_kl": approx_kl, "entropy": entropy.detach()}
 
 
-def critic_loss(critic: Functional, params: Params, obs: torch.Tensor, returns: torch.Tensor,
-                cfg: PPOConfig) -> torch.Tensor:
+def critic_loss(
+    critic: Functional, params: Params, obs: torch.Tensor, returns: torch.Tensor, cfg: PPOConfig
+) -> torch.Tensor:
     value = critic(params, obs)
     return cfg.vf_coef * 0.5 * ((value - returns) ** 2).mean(-1)
 
@@ -269,8 +295,11 @@ def ppo_update(
     perms = [randperm(B, generator) for _ in range(cfg.epochs)]
     run_critic = partial(_critic_steps, agent, batch, cfg, perms, mb_size, lr, torch.get_num_threads())
     # the pool thread runs in this thread's context (``nets.shared_arithmetic`` holds there too)
-    critic_job = (_CRITIC_POOL.submit(contextvars.copy_context().run, run_critic)
-                  if update_critic and critic_on_thread(B) else None)
+    critic_job = (
+        _CRITIC_POOL.submit(contextvars.copy_context().run, run_critic)
+        if update_critic and critic_on_thread(B)
+        else None
+    )
     stats: dict[str, torch.Tensor] = {}
     for perm in perms:
         # one gather per field per epoch; minibatches are then views (returns are the critic's)
@@ -318,8 +347,15 @@ def critic_on_thread(batch_size: int) -> bool:
     return _critic_thread == "on" or (_critic_thread == "auto" and batch_size >= _CRITIC_THREAD_MIN_BATCH)
 
 
-def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.Tensor], mb_size: int,
-                  lr: float | torch.Tensor, threads: int) -> torch.Tensor:
+def _critic_steps(
+    agent: Agent,
+    batch: Batch,
+    cfg: PPOConfig,
+    perms: list[torch.Tensor],
+    mb_size: int,
+    lr: float | torch.Tensor,
+    threads: int,
+) -> torch.Tensor:
     """The critic's minibatch steps of one update (plain Adam; its targets carry no graph).
 
     ``threads``: the caller's intra-op thread count. A pool thread otherwise keeps OpenMP's
@@ -333,8 +369,13 @@ def _critic_steps(agent: Agent, batch: Batch, cfg: PPOConfig, perms: list[torch.
         axis = perm.dim() - 1  # the batch axis: 1 for a stack of seeds
         for start in range(0, perm.shape[-1], mb_size):
             with torch.enable_grad():
-                vloss = critic_loss(agent.critic, agent.critic_params, obs.narrow(axis, start, mb_size),
-                                    ret.narrow(axis, start, mb_size), cfg)
+                vloss = critic_loss(
+                    agent.critic,
+                    agent.critic_params,
+                    obs.narrow(axis, start, mb_size),
+                    ret.narrow(axis, start, mb_size),
+                    cfg,
+                )
                 (cgrad,) = torch.autograd.grad(vloss.sum(), agent.critic_params)
             agent.critic_params, agent.critic_opt = adam_step(
                 agent.critic_params, clip_grad_norm(cgrad, cfg.max_grad_norm), agent.critic_opt, lr=lr, eps=cfg.adam_eps

@@ -41,11 +41,11 @@ class Probe:
         """This probe of ``reward`` (as it is when it runs) on ``env``'s task: what a loop takes."""
         return BoundProbe(self, env, reward)
 
-    def on_stack(self, envs: Sequence[BatchedEnv], rewards: Sequence[nn.Module],
-                 seeds: Sequence[int]) -> "StackProbe":
+    def on_stack(self, envs: Sequence[BatchedEnv], rewards: Sequence[nn.Module], seeds: Sequence[int]) -> "StackProbe":
         """A stack of seeds' probes: each seed's reward probed as its own run's would be (its seed)."""
-        return StackProbe([dataclasses.replace(self, seed=s).on(e, r) for e, r, s in zip(envs, rewards, seeds,
-                                                                                           strict=True)])
+        return StackProbe(
+            [dataclasses.replace(self, seed=s).on(e, r) for e, r, s in zip(envs, rewards, seeds, strict=True)]
+        )
 
     def __call__(self, env: BatchedEnv, reward: nn.Module) -> Evaluation:
         """Train a new policy on ``reward`` as it is now, on ``env``'s task and distribution."""
@@ -62,8 +62,15 @@ class Probe:
             # the loop's own curve and final evaluations run on a one-copy env: they never touch training
             loop_env = env.sibling(num_envs=1, seed=seeds.curve_env)
             try:
-                result = train_ppo(env=train_env, eval_env=loop_env, reward_fn=reward_fn, cfg=self.ppo,
-                                   total_steps=self.steps, seeds=seeds, eval_every=_NEVER)
+                result = train_ppo(
+                    env=train_env,
+                    eval_env=loop_env,
+                    reward_fn=reward_fn,
+                    cfg=self.ppo,
+                    total_steps=self.steps,
+                    seeds=seeds,
+                    eval_every=_NEVER,
+                )
                 return evaluate(final_env, result.agent, seed=seeds.transfer_eval)
             finally:
                 for e in (train_env, final_env, loop_env):

@@ -59,8 +59,12 @@ def _capture(obj: Any) -> Any:
     from bcirl_cli.rl.ppo import Agent  # train.py's train_ppo uses this module
 
     if isinstance(obj, Agent):
-        return {"actor_params": obj.actor_params.detach().clone(), "critic_params": obj.critic_params.detach().clone(),
-                "actor_opt": _adam(obj.actor_opt), "critic_opt": _adam(obj.critic_opt)}
+        return {
+            "actor_params": obj.actor_params.detach().clone(),
+            "critic_params": obj.critic_params.detach().clone(),
+            "actor_opt": _adam(obj.actor_opt),
+            "critic_opt": _adam(obj.critic_opt),
+        }
     if isinstance(obj, torch.nn.Module):
         return {k: v.detach().clone() for k, v in obj.state_dict().items()}
     if isinstance(obj, torch.optim.Optimizer):
@@ -68,8 +72,12 @@ def _capture(obj: Any) -> Any:
     if isinstance(obj, torch.Generator):
         return obj.get_state()
     if isinstance(obj, BatchedEnv):
-        return {"generator": obj.generator.get_state(), "t": obj.t, "needs_reset": obj._needs_reset,
-                "state": None if obj.state is None else obj.state.detach().clone()}
+        return {
+            "generator": obj.generator.get_state(),
+            "t": obj.t,
+            "needs_reset": obj._needs_reset,
+            "state": None if obj.state is None else obj.state.detach().clone(),
+        }
     if isinstance(obj, EnvStack):  # a population's members' envs
         return [_capture(e) for e in obj.envs]
     if isinstance(obj, GeneratorStack):
@@ -77,8 +85,11 @@ def _capture(obj: Any) -> Any:
     if isinstance(obj, list):
         return [dict(x) if isinstance(x, dict) else x for x in obj]
     # an objective (irl_loop): its networks, optimisers and generators, by attribute
-    return {k: _capture(v) for k, v in sorted(vars(obj).items())
-            if isinstance(v, (torch.nn.Module, torch.optim.Optimizer, torch.Generator))}
+    return {
+        k: _capture(v)
+        for k, v in sorted(vars(obj).items())
+        if isinstance(v, (torch.nn.Module, torch.optim.Optimizer, torch.Generator))
+    }
 
 
 def _restore(obj: Any, state: Any) -> None:
@@ -111,8 +122,13 @@ def _restore(obj: Any, state: Any) -> None:
 
 
 def snapshot(parts: dict[str, Any], iteration: int, counters: dict[str, Any]) -> Snapshot:
-    return {"format": FORMAT, "iteration": iteration, "counters": dict(counters), "torch_rng": torch.get_rng_state(),
-            "parts": {name: _capture(obj) for name, obj in parts.items()}}
+    return {
+        "format": FORMAT,
+        "iteration": iteration,
+        "counters": dict(counters),
+        "torch_rng": torch.get_rng_state(),
+        "parts": {name: _capture(obj) for name, obj in parts.items()},
+    }
 
 
 def resume(checkpoint: Checkpoint | None, parts: dict[str, Any], **counters: Any) -> tuple[Any, ...]:

@@ -47,8 +47,9 @@ class RewardInput:
 
     def __call__(self, obs: torch.Tensor) -> torch.Tensor:
         if obs.shape[-1] != self.in_dim:
-            raise ValueError(f"reward input {self.name!r} takes {self.in_dim}-D observations, "
-                             f"got shape {tuple(obs.shape)}")
+            raise ValueError(
+                f"reward input {self.name!r} takes {self.in_dim}-D observations, got shape {tuple(obs.shape)}"
+            )
         return self.fn(obs)
 
 
@@ -68,11 +69,25 @@ def _trifinger_centred(obs: torch.Tensor) -> torch.Tensor:
 REWARD_INPUTS: dict[str, RewardInput] = {
     r.name: r
     for r in (
-        RewardInput("fetch-relative", fetch.FetchReachEnv.obs_dim, 10, "fetch", _fetch_relative,
-                    "joints (rad from HOME, / 1.2) and goal - end effector (m / 0.1)"),
-        RewardInput("fetch-offset", fetch.FetchReachEnv.obs_dim, 3, "fetch", _fetch_offset, "goal - end effector (m / 0.1)"),
-        RewardInput("trifinger-centred", trifinger.TriFingerReachEnv.obs_dim, trifinger.TriFingerReachEnv.obs_dim,
-                    "trifinger", _trifinger_centred, "joint angles (rad from the demonstrated start, / 0.1)"),
+        RewardInput(
+            "fetch-relative",
+            fetch.FetchReachEnv.obs_dim,
+            10,
+            "fetch",
+            _fetch_relative,
+            "joints (rad from HOME, / 1.2) and goal - end effector (m / 0.1)",
+        ),
+        RewardInput(
+            "fetch-offset", fetch.FetchReachEnv.obs_dim, 3, "fetch", _fetch_offset, "goal - end effector (m / 0.1)"
+        ),
+        RewardInput(
+            "trifinger-centred",
+            trifinger.TriFingerReachEnv.obs_dim,
+            trifinger.TriFingerReachEnv.obs_dim,
+            "trifinger",
+            _trifinger_centred,
+            "joint angles (rad from the demonstrated start, / 0.1)",
+        ),
     )
 }
 NAMES = ("obs", *REWARD_INPUTS)
@@ -92,5 +107,6 @@ def check_reward_input(name: str, *, env_id: str, obs_dim: int) -> None:
     """ValueError unless the map ``name`` reads this env's observations."""
     r = reward_input(name)
     if r is not None and (r.env not in (None, env_id) or r.in_dim != obs_dim):
-        raise ValueError(f"reward input {name!r} reads {r.env}'s {r.in_dim}-D observations, "
-                         f"not {env_id}'s {obs_dim}-D ones")
+        raise ValueError(
+            f"reward input {name!r} reads {r.env}'s {r.in_dim}-D observations, not {env_id}'s {obs_dim}-D ones"
+        )

@@ -111,8 +111,12 @@ class EnvStack:
             return BatchedEnv.step_stacked(self.envs, action)
         steps = [e.step_torch(a) for e, a in zip(self.envs, action)]
         info = {k: torch.stack([s.info[k] for s in steps]) for k in steps[0].info}
-        return StepResult(obs=torch.stack([s.obs for s in steps]), reward=torch.stack([s.reward for s in steps]),
-                          done=steps[0].done, info=info)
+        return StepResult(
+            obs=torch.stack([s.obs for s in steps]),
+            reward=torch.stack([s.reward for s in steps]),
+            done=steps[0].done,
+            info=info,
+        )
 
     def close(self) -> None:
         for e in self.envs:

@@ -46,9 +46,18 @@ def train_ppo(
     ``agent`` warm-starts from an existing policy (fine-tuning); otherwise a fresh one is built.
     ``progress`` and ``checkpoint`` are the outer loop's (``rl.loop``, ``rl.resume``).
     """
-    (result,) = train_ppo_seeds(envs=[env], eval_envs=[eval_env], reward_fns=[reward_fn], cfg=cfg,
-                                total_steps=total_steps, seeds=[seeds], eval_every=eval_every,
-                                agents=None if agent is None else [agent], progress=progress, checkpoint=checkpoint)
+    (result,) = train_ppo_seeds(
+        envs=[env],
+        eval_envs=[eval_env],
+        reward_fns=[reward_fn],
+        cfg=cfg,
+        total_steps=total_steps,
+        seeds=[seeds],
+        eval_every=eval_every,
+        agents=None if agent is None else [agent],
+        progress=progress,
+        checkpoint=checkpoint,
+    )
     return result
 
 
@@ -74,18 +83,24 @@ def train_ppo_seeds(
         raise ValueError("a stack trains all seeds on learned rewards or all on the env's own")
     for env in envs:
         if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
-            raise ValueError(f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
-                             f"{env.num_envs} x horizon {env.horizon}")
+            raise ValueError(
+                f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
+                f"{env.num_envs} x horizon {env.horizon}"
+            )
     gen = generators([s.updates for s in seeds])
     env, eval_env = stack_envs(envs), stack_envs(eval_envs)
     env.reset_torch(seeds[0].train_env if n == 1 else [s.train_env for s in seeds])
     if agents is None:
-        agents = [Agent.create(obs_dim=envs[0].obs_dim, act_dim=envs[0].act_dim, cfg=cfg, seed=s.policy_init)
-                  for s in seeds]
+        agents = [
+            Agent.create(obs_dim=envs[0].obs_dim, act_dim=envs[0].act_dim, cfg=cfg, seed=s.policy_init) for s in seeds
+        ]
     agent = Agent.stack(list(agents))
     fns = list(reward_fns)
-    reward_fn = fns[0] if n == 1 or fns[0] is None else (
-        lambda next_obs: torch.stack([f(next_obs[:, i]) for i, f in enumerate(fns)], dim=1))  # (T, S, N)
+    reward_fn = (
+        fns[0]
+        if n == 1 or fns[0] is None
+        else (lambda next_obs: torch.stack([f(next_obs[:, i]) for i, f in enumerate(fns)], dim=1))
+    )  # (T, S, N)
     total_updates = outer_iterations(total_steps, cfg.batch_size)
 
     def update(it: int) -> dict[str, float | list[float]]:
@@ -98,9 +113,18 @@ def train_ppo_seeds(
         stats["train_distance"] = per_seed(ro.final_distance.mean(-1))
         return stats
 
-    loop = run_loop(iterations=total_updates, step=update, parts=dict(agent=agent, generator=gen, env=env,
-                    eval_env=eval_env), seeds=seeds[0] if n == 1 else seeds, eval_every=eval_every,
-                    evaluate=lambda seed: evaluate(eval_env, agent, seed=seed), steps_per_iteration=cfg.batch_size,
-                    progress=progress, checkpoint=checkpoint)
+    loop = run_loop(
+        iterations=total_updates,
+        step=update,
+        parts=dict(agent=agent, generator=gen, env=env, eval_env=eval_env),
+        seeds=seeds[0] if n == 1 else seeds,
+        eval_every=eval_every,
+        evaluate=lambda seed: evaluate(eval_env, agent, seed=seed),
+        steps_per_iteration=cfg.batch_size,
+        progress=progress,
+        checkpoint=checkpoint,
+    )
     members = [agent] if n == 1 else [agent.member(i) for i in range(n)]
-    return [TrainResult(agent=a, curve=c, final=f, steps=loop.steps) for a, c, f in zip(members, loop.curves, loop.finals)]
+    return [
+        TrainResult(agent=a, curve=c, final=f, steps=loop.steps) for a, c, f in zip(members, loop.curves, loop.finals)
+    ]

@@ -51,7 +51,7 @@ class SerialBackend:
                 done[s.key] = Finished(meta.id, True)
                 emit(RunEvent("done", s.key, s.label, steps=s.steps, total=s.steps, artefact_id=meta.id, reused=True))
                 continue
-            group = [(s, job)] + (self._stackmates(job, steps[i + 1:], done, registry) if self.stack else [])
+            group = [(s, job)] + (self._stackmates(job, steps[i + 1 :], done, registry) if self.stack else [])
             for t, _ in group:
                 emit(RunEvent("start", t.key, t.label, total=t.steps))
 
@@ -71,8 +71,9 @@ class SerialBackend:
         return done
 
     @staticmethod
-    def _stackmates(job: Job, later: Sequence[Step], done: Mapping[Hashable, Finished],
-                    registry: Registry) -> list[tuple[Step, Job]]:
+    def _stackmates(
+        job: Job, later: Sequence[Step], done: Mapping[Hashable, Finished], registry: Registry
+    ) -> list[tuple[Step, Job]]:
         """The later steps, ready now and not registered, whose jobs can share ``job``'s stack."""
         from bcirl_cli.runs.side_by_side import stack_key
 
@@ -99,8 +100,9 @@ def make_backend(name: str, *, address: str | None = None, num_cpus: int | None 
             raise BcirlError("--address and --num-cpus go with the ray backend", field="backend")
         return SerialBackend(stack=stack)
     if stack:
-        raise BcirlError("seeds side by side (--stack) run on the serial backend; a Ray task runs one seed",
-                         field="stack")
+        raise BcirlError(
+            "seeds side by side (--stack) run on the serial backend; a Ray task runs one seed", field="stack"
+        )
     if num_cpus is not None and num_cpus < 1:
         raise BcirlError(f"must be at least 1, got {num_cpus}", field="num_cpus")
     if address is not None and num_cpus is not None:

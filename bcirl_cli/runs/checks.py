@@ -15,6 +15,7 @@ from bcirl_cli.errors import BcirlError
 if TYPE_CHECKING:
     pass
 
+
 def set_determinism(threads: int = 1) -> None:
     """One intra-op thread: the small matrices here gain nothing from more, and results repeat."""
     torch.set_num_threads(threads)
@@ -23,8 +24,9 @@ def set_determinism(threads: int = 1) -> None:
 
     mode = os.environ.get("BCIRL_CRITIC_THREAD", "auto")  # read here once, for every PPO update after
     if mode not in CRITIC_THREAD_MODES:
-        raise BcirlError(f"environment variable BCIRL_CRITIC_THREAD is {mode!r}; choose one of "
-                         f"{', '.join(CRITIC_THREAD_MODES)}")
+        raise BcirlError(
+            f"environment variable BCIRL_CRITIC_THREAD is {mode!r}; choose one of {', '.join(CRITIC_THREAD_MODES)}"
+        )
     set_critic_thread(mode)
 
 

@@ -24,8 +24,13 @@ from bcirl_cli.runs.checks import check_backend, check_seed
 
 
 def train_expert(
-    env_id: str, *, seed: int, cfg: TrainConfig | None = None, cache_dir: Path | None = None,
-    progress: Progress | None = None, backend: str = "torch",
+    env_id: str,
+    *,
+    seed: int,
+    cfg: TrainConfig | None = None,
+    cache_dir: Path | None = None,
+    progress: Progress | None = None,
+    backend: str = "torch",
 ) -> tuple[Agent, dict[str, Any]]:
     """PPO on the env's hand-engineered dense reward; cached by (env, backend, seed, config) when asked."""
     cfg = cfg or preset(env_id, "expert")  # type: ignore[assignment]
@@ -36,22 +41,35 @@ def train_expert(
     key = f"{tag}-s{seed}-{config_hash(cfg)[:12]}.pt"
     cached = cache_dir / key if cache_dir is not None else None
     seeds = Seeds(seed)
-    agent = Agent.create(obs_dim=env_class(env_id).obs_dim, act_dim=env_class(env_id).act_dim, cfg=cfg.ppo,
-                         seed=seeds.policy_init)
+    agent = Agent.create(
+        obs_dim=env_class(env_id).obs_dim, act_dim=env_class(env_id).act_dim, cfg=cfg.ppo, seed=seeds.policy_init
+    )
     if cached is not None and cached.is_file():
         agent.load_state(torch.load(cached, weights_only=True))
         return agent, {"cached": str(cached), "config": cfg.model_dump(mode="json"), "backend": backend}
     env = make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=seeds.train_env, backend=backend)
     eval_env = make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=seeds.curve_env, backend=backend)
-    result = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg.ppo, total_steps=cfg.total_steps,
-                       seeds=seeds, eval_every=cfg.eval_every, agent=agent, progress=progress)
+    result = train_ppo(
+        env=env,
+        eval_env=eval_env,
+        reward_fn=None,
+        cfg=cfg.ppo,
+        total_steps=cfg.total_steps,
+        seeds=seeds,
+        eval_every=cfg.eval_every,
+        agent=agent,
+        progress=progress,
+    )
     if cached is not None:
         cached.parent.mkdir(parents=True, exist_ok=True)
         tmp = cached.with_suffix(".tmp")
         tmp.write_bytes(result.agent.to_bytes())
         tmp.replace(cached)
-    return result.agent, {"config": cfg.model_dump(mode="json"), "expert_train_distance": result.final.mean,
-                          "backend": backend}
+    return result.agent, {
+        "config": cfg.model_dump(mode="json"),
+        "expert_train_distance": result.final.mean,
+        "backend": backend,
+    }
 
 
 def record_episodes(
@@ -79,9 +97,16 @@ def record_episodes(
     for i, n in enumerate(lengths):
         terminals = torch.zeros(n, dtype=torch.bool)
         terminals[-1] = bool(env.terminated[i]) if variable else True  # gym: ended by the env, not its time limit
-        episodes.append(Episode(observations=stacked["obs"][i, :n], actions=stacked["act"][i, :n],
-                                next_observations=stacked["next"][i, :n], rewards=stacked["rew"][i, :n],
-                                terminals=terminals, policy_means=stacked["mean"][i, :n]))
+        episodes.append(
+            Episode(
+                observations=stacked["obs"][i, :n],
+                actions=stacked["act"][i, :n],
+                next_observations=stacked["next"][i, :n],
+                rewards=stacked["rew"][i, :n],
+                terminals=terminals,
+                policy_means=stacked["mean"][i, :n],
+            )
+        )
     return episodes, step.info["distance"]
 
 
@@ -102,8 +127,16 @@ class CollectPlan:
         return self.expert.outer_iterations
 
 
-def prepare_collect(env_id: str, *, num: int, seed: int, out: Path | None = None, cache_dir: Path | None = None,
-                    backend: str = "torch", overrides: Sequence[str] = ()) -> CollectPlan:
+def prepare_collect(
+    env_id: str,
+    *,
+    num: int,
+    seed: int,
+    out: Path | None = None,
+    cache_dir: Path | None = None,
+    backend: str = "torch",
+    overrides: Sequence[str] = (),
+) -> CollectPlan:
     from bcirl_cli.registry.artefacts import check_writable
 
     if num < 1:
@@ -123,15 +156,23 @@ def prepare_collect(env_id: str, *, num: int, seed: int, out: Path | None = None
 def collect_demos(plan: CollectPlan, *, progress: Progress | None = None) -> DemoSet:
     """Train (or reuse) the expert, record ``num`` deterministic train-distribution episodes, write HDF5."""
     env_id, seed, backend, out = plan.env_id, plan.seed, plan.backend, plan.out
-    agent, expert_info = train_expert(env_id, seed=seed, cfg=plan.expert, cache_dir=plan.cache_dir, progress=progress,
-                                      backend=backend)
+    agent, expert_info = train_expert(
+        env_id, seed=seed, cfg=plan.expert, cache_dir=plan.cache_dir, progress=progress, backend=backend
+    )
     episodes, final = record_episodes(env_id, agent, num=plan.num, seed=Seeds(seed).demo_record, backend=backend)
     cls = env_class(env_id)
     # the metric named by the env: mean final distance, or the success rate (Fetch)
     metric = (final < cls.success_threshold).float().mean() if cls.metric_name == "success rate" else final.mean()
     expert_info = {**expert_info, "demo_final_distance": float(final.mean())}
-    demo_set = DemoSet.build(episodes, env_id=env_id, dist="train", seed=seed, expert_metric=float(metric),
-                             expert_metric_name=cls.metric_name, expert=expert_info)
+    demo_set = DemoSet.build(
+        episodes,
+        env_id=env_id,
+        dist="train",
+        seed=seed,
+        expert_metric=float(metric),
+        expert_metric_name=cls.metric_name,
+        expert=expert_info,
+    )
     write_demos(out, demo_set)
     return read_demos(out, env=env_id)
 

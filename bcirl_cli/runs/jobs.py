@@ -31,8 +31,14 @@ class Job(Protocol):
 
     def inputs(self, registry: Registry) -> tuple[str, ...]: ...
 
-    def run(self, registry: Registry, *, progress: Progress | None = None, demos_file: Path | None = None,
-            resume: bool = False) -> ArtefactMeta: ...
+    def run(
+        self,
+        registry: Registry,
+        *,
+        progress: Progress | None = None,
+        demos_file: Path | None = None,
+        resume: bool = False,
+    ) -> ArtefactMeta: ...
 
 
 @dataclass(frozen=True)
@@ -51,9 +57,13 @@ class LearnJob:
         """The latest artefact of this same run (env, method, config, seed, demos), if any."""
         from bcirl_cli.methods import method_spec
 
-        hits = [m for m in registry.find(method_spec(self.method).produces, env=self.env_id, method=self.method,
-                                         config=self.cfg, seed=self.seed)
-                if m.demos_sha256 == self.demos_sha256 and m.info.get("backend", "torch") == self.backend]
+        hits = [
+            m
+            for m in registry.find(
+                method_spec(self.method).produces, env=self.env_id, method=self.method, config=self.cfg, seed=self.seed
+            )
+            if m.demos_sha256 == self.demos_sha256 and m.info.get("backend", "torch") == self.backend
+        ]
         return hits[-1] if hits else None
 
     def inputs(self, registry: Registry) -> tuple[str, ...]:
@@ -64,14 +74,26 @@ class LearnJob:
         while the lineage names the original."""
         from bcirl_cli.runs import learn
 
-        plan = learn.prepare_learn(env_id=self.env_id, method=self.method, demos_path=demos_file or self.demos_path,
-                                      seed=self.seed, cfg=self.cfg, backend=self.backend)
+        plan = learn.prepare_learn(
+            env_id=self.env_id,
+            method=self.method,
+            demos_path=demos_file or self.demos_path,
+            seed=self.seed,
+            cfg=self.cfg,
+            backend=self.backend,
+        )
         if plan.demo_set.sha256 != self.demos_sha256:
             raise BcirlError(f"demos file {self.demos_path} changed since the run was planned", field="demos")
         return dataclasses.replace(plan, demos_path=self.demos_path)
 
-    def run(self, registry: Registry, *, progress: Progress | None = None, demos_file: Path | None = None,
-            resume: bool = False) -> ArtefactMeta:
+    def run(
+        self,
+        registry: Registry,
+        *,
+        progress: Progress | None = None,
+        demos_file: Path | None = None,
+        resume: bool = False,
+    ) -> ArtefactMeta:
         from bcirl_cli.runs import learn
 
         plan = self.plan(demos_file)
@@ -94,8 +116,15 @@ class TransferJob:
     def plan(self, registry: Registry) -> Any:
         from bcirl_cli.runs.transfer import prepare_transfer
 
-        return prepare_transfer(registry=registry, reward_id=self.reward_id, dist=self.dist, mode=self.mode,
-                                steps=self.steps, episodes=self.episodes, eval_backend=self.eval_backend)
+        return prepare_transfer(
+            registry=registry,
+            reward_id=self.reward_id,
+            dist=self.dist,
+            mode=self.mode,
+            steps=self.steps,
+            episodes=self.episodes,
+            eval_backend=self.eval_backend,
+        )
 
     def registered(self, registry: Registry) -> ArtefactMeta | None:
         from bcirl_cli.runs.transfer import find_transfer
@@ -110,12 +139,17 @@ class TransferJob:
         twin = trained_twin(self.plan(registry), registry, self.seed)
         return (self.reward_id,) + (() if twin is None else (twin.id,))
 
-    def run(self, registry: Registry, *, progress: Progress | None = None, demos_file: Path | None = None,
-            resume: bool = False) -> ArtefactMeta:
+    def run(
+        self,
+        registry: Registry,
+        *,
+        progress: Progress | None = None,
+        demos_file: Path | None = None,
+        resume: bool = False,
+    ) -> ArtefactMeta:
         from bcirl_cli.runs.transfer import transfer
 
-        return transfer(self.plan(registry), registry=registry, seed=self.seed, progress=progress,
-                        resume=resume).meta
+        return transfer(self.plan(registry), registry=registry, seed=self.seed, progress=progress, resume=resume).meta
 
 
 @dataclass(frozen=True)
@@ -197,7 +231,7 @@ def by_depth(steps: Sequence[Step]) -> list[Step]:
 def failure(failed: Mapping[Hashable, str], steps: Iterable[Step]) -> RunsFailed:
     labels = {s.key: s.label for s in steps}
     first = next(iter(failed))
-    return RunsFailed(f"{len(failed)} run(s) failed; the finished ones are registered and a rerun resumes; "
-                      f"first: {labels[first]}: {failed[first]}")
-
-
+    return RunsFailed(
+        f"{len(failed)} run(s) failed; the finished ones are registered and a rerun resumes; "
+        f"first: {labels[first]}: {failed[first]}"
+    )

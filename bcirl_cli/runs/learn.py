@@ -26,6 +26,7 @@ from bcirl_cli.runs.collect import default_demos
 if TYPE_CHECKING:
     from bcirl_cli.methods import MethodSpec
 
+
 def load_demos(path: Path, env_id: str, *, num_demos: int | None = None) -> tuple[DemoSet, Demos]:
     """The demo file and its transitions; with ``num_demos``, those of its first N episodes only
     (the file, its sha256 and N are the run's lineage, so the subset is named by them)."""
@@ -43,8 +44,12 @@ def select_episodes(ds: DemoSet, num_demos: int | None, *, path: Path) -> DemoSe
         raise BcirlError(f"{num_demos} is more than the {have} episode(s) in {path}", field="num_demos")
     if num_demos == have:
         return ds
-    return DemoSet(episodes=ds.episodes[:num_demos], attrs=ds.attrs.model_copy(update={"num_episodes": num_demos}),
-                   path=ds.path, sha256=ds.sha256)
+    return DemoSet(
+        episodes=ds.episodes[:num_demos],
+        attrs=ds.attrs.model_copy(update={"num_episodes": num_demos}),
+        path=ds.path,
+        sha256=ds.sha256,
+    )
 
 
 @dataclass
@@ -78,13 +83,27 @@ class LearnPlan:
         from bcirl_cli.registry.artefacts import config_hash
         from bcirl_cli.registry.checkpoints import run_key
 
-        return run_key(env=self.env_id, backend=self.backend, method=self.method.name, seed=self.seed,
-                       config_hash=config_hash(self.cfg, observing=True), demos_sha256=self.demo_set.sha256)
+        return run_key(
+            env=self.env_id,
+            backend=self.backend,
+            method=self.method.name,
+            seed=self.seed,
+            config_hash=config_hash(self.cfg, observing=True),
+            demos_sha256=self.demo_set.sha256,
+        )
 
 
 def prepare_learn(
-    *, env_id: str, method: str, demos_path: Path | None = None, steps: int | None = None, seed: int = 0,
-    cfg: Any = None, inner_updates: int | None = None, overrides: Sequence[str] = (), backend: str = "torch",
+    *,
+    env_id: str,
+    method: str,
+    demos_path: Path | None = None,
+    steps: int | None = None,
+    seed: int = 0,
+    cfg: Any = None,
+    inner_updates: int | None = None,
+    overrides: Sequence[str] = (),
+    backend: str = "torch",
     check_demos: bool = True,
 ) -> LearnPlan:
     """Check a learning request and build its config: ``cfg`` or the preset, with the KEY=VALUE
@@ -105,8 +124,9 @@ def prepare_learn(
     cfg = with_overrides(cfg, overrides)
     if inner_updates is not None:
         if not spec.inner_updates:
-            raise BcirlError(f"applies to methods with differentiable inner updates (bcirl), not {method!r}",
-                             field="inner_updates")
+            raise BcirlError(
+                f"applies to methods with differentiable inner updates (bcirl), not {method!r}", field="inner_updates"
+            )
         if inner_updates < 1:
             raise BcirlError(f"must be at least 1, got {inner_updates}", field="inner_updates")
         cfg = cfg.model_copy(update={"inner_updates": inner_updates})
@@ -118,8 +138,11 @@ def prepare_learn(
     if steps is not None:
         per_iteration = spec.steps_per_iteration(cfg)
         if per_iteration == 0:
-            raise BcirlError(f"method {method!r} takes no env steps while learning (its budget is "
-                             f"{cfg.iterations} gradient iterations)", field="steps")
+            raise BcirlError(
+                f"method {method!r} takes no env steps while learning (its budget is "
+                f"{cfg.iterations} gradient iterations)",
+                field="steps",
+            )
         if steps < per_iteration:
             raise BcirlError(f"{steps} is less than one iteration ({per_iteration} env steps)", field="steps")
         cfg = cfg.model_copy(update={"total_steps": steps})
@@ -127,8 +150,16 @@ def prepare_learn(
     if not check_demos:  # the caller makes the demos next (from a Minari dataset) and plans again
         return None  # type: ignore[return-value]
     demo_set, demos = load_demos(demos_path, env_id, num_demos=cfg.num_demos)
-    return LearnPlan(env_id=env_id, method=spec, cfg=cfg, seed=seed, backend=backend, demos_path=demos_path,
-                     demo_set=demo_set, demos=demos)
+    return LearnPlan(
+        env_id=env_id,
+        method=spec,
+        cfg=cfg,
+        seed=seed,
+        backend=backend,
+        demos_path=demos_path,
+        demo_set=demo_set,
+        demos=demos,
+    )
 
 
 def learn_reward(
@@ -158,8 +189,16 @@ def learn_reward(
     start = time.perf_counter()
     probe = reward_probe(plan)
     try:
-        result = spec.learn(env=env, eval_env=eval_env, demos=plan.demos, cfg=cfg, seeds=seeds, progress=progress,
-                            checkpoint=checkpoint, **({} if probe is None else {"probe": probe}))
+        result = spec.learn(
+            env=env,
+            eval_env=eval_env,
+            demos=plan.demos,
+            cfg=cfg,
+            seeds=seeds,
+            progress=progress,
+            checkpoint=checkpoint,
+            **({} if probe is None else {"probe": probe}),
+        )
     except BaseException:
         store.release()  # the snapshots stay for --resume
         raise
@@ -191,13 +230,25 @@ def learn_rewards(
     pairs = [_learning_envs(p, s) for p, s in zip(plans, seeds)]
     start = time.perf_counter()
     probe = reward_probe(first)  # each seed's probe takes its own seed (rl.probe.Probe.on_stack)
-    results = spec.learn_seeds(envs=[e for e, _ in pairs], eval_envs=[v for _, v in pairs], demos=first.demos,
-                               cfg=first.cfg, seeds=seeds, progress=progress,
-                               **({} if probe is None else {"probe": probe}))
+    results = spec.learn_seeds(
+        envs=[e for e, _ in pairs],
+        eval_envs=[v for _, v in pairs],
+        demos=first.demos,
+        cfg=first.cfg,
+        seeds=seeds,
+        progress=progress,
+        **({} if probe is None else {"probe": probe}),
+    )
     wall = time.perf_counter() - start
     stacked_with = [p.seed for p in plans]
-    return [LearnOutcome(meta=_register(p, r, registry=registry, wall_seconds=wall, stacked_with=stacked_with),
-                         metrics=r.metrics, result=r) for p, r in zip(plans, results)]
+    return [
+        LearnOutcome(
+            meta=_register(p, r, registry=registry, wall_seconds=wall, stacked_with=stacked_with),
+            metrics=r.metrics,
+            result=r,
+        )
+        for p, r in zip(plans, results)
+    ]
 
 
 def reward_probe(plan: LearnPlan) -> Any:
@@ -217,24 +268,46 @@ def reward_probe(plan: LearnPlan) -> Any:
 def _learning_envs(plan: LearnPlan, seeds: Seeds) -> tuple[Any, Any]:
     cfg = plan.cfg
     env = make_env(plan.env_id, num_envs=cfg.rollout_envs, dist="train", seed=seeds.train_env, backend=plan.backend)
-    eval_env = make_env(plan.env_id, num_envs=cfg.curve_episodes, dist="train", seed=seeds.curve_env,
-                        backend=plan.backend)
+    eval_env = make_env(
+        plan.env_id, num_envs=cfg.curve_episodes, dist="train", seed=seeds.curve_env, backend=plan.backend
+    )
     return env, eval_env
 
 
-def _register(plan: LearnPlan, result: MethodResult, *, registry: Registry, wall_seconds: float,
-              stacked_with: list[int] | None = None) -> ArtefactMeta:
+def _register(
+    plan: LearnPlan,
+    result: MethodResult,
+    *,
+    registry: Registry,
+    wall_seconds: float,
+    stacked_with: list[int] | None = None,
+) -> ArtefactMeta:
     """Register what a run of ``plan`` produced: a reward (with its policy, if any) or a policy."""
     spec, cfg = plan.method, plan.cfg
     files = {} if result.agent is None else {"policy.pt": result.agent.to_bytes()}
     # wall time is lineage, not config: it depends on the machine and what else was running
-    info: dict[str, Any] = {"env_steps": result.env_steps, "backend": plan.backend, "method_label": spec.label,
-                            "wall_seconds": round(wall_seconds, 1), "demo_transitions": len(plan.demos), **spec.info}
+    info: dict[str, Any] = {
+        "env_steps": result.env_steps,
+        "backend": plan.backend,
+        "method_label": spec.label,
+        "wall_seconds": round(wall_seconds, 1),
+        "demo_transitions": len(plan.demos),
+        **spec.info,
+    }
     if stacked_with is not None:  # trained side by side with these seeds; wall_seconds is the stack's
         info["stacked_with"] = stacked_with
-    common = dict(env=plan.env_id, method=spec.name, config=cfg, seed=plan.seed, metrics=result.metrics,
-                  curve=result.curve, demos=str(plan.demos_path), demos_sha256=plan.demo_set.sha256, files=files,
-                  info=info)
+    common = dict(
+        env=plan.env_id,
+        method=spec.name,
+        config=cfg,
+        seed=plan.seed,
+        metrics=result.metrics,
+        curve=result.curve,
+        demos=str(plan.demos_path),
+        demos_sha256=plan.demo_set.sha256,
+        files=files,
+        info=info,
+    )
     from bcirl_cli.runs.variants import identify
 
     if (named := identify(plan.env_id, spec.name, cfg)) is not None:

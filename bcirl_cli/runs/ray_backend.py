@@ -84,13 +84,19 @@ class RayBackend:
             return self
         try:
             # "local": a new Ray of our own, never one that RAY_ADDRESS or an earlier `ray start` left
-            ray.init(address=self.address or "local",
-                     num_cpus=None if self.address else self.num_cpus or os.cpu_count(),
-                     include_dashboard=False, log_to_driver=False, logging_level="ERROR")
+            ray.init(
+                address=self.address or "local",
+                num_cpus=None if self.address else self.num_cpus or os.cpu_count(),
+                include_dashboard=False,
+                log_to_driver=False,
+                logging_level="ERROR",
+            )
         except (ConnectionError, RuntimeError, ValueError) as e:
             where = f"cluster at {self.address}" if self.address else "a local Ray"
-            raise BcirlError(f"cannot start or reach {where}: {str(e).splitlines()[0]}",
-                             field="address" if self.address else "backend") from None
+            raise BcirlError(
+                f"cannot start or reach {where}: {str(e).splitlines()[0]}",
+                field="address" if self.address else "backend",
+            ) from None
         self._started = True
         return self
 
@@ -148,8 +154,9 @@ def _schedule(steps: Sequence[Step], *, registry: Registry, emit: Emit) -> dict[
                 meta = job.registered(registry)
                 if meta is not None:
                     done[s.key] = Finished(meta.id, True)
-                    emit(RunEvent("done", s.key, s.label, steps=s.steps, total=s.steps, artefact_id=meta.id,
-                                  reused=True))
+                    emit(
+                        RunEvent("done", s.key, s.label, steps=s.steps, total=s.steps, artefact_id=meta.id, reused=True)
+                    )
                     continue
                 demos = None
                 if job.demos_path is not None:

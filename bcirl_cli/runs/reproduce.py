@@ -146,8 +146,10 @@ def reproduce(
     methods = list(dict.fromkeys(methods)) if methods is not None else default
     unknown = [m for m in methods if m not in known]
     if unknown or not methods:
-        raise BcirlError(f"unknown method(s) {', '.join(unknown) or '(none given)'}; "
-                         f"choose from {', '.join(sorted(known))}", field="methods")
+        raise BcirlError(
+            f"unknown method(s) {', '.join(unknown) or '(none given)'}; choose from {', '.join(sorted(known))}",
+            field="methods",
+        )
 
     def emit(ev: ReproduceEvent) -> None:
         if progress is not None:
@@ -180,8 +182,21 @@ def reproduce(
             for variant, (cfg, wanted) in learners.items():
                 plan.append((Run("reward", method, seed, _reward_run_steps(method, cfg), variant=variant), cfg))
                 for dist, mode, eval_backend in wanted:
-                    plan.append((Run("transfer", method, seed, transfer_steps_of[mode], dist, mode, eval_backend,
-                                     variant=variant), None))
+                    plan.append(
+                        (
+                            Run(
+                                "transfer",
+                                method,
+                                seed,
+                                transfer_steps_of[mode],
+                                dist,
+                                mode,
+                                eval_backend,
+                                variant=variant,
+                            ),
+                            None,
+                        )
+                    )
     steps_total = sum(r.steps for r, _ in plan)
 
     # -- demos (shared by every method)
@@ -192,8 +207,11 @@ def reproduce(
     if plan and not demos_path.is_file():
         emit(ReproduceEvent("demos", message=f"no demos at {demos_path}: training an expert and recording them"))
         demos_path.parent.mkdir(parents=True, exist_ok=True)
-        collect.collect_demos(collect.prepare_collect(env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path,
-                                                        cache_dir=registry.root / "experts"))
+        collect.collect_demos(
+            collect.prepare_collect(
+                env, num=DEMOS_PER_ENV.get(env, 4), seed=0, out=demos_path, cache_dir=registry.root / "experts"
+            )
+        )
     demo_sha = learn.load_demos(demos_path, env)[0].sha256 if plan else None
     for n in sorted({(cfg.num_demos or 0) for _, cfg in plan if cfg is not None} - {0}):
         learn.load_demos(demos_path, env, num_demos=n)  # a subset past the file's end fails before any run
@@ -208,8 +226,14 @@ def reproduce(
     for index, (run, cfg) in enumerate(plan):
         if run.kind == "reward":
             reward_step[run.learner] = index
-            job = LearnJob(env_id=env, method=run.method, cfg=cfg, seed=run.seed, demos_path=demos_path,
-                           demos_sha256=demo_sha or "")
+            job = LearnJob(
+                env_id=env,
+                method=run.method,
+                cfg=cfg,
+                seed=run.seed,
+                demos_path=demos_path,
+                demos_sha256=demo_sha or "",
+            )
             steps.append(Step(index, run.label, run.steps, make=lambda _ids, job=job: job))
             continue
         after = (reward_step[run.learner],)
@@ -220,8 +244,15 @@ def reproduce(
             after += (trained_step[twin],)
 
         def make(ids: dict, run: Run = run, parent: int = after[0]) -> TransferJob:
-            return TransferJob(reward_id=ids[parent], dist=run.dist or "", mode=run.mode, steps=transfer_steps,
-                               episodes=episodes, eval_backend=run.eval_backend, seed=run.seed)
+            return TransferJob(
+                reward_id=ids[parent],
+                dist=run.dist or "",
+                mode=run.mode,
+                steps=transfer_steps,
+                episodes=episodes,
+                eval_backend=run.eval_backend,
+                seed=run.seed,
+            )
 
         steps.append(Step(index, run.label, run.steps, make=make, after=after))
 
@@ -235,9 +266,21 @@ def reproduce(
             current.pop(ev.key, None)
         elif ev.event in ("start", "progress"):
             current[ev.key] = ev.steps
-        emit(ReproduceEvent(ev.event, index=ev.key, runs=len(plan), run=run, steps_done=finished_steps
-                            + sum(current.values()), steps_total=steps_total, artefact_id=ev.artefact_id,
-                            reused=ev.reused, stats=ev.stats, run_steps=ev.steps, error=ev.error))
+        emit(
+            ReproduceEvent(
+                ev.event,
+                index=ev.key,
+                runs=len(plan),
+                run=run,
+                steps_done=finished_steps + sum(current.values()),
+                steps_total=steps_total,
+                artefact_id=ev.artefact_id,
+                reused=ev.reused,
+                stats=ev.stats,
+                run_steps=ev.steps,
+                error=ev.error,
+            )
+        )
 
     done = (backend or SerialBackend()).run(steps, registry=registry, emit=on_run)
     for index, (run, _) in enumerate(plan):
@@ -247,6 +290,8 @@ def reproduce(
             outcome.rewards[run.learner] = aid
         else:
             # a study's variants each have their own transfers: the variant is part of the key
-            outcome.transfers[(run.method, run.seed, run.dist or "", run.mode, run.eval_backend)
-                              + ((run.variant,) if run.variant else ())] = aid
+            outcome.transfers[
+                (run.method, run.seed, run.dist or "", run.mode, run.eval_backend)
+                + ((run.variant,) if run.variant else ())
+            ] = aid
     return outcome

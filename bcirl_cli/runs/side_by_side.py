@@ -24,12 +24,28 @@ def stack_key(job: Any, registry: Registry) -> Hashable | None:
 
         if not method_spec(job.method).stacks(job.cfg):
             return None
-        return ("learn", job.env_id, job.method, config_hash(job.cfg, observing=True), str(job.demos_path), job.demos_sha256,
-                job.backend)
+        return (
+            "learn",
+            job.env_id,
+            job.method,
+            config_hash(job.cfg, observing=True),
+            str(job.demos_path),
+            job.demos_sha256,
+            job.backend,
+        )
     if isinstance(job, TransferJob) and job.mode != "policy":
         parent = registry.get(job.reward_id)  # one reward per seed, all of one method and config
-        return ("transfer", parent.env, parent.method, parent.config_hash, job.dist, job.mode, job.steps,
-                job.episodes, job.eval_backend)
+        return (
+            "transfer",
+            parent.env,
+            parent.method,
+            parent.config_hash,
+            job.dist,
+            job.mode,
+            job.steps,
+            job.episodes,
+            job.eval_backend,
+        )
     return None
 
 

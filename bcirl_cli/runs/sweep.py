@@ -78,8 +78,15 @@ def parse_grid(items: Sequence[str]) -> tuple[tuple[str, tuple[str, ...]], ...]:
 
 
 def plan_sweep(
-    *, env_id: str, method: str, grid: Sequence[str], seeds: Sequence[int], overrides: Sequence[str] = (),
-    steps: int | None = None, demos_path: Path | None = None, backend: str = "torch",
+    *,
+    env_id: str,
+    method: str,
+    grid: Sequence[str],
+    seeds: Sequence[int],
+    overrides: Sequence[str] = (),
+    steps: int | None = None,
+    demos_path: Path | None = None,
+    backend: str = "torch",
 ) -> SweepPlan:
     """Check every point of the grid (and the demos) and build its config; nothing runs, nothing is
     written. BcirlError naming the field (``grid`` for a grid value) when anything is wrong."""
@@ -97,24 +104,37 @@ def plan_sweep(
     learn.prepare_learn(**request, overrides=overrides, check_demos=False)  # --set, --steps, ... alone first
     for key, values in axes:  # then each grid value alone, so an error names --grid
         for v in values:
-            _as_grid(lambda: learn.prepare_learn(**request, overrides=[*overrides, f"{key}={v}"],
-                                                    check_demos=False))
+            _as_grid(lambda: learn.prepare_learn(**request, overrides=[*overrides, f"{key}={v}"], check_demos=False))  # noqa: B023 (called here)
     demos_path = Path(demos_path) if demos_path is not None else collect.default_demos(env_id)
     points: list[SweepPoint] = []
     seen: dict[tuple[str, int], str] = {}
     for combo in itertools.product(*[[f"{key}={v}" for v in values] for key, values in axes]):
-        plan = _as_grid(lambda: learn.prepare_learn(**request, demos_path=demos_path, seed=seeds[0],
-                                                       overrides=[*overrides, *combo]))
+        plan = _as_grid(
+            lambda: learn.prepare_learn(**request, demos_path=demos_path, seed=seeds[0], overrides=[*overrides, *combo])  # noqa: B023
+        )
         label = " ".join(combo) or "the preset"
         for seed in seeds:
             ident = (config_hash(plan.cfg), seed)
             if ident in seen:
                 raise BcirlError(f"{seen[ident]} and {label} are the same run (equal configs)", field="grid")
             seen[ident] = label
-            job = LearnJob(env_id=plan.env_id, method=plan.method.name, cfg=plan.cfg, seed=seed,
-                           demos_path=plan.demos_path.absolute(), demos_sha256=plan.demo_set.sha256, backend=backend)
-            points.append(SweepPoint(settings=combo, seed=seed, job=job,
-                                     steps=plan.iterations * plan.method.env_steps_per_iteration(plan.cfg)))
+            job = LearnJob(
+                env_id=plan.env_id,
+                method=plan.method.name,
+                cfg=plan.cfg,
+                seed=seed,
+                demos_path=plan.demos_path.absolute(),
+                demos_sha256=plan.demo_set.sha256,
+                backend=backend,
+            )
+            points.append(
+                SweepPoint(
+                    settings=combo,
+                    seed=seed,
+                    job=job,
+                    steps=plan.iterations * plan.method.env_steps_per_iteration(plan.cfg),
+                )
+            )
     return SweepPlan(env_id=env_id, method=method, axes=axes, points=tuple(points))
 
 

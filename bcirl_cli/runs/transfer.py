@@ -50,8 +50,9 @@ class TransferOutcome:
     agent: Agent
 
 
-def train_config(env_id: str, *, reward: str = "learned", steps: int | None = None,
-                 ppo: PPOConfig | None = None) -> TrainConfig:
+def train_config(
+    env_id: str, *, reward: str = "learned", steps: int | None = None, ppo: PPOConfig | None = None
+) -> TrainConfig:
     """The env's transfer preset with the run's reward, budget and (a method's) policy settings."""
     cfg = preset(env_id, "transfer")
     assert isinstance(cfg, TrainConfig)
@@ -63,23 +64,45 @@ def train_config(env_id: str, *, reward: str = "learned", steps: int | None = No
     return cfg.model_copy(update=update)
 
 
-def registered_config(*, mode: str, dist: str, reward: str, train: TrainConfig | None, episodes: int,
-                      backend: str, eval_backend: str) -> dict[str, Any]:
+def registered_config(
+    *, mode: str, dist: str, reward: str, train: TrainConfig | None, episodes: int, backend: str, eval_backend: str
+) -> dict[str, Any]:
     """The config a transfer run is registered with (its hash identifies equal runs);
     ``train`` is None in zero-shot ``policy`` mode."""
-    return {"mode": mode, "dist": dist, "reward": reward,
-            "train": None if train is None else train.model_dump(mode="json"), "episodes": episodes,
-            "backend": backend, "eval_backend": eval_backend}
+    return {
+        "mode": mode,
+        "dist": dist,
+        "reward": reward,
+        "train": None if train is None else train.model_dump(mode="json"),
+        "episodes": episodes,
+        "backend": backend,
+        "eval_backend": eval_backend,
+    }
 
 
 def transfer_config(
-    env_id: str, *, mode: str, dist: str, reward: str = "learned", steps: int | None = None,
-    episodes: int = 100, backend: str = "torch", eval_backend: str | None = None, ppo: PPOConfig | None = None,
+    env_id: str,
+    *,
+    mode: str,
+    dist: str,
+    reward: str = "learned",
+    steps: int | None = None,
+    episodes: int = 100,
+    backend: str = "torch",
+    eval_backend: str | None = None,
+    ppo: PPOConfig | None = None,
 ) -> dict[str, Any]:
     """``registered_config`` from the env's preset (for code that registers transfers itself)."""
     train = None if mode == "policy" else train_config(env_id, reward=reward, steps=steps, ppo=ppo)
-    return registered_config(mode=mode, dist=dist, reward=reward, train=train, episodes=episodes, backend=backend,
-                             eval_backend=eval_backend or backend)
+    return registered_config(
+        mode=mode,
+        dist=dist,
+        reward=reward,
+        train=train,
+        episodes=episodes,
+        backend=backend,
+        eval_backend=eval_backend or backend,
+    )
 
 
 def method_ppo(method: str, method_config: dict[str, Any]) -> PPOConfig | None:
@@ -117,8 +140,15 @@ class TransferPlan:
 
     @property
     def config(self) -> dict[str, Any]:
-        return registered_config(mode=self.mode, dist=self.dist, reward=self.gt or "learned", train=self.cfg,
-                                 episodes=self.episodes, backend=self.backend, eval_backend=self.eval_backend)
+        return registered_config(
+            mode=self.mode,
+            dist=self.dist,
+            reward=self.gt or "learned",
+            train=self.cfg,
+            episodes=self.episodes,
+            backend=self.backend,
+            eval_backend=self.eval_backend,
+        )
 
     @property
     def total_updates(self) -> int:
@@ -126,8 +156,16 @@ class TransferPlan:
 
 
 def prepare_transfer(
-    *, registry: Registry, reward_id: str, dist: str, mode: str = "reward", steps: int | None = None,
-    episodes: int = 100, backend: str = "torch", eval_backend: str | None = None, env: str | None = None,
+    *,
+    registry: Registry,
+    reward_id: str,
+    dist: str,
+    mode: str = "reward",
+    steps: int | None = None,
+    episodes: int = 100,
+    backend: str = "torch",
+    eval_backend: str | None = None,
+    env: str | None = None,
 ) -> TransferPlan:
     """Check a transfer request (ids, mode, distribution, backends, budget); BcirlError when bad."""
     if mode not in MODES:
@@ -142,23 +180,30 @@ def prepare_transfer(
         if env is None:
             raise BcirlError(f"{reward_id} is the env's own reward: name the env too", field="env")
         if mode != "reward":
-            raise BcirlError(f"{mode!r} needs a learned policy; reward {reward_id} has none (use mode 'reward')",
-                             field="mode")
+            raise BcirlError(
+                f"{mode!r} needs a learned policy; reward {reward_id} has none (use mode 'reward')", field="mode"
+            )
         env_id, method = env, reward_id
         env_class(env_id)
     else:
         parent = registry.get(reward_id)  # BcirlError for a malformed or unknown id
         if parent.kind == "policy":
             if mode != "policy":
-                raise BcirlError(f"artefact {reward_id} is a {parent.method} policy with no reward: "
-                                 f"only zero-shot transfer (mode 'policy') applies, not {mode!r}", field="mode")
+                raise BcirlError(
+                    f"artefact {reward_id} is a {parent.method} policy with no reward: "
+                    f"only zero-shot transfer (mode 'policy') applies, not {mode!r}",
+                    field="mode",
+                )
         elif parent.kind != "reward":
             raise BcirlError(f"artefact {reward_id} is a {parent.kind}, not a reward or a policy", field="reward")
         if env is not None and env != parent.env:
             raise BcirlError(f"reward {reward_id} was learned on {parent.env!r}, not {env!r}", field="env")
         if mode != "reward" and POLICY_FILE not in parent.files:
-            raise BcirlError(f"{mode} needs the policy trained during reward learning, "
-                             f"but {parent.method} reward {reward_id} has no {POLICY_FILE}", field="mode")
+            raise BcirlError(
+                f"{mode} needs the policy trained during reward learning, "
+                f"but {parent.method} reward {reward_id} has no {POLICY_FILE}",
+                field="mode",
+            )
         env_id, method = parent.env, parent.method
 
     cls = env_class(env_id)
@@ -167,8 +212,10 @@ def prepare_transfer(
     if hasattr(cls, "check_dist"):  # a gym env: a distribution is a kwargs label (envs/gym_env.py)
         cls.check_dist(dist)
     elif dist not in cls.distributions:
-        raise BcirlError(f"unknown distribution {dist!r} for env {env_id!r}; "
-                         f"choose one of {', '.join(cls.distributions)}", field="dist")
+        raise BcirlError(
+            f"unknown distribution {dist!r} for env {env_id!r}; choose one of {', '.join(cls.distributions)}",
+            field="dist",
+        )
     eval_backend = eval_backend or backend
     for name, b in (("backend", backend), ("eval_backend", eval_backend)):
         cls.check_backend(b, field=name)
@@ -177,17 +224,32 @@ def prepare_transfer(
         ppo = method_ppo(parent.method, parent.config) if parent is not None else None
         cfg = train_config(env_id, reward="learned" if parent is not None else reward_id, steps=steps, ppo=ppo)
         if cfg.total_steps < cfg.ppo.batch_size:
-            raise BcirlError(f"{cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)",
-                             field="steps")
+            raise BcirlError(
+                f"{cfg.total_steps} is less than one PPO update ({cfg.ppo.batch_size} env steps)", field="steps"
+            )
         if cfg.ppo.num_steps != cls.horizon:
-            raise BcirlError(f"the transfer preset for {env_id} rolls out {cfg.ppo.num_steps} steps, "
-                             f"the env's horizon is {cls.horizon}", field="env")
-    return TransferPlan(env_id=env_id, method=method, reward_id=reward_id, parent=parent, mode=mode, dist=dist,
-                        episodes=episodes, backend=backend, eval_backend=eval_backend, cfg=cfg)
+            raise BcirlError(
+                f"the transfer preset for {env_id} rolls out {cfg.ppo.num_steps} steps, "
+                f"the env's horizon is {cls.horizon}",
+                field="env",
+            )
+    return TransferPlan(
+        env_id=env_id,
+        method=method,
+        reward_id=reward_id,
+        parent=parent,
+        mode=mode,
+        dist=dist,
+        episodes=episodes,
+        backend=backend,
+        eval_backend=eval_backend,
+        cfg=cfg,
+    )
 
 
-def _reward_and_policy(plan: TransferPlan, registry: Registry,
-                       final_env: Any) -> tuple[RewardFn | None, Agent | None, PPOConfig | None]:
+def _reward_and_policy(
+    plan: TransferPlan, registry: Registry, final_env: Any
+) -> tuple[RewardFn | None, Agent | None, PPOConfig | None]:
     """What the run trains with and starts from: (reward, starting policy, the policy's settings)."""
     cfg, parent = plan.cfg, plan.parent
     if parent is None:  # a gt reward: the metric is env-independent
@@ -199,8 +261,10 @@ def _reward_and_policy(plan: TransferPlan, registry: Registry,
         return None, load_policy(registry, plan.reward_id), PPOConfig.model_validate(parent.config["ppo"])
     net = registry.load_reward(plan.reward_id).requires_grad_(False)
     if net.spec.obs_dim != env_class(plan.env_id).obs_dim:
-        raise BcirlError(f"reward {plan.reward_id} takes {net.spec.obs_dim}-D states; {plan.env_id} has "
-                         f"{env_class(plan.env_id).obs_dim}-D observations")
+        raise BcirlError(
+            f"reward {plan.reward_id} takes {net.spec.obs_dim}-D states; {plan.env_id} has "
+            f"{env_class(plan.env_id).obs_dim}-D observations"
+        )
 
     def reward_fn(o: torch.Tensor) -> torch.Tensor:
         with torch.no_grad():
@@ -224,17 +288,20 @@ class _Start:
 
 def _start(plan: TransferPlan, registry: Registry, seed: int) -> _Start:
     seeds = Seeds(seed)
-    final_env = make_env(plan.env_id, num_envs=plan.episodes, dist=plan.dist, seed=seeds.final_env,
-                         backend=plan.eval_backend)
+    final_env = make_env(
+        plan.env_id, num_envs=plan.episodes, dist=plan.dist, seed=seeds.final_env, backend=plan.eval_backend
+    )
     return _Start(seeds, final_env, *_reward_and_policy(plan, registry, final_env))
 
 
 def _train_envs(plan: TransferPlan, seeds: Seeds) -> tuple[Any, Any]:
     assert plan.cfg is not None
-    train_env = make_env(plan.env_id, num_envs=plan.cfg.ppo.num_envs, dist=plan.dist, seed=seeds.train_env,
-                         backend=plan.backend)
-    curve_env = make_env(plan.env_id, num_envs=plan.cfg.eval_episodes, dist=plan.dist, seed=seeds.curve_env,
-                         backend=plan.eval_backend)
+    train_env = make_env(
+        plan.env_id, num_envs=plan.cfg.ppo.num_envs, dist=plan.dist, seed=seeds.train_env, backend=plan.backend
+    )
+    curve_env = make_env(
+        plan.env_id, num_envs=plan.cfg.eval_episodes, dist=plan.dist, seed=seeds.curve_env, backend=plan.eval_backend
+    )
     return train_env, curve_env
 
 
@@ -278,14 +345,28 @@ def transfer(
             assert agent is not None
             ev0 = evaluate(curve_env, agent, seed=seeds.curve_eval)
             curve.append({"step": 0, "distance": ev0.mean, "success": ev0.success_rate})
-        key = run_key(env=env_id, backend=plan.backend, method=f"transfer-{plan.method}", seed=seed,
-                      config_hash=config_hash(config), demos_sha256=plan.reward_id)
+        key = run_key(
+            env=env_id,
+            backend=plan.backend,
+            method=f"transfer-{plan.method}",
+            seed=seed,
+            config_hash=config_hash(config),
+            demos_sha256=plan.reward_id,
+        )
         store, state = RunCheckpoints.open(registry.root / "checkpoints", key, resume=resume)
         try:
-            result = train_ppo(env=train_env, eval_env=curve_env, reward_fn=run.reward_fn, cfg=cfg.ppo,
-                               total_steps=cfg.total_steps, seeds=seeds, eval_every=cfg.eval_every, agent=agent,
-                               progress=progress,
-                               checkpoint=store.checkpoint(checkpoint_every or cfg.eval_every, state))
+            result = train_ppo(
+                env=train_env,
+                eval_env=curve_env,
+                reward_fn=run.reward_fn,
+                cfg=cfg.ppo,
+                total_steps=cfg.total_steps,
+                seeds=seeds,
+                eval_every=cfg.eval_every,
+                agent=agent,
+                progress=progress,
+                checkpoint=store.checkpoint(checkpoint_every or cfg.eval_every, state),
+            )
         except BaseException:
             store.release()  # the snapshots stay for a resume
             raise
@@ -293,8 +374,17 @@ def transfer(
         curve += result.curve
     elif progress is not None:
         progress(0, 1, 0, {})
-    outcome = _register(plan, registry, seed=seed, run=run, agent=agent, curve=curve, env_steps=env_steps,
-                        wall_seconds=time.perf_counter() - start, trained=trained)
+    outcome = _register(
+        plan,
+        registry,
+        seed=seed,
+        run=run,
+        agent=agent,
+        curve=curve,
+        env_steps=env_steps,
+        wall_seconds=time.perf_counter() - start,
+        trained=trained,
+    )
     if store is not None:  # registered: the run's snapshots are no longer needed
         store.finish()
     return outcome
@@ -325,15 +415,33 @@ def transfer_seeds(
             ev0 = evaluate(curve_env, r.agent, seed=r.seeds.curve_eval)
             curve.append({"step": 0, "distance": ev0.mean, "success": ev0.success_rate})
     start = time.perf_counter()
-    results = train_ppo_seeds(envs=[e for e, _ in pairs], eval_envs=[c for _, c in pairs],
-                              reward_fns=[r.reward_fn for r in starts], cfg=first.cfg.ppo,
-                              total_steps=first.cfg.total_steps, seeds=[r.seeds for r in starts],
-                              eval_every=first.cfg.eval_every, agents=agents, progress=progress)
+    results = train_ppo_seeds(
+        envs=[e for e, _ in pairs],
+        eval_envs=[c for _, c in pairs],
+        reward_fns=[r.reward_fn for r in starts],
+        cfg=first.cfg.ppo,
+        total_steps=first.cfg.total_steps,
+        seeds=[r.seeds for r in starts],
+        eval_every=first.cfg.eval_every,
+        agents=agents,
+        progress=progress,
+    )
     wall = time.perf_counter() - start
     stacked_with = [s for _, s in runs]
-    return [_register(p, registry, seed=s, run=r, agent=res.agent, curve=c + res.curve, env_steps=res.steps,
-                      wall_seconds=wall, stacked_with=stacked_with)
-            for (p, s), r, res, c in zip(runs, starts, results, curves)]
+    return [
+        _register(
+            p,
+            registry,
+            seed=s,
+            run=r,
+            agent=res.agent,
+            curve=c + res.curve,
+            env_steps=res.steps,
+            wall_seconds=wall,
+            stacked_with=stacked_with,
+        )
+        for (p, s), r, res, c in zip(runs, starts, results, curves)
+    ]
 
 
 def stackable(runs: Sequence[tuple[TransferPlan, int]], registry: Registry) -> bool:
@@ -342,14 +450,28 @@ def stackable(runs: Sequence[tuple[TransferPlan, int]], registry: Registry) -> b
     first = runs[0][0]
     if len(runs) < 2 or first.cfg is None or first.mode not in ("reward", "policy+reward"):
         return False
-    same = all((p.env_id, p.dist, p.mode, p.backend, p.eval_backend, p.episodes, p.cfg, p.gt is None)
-               == (first.env_id, first.dist, first.mode, first.backend, first.eval_backend, first.episodes,
-                   first.cfg, first.gt is None) for p, _ in runs)
+    same = all(
+        (p.env_id, p.dist, p.mode, p.backend, p.eval_backend, p.episodes, p.cfg, p.gt is None)
+        == (
+            first.env_id,
+            first.dist,
+            first.mode,
+            first.backend,
+            first.eval_backend,
+            first.episodes,
+            first.cfg,
+            first.gt is None,
+        )
+        for p, _ in runs
+    )
     if not same or len({s for _, s in runs}) != len(runs):
         return False
     if first.mode == "policy+reward":  # the starting policies must share one architecture
-        ppos = {json.dumps(method_ppo(p.parent.method, p.parent.config).model_dump(mode="json"), sort_keys=True)
-                for p, _ in runs if p.parent is not None}
+        ppos = {
+            json.dumps(method_ppo(p.parent.method, p.parent.config).model_dump(mode="json"), sort_keys=True)
+            for p, _ in runs
+            if p.parent is not None
+        }
         if len(ppos) != 1:
             return False
     return all(trained_twin(p, registry, s) is None for p, s in runs)
@@ -361,23 +483,48 @@ def trained_twin(plan: TransferPlan, registry: Registry, seed: int) -> ArtefactM
     registered with the same config evaluated on the training backend."""
     if plan.cfg is None or plan.mode != "reward" or plan.eval_backend == plan.backend:
         return None
-    twin = find_transfer(registry, reward_id=plan.reward_id, env_id=plan.env_id,
-                         config={**plan.config, "eval_backend": plan.backend}, seed=seed)
+    twin = find_transfer(
+        registry,
+        reward_id=plan.reward_id,
+        env_id=plan.env_id,
+        config={**plan.config, "eval_backend": plan.backend},
+        seed=seed,
+    )
     return twin if twin is not None and POLICY_FILE in twin.files else None
 
 
-def _register(plan: TransferPlan, registry: Registry, *, seed: int, run: _Start, agent: Agent | None,
-              curve: list[dict[str, Any]], env_steps: int, wall_seconds: float, trained: ArtefactMeta | None = None,
-              stacked_with: list[int] | None = None) -> TransferOutcome:
+def _register(
+    plan: TransferPlan,
+    registry: Registry,
+    *,
+    seed: int,
+    run: _Start,
+    agent: Agent | None,
+    curve: list[dict[str, Any]],
+    env_steps: int,
+    wall_seconds: float,
+    trained: ArtefactMeta | None = None,
+    stacked_with: list[int] | None = None,
+) -> TransferOutcome:
     """Evaluate the final policy on the transfer's own episodes and register the run as ``t<N>``."""
     assert agent is not None and run.agent_ppo is not None
     final = evaluate(run.final_env, agent, seed=run.seeds.transfer_eval)
-    metrics = {"distance": final.mean, "distance_se": final.stderr, "success_rate": final.success_rate,
-               "episodes": float(plan.episodes), "env_steps": float(env_steps)}
-    info: dict[str, Any] = {"mode": plan.mode, "dist": plan.dist, "reward": plan.reward_id,
-                            "agent_ppo": run.agent_ppo.model_dump(mode="json"),
-                            "metric_name": env_class(plan.env_id).metric_name, "env_steps": env_steps,
-                            "wall_seconds": round(wall_seconds, 1)}
+    metrics = {
+        "distance": final.mean,
+        "distance_se": final.stderr,
+        "success_rate": final.success_rate,
+        "episodes": float(plan.episodes),
+        "env_steps": float(env_steps),
+    }
+    info: dict[str, Any] = {
+        "mode": plan.mode,
+        "dist": plan.dist,
+        "reward": plan.reward_id,
+        "agent_ppo": run.agent_ppo.model_dump(mode="json"),
+        "metric_name": env_class(plan.env_id).metric_name,
+        "env_steps": env_steps,
+        "wall_seconds": round(wall_seconds, 1),
+    }
     if plan.gt is not None:
         info["gt_reward"] = plan.gt
     if trained is not None:
@@ -385,14 +532,24 @@ def _register(plan: TransferPlan, registry: Registry, *, seed: int, run: _Start,
     if stacked_with is not None:  # trained side by side with these seeds; wall_seconds is the stack's
         info["stacked_with"] = stacked_with
     files = {POLICY_FILE: agent.to_bytes()} if plan.cfg is not None else {}
-    meta = registry.register("transfer", env=plan.env_id, method=plan.method, config=plan.config, seed=seed,
-                             metrics=metrics, curve=curve, parent=None if plan.parent is None else plan.parent.id,
-                             info=info, files=files)
+    meta = registry.register(
+        "transfer",
+        env=plan.env_id,
+        method=plan.method,
+        config=plan.config,
+        seed=seed,
+        metrics=metrics,
+        curve=curve,
+        parent=None if plan.parent is None else plan.parent.id,
+        info=info,
+        files=files,
+    )
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
 
 
-def find_transfer(registry: Registry, *, reward_id: str, env_id: str, config: dict[str, Any],
-                  seed: int) -> ArtefactMeta | None:
+def find_transfer(
+    registry: Registry, *, reward_id: str, env_id: str, config: dict[str, Any], seed: int
+) -> ArtefactMeta | None:
     """The latest registered transfer of ``reward_id`` (or gt name) with this config and seed, if any."""
     parent = None if reward_id in GT_REWARDS else reward_id
     hits = [m for m in registry.find("transfer", env=env_id, config=config, seed=seed) if m.parent == parent]

@@ -37,28 +37,62 @@ class Variant:
 VARIANTS: dict[tuple[str, str], Variant] = {
     (v.method, v.name): v
     for v in (
-        Variant("airl", "executed-logprob", "AIRL (executed-action log pi)", ("logprob=executed",),
-                "log pi in the discriminator logit is the likelihood of the action the env executed (clipped), "
-                "so the policy's -log pi bonus cannot pay for a wider std that the clip makes invisible"),
-        Variant("airl", "raw-logprob", "AIRL (raw Gaussian log pi)", ("logprob=raw",),
-                "log pi of the sampled action before the clip: the standard implementation, the point-mass "
-                "preset (the paper's AIRL)"),
-        Variant("airl", "no-logprob", "AIRL (logit f alone)", ("logprob=none",),
-                "no log pi in the logit (the Fetch preset: with it, demo actions at the bound saturate every logit)"),
-        Variant("gcl", "mixture-proposal", "GCL (mixture proposal)", ("proposal=mixture",),
-                "importance weights from 1/2 pi + 1/2 q_demo (Finn et al.), so the demos' weights cannot take over "
-                "Z_hat once the policy narrows"),
-        Variant("gcl", "policy-proposal", "GCL (policy-only weights)", ("proposal=policy",),
-                "importance weights from the current policy alone: the point-mass preset (the paper's GCL)"),
+        Variant(
+            "airl",
+            "executed-logprob",
+            "AIRL (executed-action log pi)",
+            ("logprob=executed",),
+            "log pi in the discriminator logit is the likelihood of the action the env executed (clipped), "
+            "so the policy's -log pi bonus cannot pay for a wider std that the clip makes invisible",
+        ),
+        Variant(
+            "airl",
+            "raw-logprob",
+            "AIRL (raw Gaussian log pi)",
+            ("logprob=raw",),
+            "log pi of the sampled action before the clip: the standard implementation, the point-mass "
+            "preset (the paper's AIRL)",
+        ),
+        Variant(
+            "airl",
+            "no-logprob",
+            "AIRL (logit f alone)",
+            ("logprob=none",),
+            "no log pi in the logit (the Fetch preset: with it, demo actions at the bound saturate every logit)",
+        ),
+        Variant(
+            "gcl",
+            "mixture-proposal",
+            "GCL (mixture proposal)",
+            ("proposal=mixture",),
+            "importance weights from 1/2 pi + 1/2 q_demo (Finn et al.), so the demos' weights cannot take over "
+            "Z_hat once the policy narrows",
+        ),
+        Variant(
+            "gcl",
+            "policy-proposal",
+            "GCL (policy-only weights)",
+            ("proposal=policy",),
+            "importance weights from the current policy alone: the point-mass preset (the paper's GCL)",
+        ),
         # a member's lifetime per task: about the reward probe's budget (presets.PROBES), what a new
         # policy gets to learn the task in; on Fetch the one of 30 / 60 / 120 whose final probes were
         # nearest the goals on seeds 0-2 (docs/reach.md)
-        Variant("bcirl", "population", "BC-IRL (population)", ("population=4",),
-                "the BC loss after the update of each of 4 inner policies that share the reward, three of them "
-                "restarting from fresh inits in turn, so the reward must train new policies, not steer one",
-                per_env={"pointmass": ("population_lifetime=390",), "pointmass-obstacle": ("population_lifetime=156",),
-                         "fetch": ("population_lifetime=60",), "trifinger": ("population_lifetime=2500",),
-                         "gym:Pendulum-v1": ("population_lifetime=25",)}),
+        Variant(
+            "bcirl",
+            "population",
+            "BC-IRL (population)",
+            ("population=4",),
+            "the BC loss after the update of each of 4 inner policies that share the reward, three of them "
+            "restarting from fresh inits in turn, so the reward must train new policies, not steer one",
+            per_env={
+                "pointmass": ("population_lifetime=390",),
+                "pointmass-obstacle": ("population_lifetime=156",),
+                "fetch": ("population_lifetime=60",),
+                "trifinger": ("population_lifetime=2500",),
+                "gym:Pendulum-v1": ("population_lifetime=25",),
+            },
+        ),
     )
 }
 
@@ -106,7 +140,7 @@ def identify(env: str, method: str, config: Any) -> str | None:
     have = _changes(env, method, config)
     if not have:
         return None
-    for (m, name) in VARIANTS:
+    for m, name in VARIANTS:
         if m == method and _changes(env, method, variant_config(env, method, name)) == have:
             return name
     return None

@@ -14,7 +14,6 @@ ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "demos" / "pointmass.h5"
 
 
-
 def test_help_lists_the_commands(tmp_path):
     res = bcirl("--help", registry=tmp_path)
     assert res.returncode == 0
@@ -60,23 +59,29 @@ def test_bad_demos_give_one_line_exit_2_and_registry_intact(tmp_path, case):
     assert not (registry / "r1").exists()
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["learn-reward", "--env", "cartpole"], "--env"),
-    (["collect-demos", "--env", "cartpole"], "--env"),
-    (["learn-reward", "--env", "pointmass", "--method", "sorcery"], "sorcery"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["learn-reward", "--env", "cartpole"], "--env"),
+        (["collect-demos", "--env", "cartpole"], "--env"),
+        (["learn-reward", "--env", "pointmass", "--method", "sorcery"], "sorcery"),
+    ],
+)
 def test_bad_options_are_one_line_errors(tmp_path, args, needle):
     res = bcirl(*args, registry=tmp_path / "reg")
     assert res.returncode == 2
     assert needle in res.stderr and "Traceback" not in res.stderr
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["rewards", "list", "--registry", "x"], "--registry"),  # a global option after the subcommand
-    (["learn-reward", "--env", "pointmass", "--steps", "abc"], "--steps"),
-    (["frobnicate"], "frobnicate"),
-    (["transfer"], "--reward"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["rewards", "list", "--registry", "x"], "--registry"),  # a global option after the subcommand
+        (["learn-reward", "--env", "pointmass", "--steps", "abc"], "--steps"),
+        (["frobnicate"], "frobnicate"),
+        (["transfer"], "--reward"),
+    ],
+)
 def test_usage_errors_are_one_line_exit_2(tmp_path, args, needle):
     res = bcirl(*args, registry=tmp_path / "reg")
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
@@ -86,8 +91,9 @@ def test_usage_errors_are_one_line_exit_2(tmp_path, args, needle):
 
 def test_learn_reward_registers_r1_with_lineage(tmp_path):
     registry = tmp_path / "reg"
-    res = bcirl("learn-reward", "--env", "pointmass", "--steps", str(1280 * 20), "--seed", "3", "--json",
-                registry=registry)
+    res = bcirl(
+        "learn-reward", "--env", "pointmass", "--steps", str(1280 * 20), "--seed", "3", "--json", registry=registry
+    )
     assert res.returncode == 0, res.stderr
     out = json.loads(res.stdout)
     assert out["id"] == "r1" and out["metrics"]["train_distance"] is not None
@@ -113,17 +119,20 @@ def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
     assert 0.0 <= out["metrics"]["train_distance"] < 3.0
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--method", "airl", "--inner-updates", "2"], "--inner-updates"),
-    (["--method", "maxent", "--steps", "1280"], "--steps"),
-    (["--method", "gcl", "--steps", "100"], "--steps"),
-    (["--env", "fetch", "--method", "maxent"], "maxent"),
-    (["--inner-updates", "2", "--steps", "1280"], "--steps"),  # K = 2 makes an iteration 2560 steps
-    (["--method", "airl", "--set", "logprob=raww"], "--set"),
-    (["--method", "airl", "--set", "ppo.lrr=1e-3"], "lrr"),
-    (["--env", "trifinger", "--set", "reward_inputs=fetch-relative"], "reward_inputs"),
-    (["--env", "trifinger", "--method", "airl", "--set", "reward_inputs=centred"], "unknown reward input"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--method", "airl", "--inner-updates", "2"], "--inner-updates"),
+        (["--method", "maxent", "--steps", "1280"], "--steps"),
+        (["--method", "gcl", "--steps", "100"], "--steps"),
+        (["--env", "fetch", "--method", "maxent"], "maxent"),
+        (["--inner-updates", "2", "--steps", "1280"], "--steps"),  # K = 2 makes an iteration 2560 steps
+        (["--method", "airl", "--set", "logprob=raww"], "--set"),
+        (["--method", "airl", "--set", "ppo.lrr=1e-3"], "lrr"),
+        (["--env", "trifinger", "--set", "reward_inputs=fetch-relative"], "reward_inputs"),
+        (["--env", "trifinger", "--method", "airl", "--set", "reward_inputs=centred"], "unknown reward input"),
+    ],
+)
 def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
     registry = tmp_path / "reg"
     env = [] if "--env" in args else ["--env", "pointmass"]
@@ -135,15 +144,28 @@ def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
 
 def test_set_changes_the_recorded_config_and_the_report_says_so(tmp_path):
     registry = tmp_path / "reg"
-    res = bcirl("learn-reward", "--env", "pointmass", "--method", "airl", "--steps", "1280", "--json",
-                "--set", "logprob=executed", "--set", "ppo.lr=3e-4", registry=registry)
+    res = bcirl(
+        "learn-reward",
+        "--env",
+        "pointmass",
+        "--method",
+        "airl",
+        "--steps",
+        "1280",
+        "--json",
+        "--set",
+        "logprob=executed",
+        "--set",
+        "ppo.lr=3e-4",
+        registry=registry,
+    )
     assert res.returncode == 0, res.stderr
     meta = json.loads(bcirl("rewards", "show", "r1", "--json", registry=registry).stdout)["artefact"]
     assert meta["config"]["logprob"] == "executed" and meta["config"]["ppo"]["lr"] == 3e-4
     assert meta["config"]["reward_lr"] == 1e-3  # the rest is the preset
     report = bcirl("report", "--table", "pointmass", "--format", "markdown", registry=registry)
     assert report.returncode == 0, report.stderr
-    assert "AIRL: not the preset config (logprob=\"executed\", ppo.lr=0.0003, total_steps=1280)" in report.stdout
+    assert 'AIRL: not the preset config (logprob="executed", ppo.lr=0.0003, total_steps=1280)' in report.stdout
 
 
 def test_bc_registers_a_policy_that_transfers_zero_shot_only(tmp_path):

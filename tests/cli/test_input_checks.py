@@ -21,11 +21,14 @@ SHIPPED = ROOT / "demos" / "pointmass.h5"
 
 
 @pytest.mark.parametrize("seed", ["9223372036854775808", "99999999999999999999", "-1"])
-@pytest.mark.parametrize("command", [
-    ["learn-reward", "--env", "pointmass", "--steps", "1280"],
-    ["transfer", "--reward", "gt-dense", "--env", "pointmass", "--dist", "train", "--steps", "1280"],
-    ["collect-demos", "--env", "pointmass"],
-])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["learn-reward", "--env", "pointmass", "--steps", "1280"],
+        ["transfer", "--reward", "gt-dense", "--env", "pointmass", "--dist", "train", "--steps", "1280"],
+        ["collect-demos", "--env", "pointmass"],
+    ],
+)
 def test_seed_out_of_range(seed: str, command: list[str], tmp_path: Path, capsys) -> None:
     code, out, err = cli(capsys, "--registry", str(tmp_path / "reg"), *command, "--seed", seed)
     line = one_line(err)
@@ -52,12 +55,19 @@ def _resize_all(g, steps: int) -> None:
 
 
 DAMAGE = {
-    "2 GiB shape claim": (lambda f, g: _replace(g, "observations", shape=(2**28, 2), dtype="f4"), "268435456 steps, expected 5"),
-    "2^40-row claim": (lambda f, g: _replace(g, "observations", shape=(2**40, 2), dtype="f4", chunks=(1024, 2)),
-                       "1099511627776 steps, expected 5"),
+    "2 GiB shape claim": (
+        lambda f, g: _replace(g, "observations", shape=(2**28, 2), dtype="f4"),
+        "268435456 steps, expected 5",
+    ),
+    "2^40-row claim": (
+        lambda f, g: _replace(g, "observations", shape=(2**40, 2), dtype="f4", chunks=(1024, 2)),
+        "1099511627776 steps, expected 5",
+    ),
     "0-d observations": (lambda f, g: _replace(g, "observations", data=np.float32(1.0)), "a scalar"),
-    "int observations": (lambda f, g: _replace(g, "observations", data=g["observations"][()].astype(np.int32)),
-                         "expected float32"),
+    "int observations": (
+        lambda f, g: _replace(g, "observations", data=g["observations"][()].astype(np.int32)),
+        "expected float32",
+    ),
     "2-step episode": (lambda f, g: _resize_all(g, 2), "2 steps, expected 5"),
     "1000-step episode": (lambda f, g: _resize_all(g, 1000), "1000 steps, expected 5"),
     "values of 3e38": (lambda f, g: g["next_observations"].__setitem__((0, 0), 3e38), "3e+38"),
@@ -82,8 +92,18 @@ def test_cli_refuses_a_bad_demo_file_before_the_registry(tmp_path: Path, capsys)
     path = tmp_path / "demos.h5"
     shutil.copyfile(SHIPPED, path)
     _episode_edit(path, DAMAGE["2 GiB shape claim"][0])
-    code, _, err = cli(capsys, "--registry", str(tmp_path / "reg"), "learn-reward", "--env", "pointmass",
-                       "--steps", "1280", "--demos", str(path))
+    code, _, err = cli(
+        capsys,
+        "--registry",
+        str(tmp_path / "reg"),
+        "learn-reward",
+        "--env",
+        "pointmass",
+        "--steps",
+        "1280",
+        "--demos",
+        str(path),
+    )
     assert code == 2 and str(path) in one_line(err)
     assert not (tmp_path / "reg").exists()
 
@@ -91,20 +111,29 @@ def test_cli_refuses_a_bad_demo_file_before_the_registry(tmp_path: Path, capsys)
 @pytest.fixture
 def one_reward(tmp_path: Path) -> Path:
     with Registry(tmp_path / "reg") as reg:
-        reg.register("reward", env="pointmass", method="bcirl", config={}, seed=0,
-                     reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))))
+        reg.register(
+            "reward",
+            env="pointmass",
+            method="bcirl",
+            config={},
+            seed=0,
+            reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))),
+        )
     return tmp_path / "reg"
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["learn-reward", "--env", "pointmass", "--set", "reward_lr=Infinity"], "finite"),
-    (["learn-reward", "--env", "pointmass", "--set", "ppo.lr=NaN"], "finite"),
-    (["transfer", "--reward", "gt-dense", "--env", "pointmass", "--dist", "train", "--steps", "-1"], "--steps"),
-    (["transfer", "--reward", "r1", "--dist", "train", "--steps", "-1"], "--steps"),
-    (["rewards", "export", "r1", "/proc/foo.pt2"], "/proc/foo.pt2"),
-    (["rewards", "show", "r1\n"], "is not an artefact id"),
-    (["rewards", "show", " r1"], "is not an artefact id"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["learn-reward", "--env", "pointmass", "--set", "reward_lr=Infinity"], "finite"),
+        (["learn-reward", "--env", "pointmass", "--set", "ppo.lr=NaN"], "finite"),
+        (["transfer", "--reward", "gt-dense", "--env", "pointmass", "--dist", "train", "--steps", "-1"], "--steps"),
+        (["transfer", "--reward", "r1", "--dist", "train", "--steps", "-1"], "--steps"),
+        (["rewards", "export", "r1", "/proc/foo.pt2"], "/proc/foo.pt2"),
+        (["rewards", "show", "r1\n"], "is not an artefact id"),
+        (["rewards", "show", " r1"], "is not an artefact id"),
+    ],
+)
 def test_bad_options_are_one_line(args: list[str], needle: str, one_reward: Path, capsys) -> None:
     before = sorted(p.name for p in one_reward.rglob("*"))
     code, _, err = cli(capsys, "--registry", str(one_reward), *args)

@@ -15,8 +15,13 @@ TINY = ["--steps", "1280", "--set", "ppo.num_envs=16", "--set", "eval_episodes=4
 
 
 def bcirl(*args: str, registry: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args],
-                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
 
 
 def sha(path: Path) -> str:
@@ -32,11 +37,15 @@ def ids(res: subprocess.CompletedProcess) -> list[str]:
 def stacked_and_single(tmp_path_factory) -> tuple[Path, Path]:
     """Seeds 0 and 2 learned side by side in one registry, and one by one in another."""
     a, b = tmp_path_factory.mktemp("stacked"), tmp_path_factory.mktemp("single")
-    assert ids(bcirl("learn-reward", "--env", "pointmass", "--method", "bcirl", *TINY, "--seeds", "0,2", "--json",
-                     registry=a)) == ["r1", "r2"]
+    assert ids(
+        bcirl("learn-reward", "--env", "pointmass", "--method", "bcirl", *TINY, "--seeds", "0,2", "--json", registry=a)
+    ) == ["r1", "r2"]
     for seed in ("0", "2"):
-        ids(bcirl("learn-reward", "--env", "pointmass", "--method", "bcirl", *TINY, "--seed", seed, "--json",
-                  registry=b))
+        ids(
+            bcirl(
+                "learn-reward", "--env", "pointmass", "--method", "bcirl", *TINY, "--seed", seed, "--json", registry=b
+            )
+        )
     return a, b
 
 
@@ -62,12 +71,18 @@ def test_transfer_seeds_pairs_rewards_with_seeds(stacked_and_single) -> None:
         assert meta_a["parent"] == parent and meta_a["metrics"] == meta_b["metrics"]
 
 
-@pytest.mark.parametrize("args,message", [
-    (["learn-reward", "--env", "pointmass", "--method", "bcirl", "--seeds", "0,x"], "--seeds: wants comma-separated"),
-    (["learn-reward", "--env", "pointmass", "--method", "bcirl", "--seeds", "1,1"], "--seeds: lists a seed twice"),
-    (["learn-reward", "--env", "pointmass", "--method", "bcirl", "--seeds", "0,1", "--resume"], "--seeds: a stack"),
-    (["transfer", "--reward", "r1,r2,r1", "--seeds", "0,1", "--dist", "test"], "--reward: names 3 rewards for 2"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (
+            ["learn-reward", "--env", "pointmass", "--method", "bcirl", "--seeds", "0,x"],
+            "--seeds: wants comma-separated",
+        ),
+        (["learn-reward", "--env", "pointmass", "--method", "bcirl", "--seeds", "1,1"], "--seeds: lists a seed twice"),
+        (["learn-reward", "--env", "pointmass", "--method", "bcirl", "--seeds", "0,1", "--resume"], "--seeds: a stack"),
+        (["transfer", "--reward", "r1,r2,r1", "--seeds", "0,1", "--dist", "test"], "--reward: names 3 rewards for 2"),
+    ],
+)
 def test_bad_seeds_are_one_line_and_change_nothing(stacked_and_single, args: list[str], message: str) -> None:
     a, _ = stacked_and_single
     before = {p: p.read_bytes() for p in sorted(a.rglob("*")) if p.is_file()}

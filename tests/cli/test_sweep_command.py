@@ -11,14 +11,17 @@ from bcirl_cli.runs.jobs import RunEvent
 
 
 def _events() -> list[RunEvent]:
-    return [RunEvent("queued", 0, "bcirl seed 0: reward_lr=1e-3", total=1280),
-            RunEvent("queued", 1, "bcirl seed 0: reward_lr=1e-2", total=1280),
-            RunEvent("queued", 2, "bcirl seed 1: reward_lr=1e-3", total=1280),
-            RunEvent("start", 0, "bcirl seed 0: reward_lr=1e-3", total=1280),
-            RunEvent("progress", 0, "bcirl seed 0: reward_lr=1e-3", steps=640, total=1280,
-                     stats={"bc_loss": 0.25, "secret": 1.0}),
-            RunEvent("done", 1, "bcirl seed 0: reward_lr=1e-2", steps=1280, total=1280, artefact_id="r7", reused=True),
-            RunEvent("failed", 2, "bcirl seed 1: reward_lr=1e-3", total=1280, error="boom")]
+    return [
+        RunEvent("queued", 0, "bcirl seed 0: reward_lr=1e-3", total=1280),
+        RunEvent("queued", 1, "bcirl seed 0: reward_lr=1e-2", total=1280),
+        RunEvent("queued", 2, "bcirl seed 1: reward_lr=1e-3", total=1280),
+        RunEvent("start", 0, "bcirl seed 0: reward_lr=1e-3", total=1280),
+        RunEvent(
+            "progress", 0, "bcirl seed 0: reward_lr=1e-3", steps=640, total=1280, stats={"bc_loss": 0.25, "secret": 1.0}
+        ),
+        RunEvent("done", 1, "bcirl seed 0: reward_lr=1e-2", steps=1280, total=1280, artefact_id="r7", reused=True),
+        RunEvent("failed", 2, "bcirl seed 1: reward_lr=1e-3", total=1280, error="boom"),
+    ]
 
 
 def test_the_live_table_has_a_row_per_run_with_its_state():
@@ -43,7 +46,9 @@ def test_a_file_gets_a_line_per_start_finish_or_failure():
             board(ev)
     lines = console.file.getvalue().splitlines()
     assert [ln.split()[0] for ln in lines] == ["running", "reused", "failed", "sweep:"]
-    assert lines[1].startswith("reused  bcirl seed 0: reward_lr=1e-2: 1,280/1,280 env steps") and lines[1].endswith("r7")
+    assert lines[1].startswith("reused  bcirl seed 0: reward_lr=1e-2: 1,280/1,280 env steps") and lines[1].endswith(
+        "r7"
+    )
     assert lines[-1].startswith("sweep: 1 running, 1 reused, 1 failed")
 
 

@@ -17,7 +17,6 @@ DISTS = FetchReachEnv.distributions
 G_MAX = {"train": 0.2, "easy": 0.25, "medium": 0.4, "hard": 0.55}
 
 
-
 def test_class_attributes():
     assert FetchReachEnv.metric_name == "success rate"
     assert FetchReachEnv.success_threshold == 0.1

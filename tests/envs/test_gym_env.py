@@ -99,7 +99,7 @@ def test_early_termination_is_absorbing_until_the_horizon() -> None:
     assert env.horizon == 6
     env.reset_torch(0)
     rewards = []
-    for t in range(6):
+    for _t in range(6):
         step = env.step_torch(torch.full((2, 1), 0.5))  # 0.5 in [-1, 1] is 3.0 in [0, 4]
         rewards.append(step.reward)
     assert step.done and torch.equal(env.ended_at, torch.tensor([3, 3])) and bool(env.terminated.all())
@@ -129,12 +129,15 @@ def test_names_and_labels() -> None:
     assert env_class("gym:Pendulum-v1[g=12]").base_kwargs == {"g": 12}
 
 
-@pytest.mark.parametrize("name, needle", [
-    ("gym:NoSuchEnv-v0", "cannot make 'NoSuchEnv-v0'"),
-    ("gym:CartPole-v1", "action space is Discrete"),
-    ("gym:Pendulum-v1[bogus=1]", "rejects kwargs bogus=1"),
-    ("gym:Pendulum-v1[g=", "expected gym:ID"),
-])
+@pytest.mark.parametrize(
+    "name, needle",
+    [
+        ("gym:NoSuchEnv-v0", "cannot make 'NoSuchEnv-v0'"),
+        ("gym:CartPole-v1", "action space is Discrete"),
+        ("gym:Pendulum-v1[bogus=1]", "rejects kwargs bogus=1"),
+        ("gym:Pendulum-v1[g=", "expected gym:ID"),
+    ],
+)
 def test_bad_env_names_are_one_line(name: str, needle: str) -> None:
     with pytest.raises(BcirlError) as info:
         env_class(name)
@@ -153,7 +156,8 @@ def test_an_env_from_the_users_own_package(tmp_path, monkeypatch) -> None:
     (pkg / "__init__.py").write_text(
         "import gymnasium as gym\n"
         "gym.register('MyPendulum-v0', entry_point='gymnasium.envs.classic_control.pendulum:PendulumEnv',"
-        " max_episode_steps=50)\n")
+        " max_episode_steps=50)\n"
+    )
     monkeypatch.syspath_prepend(str(tmp_path))
     cls = env_class("gym:my_bcirl_test_pkg:MyPendulum-v0")
     assert (cls.obs_dim, cls.act_dim, cls.horizon) == (3, 1, 50)

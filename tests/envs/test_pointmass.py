@@ -18,9 +18,7 @@ def _angles(obs: torch.Tensor) -> torch.Tensor:
     return torch.atan2(obs[:, 1], obs[:, 0])
 
 
-@pytest.mark.parametrize(
-    "dist, centres", [("train", (45, 135, 225, 315)), ("test", (0, 90, 180, 270))]
-)
+@pytest.mark.parametrize("dist, centres", [("train", (45, 135, 225, 315)), ("test", (0, 90, 180, 270))])
 def test_start_angles_within_noise_of_their_centres(dist, centres):
     env = make_env("pointmass", num_envs=4000, dist=dist, seed=0)
     obs = env.reset_torch()
@@ -89,7 +87,7 @@ def test_gymnasium_single_and_vector_api():
     env = gym.make("bcirl/PointMass-v0", dist="test")
     obs, _ = env.reset(seed=3)
     assert obs.shape == (2,) and obs.dtype == np.float32
-    for t in range(PointMassEnv.horizon):
+    for _t in range(PointMassEnv.horizon):
         obs, reward, terminated, truncated, info = env.step(-obs)
     assert terminated and "distance" in info and reward == pytest.approx(-info["distance"], abs=1e-6)
 

@@ -17,9 +17,21 @@ from bcirl_cli.envs.trifinger import S0_DEMO, TriFingerReachEnv
 from bcirl_cli.presets import PRESETS
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos"
-FILE_ATTRS = ("format", "format_version", "env_id", "dist", "seed", "expert_metric", "expert_metric_name",
-              "package_version", "created_at", "num_episodes", "obs_dim", "act_dim", "action_handling")
-
+FILE_ATTRS = (
+    "format",
+    "format_version",
+    "env_id",
+    "dist",
+    "seed",
+    "expert_metric",
+    "expert_metric_name",
+    "package_version",
+    "created_at",
+    "num_episodes",
+    "obs_dim",
+    "act_dim",
+    "action_handling",
+)
 
 
 def _check_layout(path: Path, env_id: str, num: int, horizon: int, obs_dim: int, act_dim: int):
@@ -112,8 +124,9 @@ def test_fetch_expert_ppo_reaches_95_percent_train_success_within_1m_steps():
     assert isinstance(cfg, TrainConfig)
     env = make_env("fetch", num_envs=cfg.ppo.num_envs, dist="train", seed=3)
     eval_env = make_env("fetch", num_envs=cfg.eval_episodes, dist="train", seed=4)
-    result = train_ppo(env=env, eval_env=eval_env, reward_fn=None, cfg=cfg.ppo, total_steps=cfg.total_steps,
-                       seed=3, eval_every=10**9)
+    result = train_ppo(
+        env=env, eval_env=eval_env, reward_fn=None, cfg=cfg.ppo, total_steps=cfg.total_steps, seed=3, eval_every=10**9
+    )
     assert result.steps <= 1_000_000
     ev = evaluate(make_env("fetch", num_envs=200, dist="train", seed=5), result.agent, seed=5)
     assert ev.success_rate >= 0.95, ev

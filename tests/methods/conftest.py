@@ -32,8 +32,14 @@ def samples() -> tuple[Agent, Rollout]:
 
 
 def _assert_matches_finite_differences(
-    loss_fn: Callable[[], torch.Tensor], params: list[torch.Tensor], grads: Sequence[torch.Tensor], *,
-    directions: int = 3, h: float = 1e-6, rtol: float = 1e-4, what: str = "",
+    loss_fn: Callable[[], torch.Tensor],
+    params: list[torch.Tensor],
+    grads: Sequence[torch.Tensor],
+    *,
+    directions: int = 3,
+    h: float = 1e-6,
+    rtol: float = 1e-4,
+    what: str = "",
 ) -> None:
     """Central differences of ``loss_fn`` along random directions in ``params`` against ``grads``
     (float64 parameters: h = 1e-6 then leaves ~1e-10 of rounding error)."""
@@ -41,7 +47,7 @@ def _assert_matches_finite_differences(
     for _ in range(directions):
         direction = [torch.randn(p.shape, generator=gen, dtype=p.dtype) for p in params]
 
-        def shifted(scale: float) -> float:
+        def shifted(scale: float, direction: list[torch.Tensor] = direction) -> float:
             with torch.no_grad():
                 for p, d in zip(params, direction):
                     p.add_(scale * h * d)
@@ -53,8 +59,9 @@ def _assert_matches_finite_differences(
 
         fd = (shifted(1.0) - shifted(-1.0)) / (2 * h)
         analytic = float(sum((g * d).sum() for g, d in zip(grads, direction)))
-        assert abs(fd - analytic) / max(abs(fd), 1e-12) < rtol, \
+        assert abs(fd - analytic) / max(abs(fd), 1e-12) < rtol, (
             f"{what}finite differences {fd:.6e} vs autograd {analytic:.6e}"
+        )
 
 
 @pytest.fixture

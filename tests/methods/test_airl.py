@@ -57,7 +57,9 @@ def test_airl_entropy_bonus_does_not_pay_for_a_wider_std(samples):
             gen = torch.Generator().manual_seed(0)
             actions = mean + ls.exp() * torch.randn((50, *mean.shape), generator=gen)
         for kind in bonus:
-            obj = AIRLObjective(obs_dim=2, horizon=5, cfg=preset("pointmass", "airl").model_copy(update={"logprob": kind}))
+            obj = AIRLObjective(
+                obs_dim=2, horizon=5, cfg=preset("pointmass", "airl").model_copy(update={"logprob": kind})
+            )
             bonus[kind].append(float(-obj.log_pi(wide, obs.expand(50, -1, -1), actions).mean()))
     raw, executed = bonus["raw"], bonus["executed"]
     assert raw[2] - raw[0] > 11.0, raw  # 2 dims x 6 nats

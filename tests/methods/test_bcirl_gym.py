@@ -27,11 +27,18 @@ def test_bcirl_policy_return_rises_on_pendulum(tmp_path: Path) -> None:
     """The deterministic policy's mean return over 20 episodes ends above the freshly initialised
     policy's on the same starts (263 s on a shared core)."""
     torch.set_num_threads(1)
-    demos = collect.prepare_collect(ENV, num=10, seed=0, out=tmp_path / "pendulum.h5", cache_dir=tmp_path / "x",
-                                    overrides=[*POLICY, "total_steps=400000"])
+    demos = collect.prepare_collect(
+        ENV,
+        num=10,
+        seed=0,
+        out=tmp_path / "pendulum.h5",
+        cache_dir=tmp_path / "x",
+        overrides=[*POLICY, "total_steps=400000"],
+    )
     collect.collect_demos(demos)
-    plan = learn.prepare_learn(env_id=ENV, method="bcirl", demos_path=demos.out, steps=400_000, seed=0,
-                               overrides=[*POLICY, "reward_lr=1e-3"])
+    plan = learn.prepare_learn(
+        env_id=ENV, method="bcirl", demos_path=demos.out, steps=400_000, seed=0, overrides=[*POLICY, "reward_lr=1e-3"]
+    )
     seeds = Seeds(0)
     eval_env = make_env(ENV, num_envs=plan.cfg.eval_episodes, seed=seeds.curve_env)
     fresh = Agent.create(obs_dim=3, act_dim=1, cfg=plan.cfg.ppo, seed=seeds.policy_init)  # what BC-IRL starts from

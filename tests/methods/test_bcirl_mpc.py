@@ -16,8 +16,16 @@ from bcirl_cli.rl.seeds import Seeds
 
 
 def _cfg(**kw: object) -> BCIRLMPCConfig:
-    base = dict(iterations=300, reward_lr=3e-3, reward_batch=20, reward_hidden=(64,), plan_steps=10,
-                plan_lr=0.5, eval_every=100, eval_episodes=40)
+    base = dict(
+        iterations=300,
+        reward_lr=3e-3,
+        reward_batch=20,
+        reward_hidden=(64,),
+        plan_steps=10,
+        plan_lr=0.5,
+        eval_every=100,
+        eval_episodes=40,
+    )
     return BCIRLMPCConfig(**{**base, **kw})  # type: ignore[arg-type]
 
 

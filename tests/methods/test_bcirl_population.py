@@ -44,15 +44,25 @@ def test_restarts_are_staggered_over_a_lifetime_and_member_0_never_restarts() ->
 def test_a_decaying_policy_lr_decays_over_each_members_own_life() -> None:
     """Member 0 follows the run's schedule; a member restarted late still starts at the full rate."""
     r = Restarts(size=3, lifetime=4)  # offsets 0, 2: member 2's first life is 2 iterations long
-    rates = lambda it: r.learning_rates(1.0, decay=True, it=it, update=0, updates_per_iteration=1,  # noqa: E731
-                                        total_updates=10).tolist()
+    rates = lambda it: r.learning_rates(
+        1.0,
+        decay=True,
+        it=it,
+        update=0,
+        updates_per_iteration=1,  # noqa: E731
+        total_updates=10,
+    ).tolist()
     assert rates(0) == [1.0, 1.0, 1.0]
     assert rates(1) == [0.9, 0.75, 0.5]
     assert rates(2) == [0.8, 0.5, 1.0]  # member 2 restarted
     assert rates(4) == [0.6, 1.0, 0.5]  # member 1 restarted
     assert r.learning_rates(1.0, decay=False, it=3, update=0, updates_per_iteration=1, total_updates=10) == 1.0
-    assert Restarts(size=3, lifetime=None).learning_rates(1.0, decay=True, it=5, update=0, updates_per_iteration=1,
-                                                           total_updates=10) == 0.5
+    assert (
+        Restarts(size=3, lifetime=None).learning_rates(
+            1.0, decay=True, it=5, update=0, updates_per_iteration=1, total_updates=10
+        )
+        == 0.5
+    )
 
 
 def test_a_restarted_member_is_its_fresh_init_with_zero_moments_and_the_others_are_untouched() -> None:
@@ -69,8 +79,9 @@ def test_a_restarted_member_is_its_fresh_init_with_zero_moments_and_the_others_a
     assert torch.equal(agent.actor_params[2], fresh.actor_params) and torch.equal(agent.actor_params[:2], before[:2])
     assert agent.actor_opt.step.tolist() == [7.0, 7.0, 0.0]
     assert agent.actor_opt.m[2].abs().sum() == 0 and agent.actor_opt.m[:2].eq(1).all()
-    assert not torch.equal(fresh.actor_params, Agent.create(obs_dim=9, act_dim=9, cfg=cfg,
-                                                            seed=seeds[2].policy_init).actor_params)
+    assert not torch.equal(
+        fresh.actor_params, Agent.create(obs_dim=9, act_dim=9, cfg=cfg, seed=seeds[2].policy_init).actor_params
+    )
 
 
 def _cli(registry: Path, *args: str) -> dict:
@@ -83,12 +94,30 @@ def test_a_population_of_one_without_restarts_is_todays_bcirl_to_the_byte(tmp_pa
     from test_golden import RUNS, _check
 
     env, method, steps, sets = RUNS["bcirl"]
-    args = ["learn-reward", "--env", env, "--method", method, "--seed", "3", "--steps", str(steps),
-            "--demos", str(ROOT / "demos" / f"{env}.h5"), *[x for s in sets for x in ("--set", s)]]
+    args = [
+        "learn-reward",
+        "--env",
+        env,
+        "--method",
+        method,
+        "--seed",
+        "3",
+        "--steps",
+        str(steps),
+        "--demos",
+        str(ROOT / "demos" / f"{env}.h5"),
+        *[x for s in sets for x in ("--set", s)],
+    ]
     out = _cli(tmp_path, *args, "--set", "population=1")
     folder = tmp_path / out["id"]
-    _check("bcirl", {p.name: hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(folder.iterdir())
-                     if p.name in ("reward.safetensors", "policy.pt")})
+    _check(
+        "bcirl",
+        {
+            p.name: hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.iterdir())
+            if p.name in ("reward.safetensors", "policy.pt")
+        },
+    )
     plain = _cli(tmp_path, *args)
     with Registry(tmp_path) as reg:  # the same config, dumped the same: found and reused as today's runs are
         assert reg.get(plain["id"]).config == reg.get(out["id"]).config
@@ -98,8 +127,17 @@ POP = ["eval_episodes=4", "population=3", "population_lifetime=2", "checkpoint_e
 
 
 def _population(reg: Registry, **kw):
-    return run_learn(reg, env_id="trifinger", method="bcirl", steps=200, overrides=POP, seed=2,
-                     demos_path=ROOT / "demos" / "trifinger.h5", checkpoint_every=2, **kw)
+    return run_learn(
+        reg,
+        env_id="trifinger",
+        method="bcirl",
+        steps=200,
+        overrides=POP,
+        seed=2,
+        demos_path=ROOT / "demos" / "trifinger.h5",
+        checkpoint_every=2,
+        **kw,
+    )
 
 
 def test_a_population_takes_every_members_env_steps_and_registers_member_0(tmp_path: Path) -> None:
@@ -107,12 +145,21 @@ def test_a_population_takes_every_members_env_steps_and_registers_member_0(tmp_p
         out = _population(reg)
         assert out.meta.info["env_steps"] == 3 * 200  # 5 outer iterations of 40 env steps, 3 learners
         assert "population_bc_loss" in out.meta.curve[-1]
-        one = run_learn(reg, env_id="trifinger", method="bcirl", steps=200, overrides=POP[:1], seed=2,
-                        demos_path=ROOT / "demos" / "trifinger.h5")
+        one = run_learn(
+            reg,
+            env_id="trifinger",
+            method="bcirl",
+            steps=200,
+            overrides=POP[:1],
+            seed=2,
+            demos_path=ROOT / "demos" / "trifinger.h5",
+        )
         assert one.meta.info["env_steps"] == 200
         # a different computation: the shared reward also learnt from members 1 and 2
-        assert reg.path(out.meta.id, "reward.safetensors").read_bytes() != \
-            reg.path(one.meta.id, "reward.safetensors").read_bytes()
+        assert (
+            reg.path(out.meta.id, "reward.safetensors").read_bytes()
+            != reg.path(one.meta.id, "reward.safetensors").read_bytes()
+        )
 
 
 class Killed(BaseException):

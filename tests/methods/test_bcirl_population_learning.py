@@ -27,8 +27,14 @@ RUNS = {
 
 def _probes(env: str, steps: int, sets: list[str], demos: Path, seed: int = 0) -> list[float]:
     torch.set_num_threads(1)
-    plan = prepare_learn(env_id=env, method="bcirl", demos_path=demos, steps=steps, seed=seed,
-                         overrides=[*variant("bcirl", "population").settings_on(env), *sets])
+    plan = prepare_learn(
+        env_id=env,
+        method="bcirl",
+        demos_path=demos,
+        steps=steps,
+        seed=seed,
+        overrides=[*variant("bcirl", "population").settings_on(env), *sets],
+    )
     with Registry(Path(demos).parent / "reg") as reg:
         curve = learn_reward(plan, registry=reg).meta.curve
     return [p["probe_distance"] for p in curve if "probe_distance" in p]
@@ -52,8 +58,14 @@ def test_a_short_population_runs_probe_improves_on_pendulum(tmp_path: Path) -> N
     from bcirl_cli.runs.collect import collect_demos, prepare_collect
 
     demos = tmp_path / "d" / "pendulum.h5"
-    plan = prepare_collect("gym:Pendulum-v1", num=10, seed=0, out=demos, cache_dir=tmp_path / "x",
-                           overrides=[*PENDULUM[:4], "total_steps=400000"])
+    plan = prepare_collect(
+        "gym:Pendulum-v1",
+        num=10,
+        seed=0,
+        out=demos,
+        cache_dir=tmp_path / "x",
+        overrides=[*PENDULUM[:4], "total_steps=400000"],
+    )
     collect_demos(plan)
     probes = _probes("gym:Pendulum-v1", 400_000, [*PENDULUM, "probe_every=25", "probe_steps=200000"], demos)
     assert len(probes) >= 2 and probes[-1] > probes[0], probes  # a return: higher is better

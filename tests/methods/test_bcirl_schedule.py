@@ -16,9 +16,15 @@ from bcirl_cli.runs.checks import set_determinism
 
 def _run(demos, iterations: int, fraction: float):
     set_determinism()
-    cfg = with_overrides(preset("pointmass", "bcirl"), [
-        f"total_steps={1280 * iterations}", f"reward_lr_decay_fraction={fraction}", "ppo.lr_decay=false",
-        "reward_lr=1e-2"])
+    cfg = with_overrides(
+        preset("pointmass", "bcirl"),
+        [
+            f"total_steps={1280 * iterations}",
+            f"reward_lr_decay_fraction={fraction}",
+            "ppo.lr_decay=false",
+            "reward_lr=1e-2",
+        ],
+    )
     env = make_env("pointmass", num_envs=cfg.ppo.num_envs, dist="train", seed=0)
     eval_env = make_env("pointmass", num_envs=10, dist="train", seed=1)
     return learn_bcirl(env=env, eval_env=eval_env, demos=demos, cfg=cfg, seeds=Seeds(0))
@@ -30,8 +36,9 @@ def test_reward_is_frozen_after_the_decay_fraction(demos):
     full = _run(demos, 4, 1.0)
     for a, b in zip(early.reward.state_dict().values(), short.reward.state_dict().values()):
         assert torch.equal(a, b)
-    moved = [not torch.equal(a, b) for a, b in zip(early.reward.state_dict().values(),
-                                                   full.reward.state_dict().values())]
+    moved = [
+        not torch.equal(a, b) for a, b in zip(early.reward.state_dict().values(), full.reward.state_dict().values())
+    ]
     assert any(moved)  # without the early decay the last two steps change it
     # the policy kept training on the frozen reward: it differs from the 2-iteration run's
     assert not torch.equal(early.agent.actor_params[0], short.agent.actor_params[0])

@@ -40,8 +40,9 @@ def _pointmass_run():
     _, demos = load_demos(DEMO_DIR / "pointmass.h5", "pointmass")
     env = make_env("pointmass", num_envs=4, seed=0)
     calls: list[tuple] = []
-    res = learn_maxent(env=env, eval_env=env, demos=demos, cfg=_small_cfg(), seeds=Seeds(0),
-                       progress=lambda *a: calls.append(a))
+    res = learn_maxent(
+        env=env, eval_env=env, demos=demos, cfg=_small_cfg(), seeds=Seeds(0), progress=lambda *a: calls.append(a)
+    )
     return demos, res, calls
 
 

@@ -51,8 +51,11 @@ def test_reward_round_trip(reg: Registry, tmp_path: Path) -> None:
     ckpt.write_bytes(b"checkpoint")
     cfg = preset("pointmass", "bcirl")
     meta = add_reward(
-        reg, net, metrics={"train": 0.25, "test": float("nan"), "n": torch.tensor(3.0)},
-        curve=[{"step": 1280, "distance": 0.9}], demos=ckpt,
+        reg,
+        net,
+        metrics={"train": 0.25, "test": float("nan"), "n": torch.tensor(3.0)},
+        curve=[{"step": 1280, "distance": 0.9}],
+        demos=ckpt,
         files={"policy.pt": b"abc", "ckpt/last.bin": ckpt, "curve.csv": lambda p: p.write_text("step\n1\n")},
     )
     assert meta.id == "r1" and meta.kind == "reward"
@@ -60,7 +63,14 @@ def test_reward_round_trip(reg: Registry, tmp_path: Path) -> None:
     assert meta.metrics == {"train": 0.25, "test": None, "n": 3.0}
     assert meta.created_at.endswith("+00:00") and meta.package_version
     assert meta.demos_sha256 is not None and len(meta.demos_sha256) == 64
-    assert set(meta.files) == {"reward.safetensors", "spec.json", "reward.pt2", "policy.pt", "ckpt/last.bin", "curve.csv"}
+    assert set(meta.files) == {
+        "reward.safetensors",
+        "spec.json",
+        "reward.pt2",
+        "policy.pt",
+        "ckpt/last.bin",
+        "curve.csv",
+    }
     assert reg.get("r1") == meta
     assert json.loads((reg.root / "r1" / "meta.json").read_text())["id"] == "r1"
     assert reg.path("r1", "policy.pt").read_bytes() == b"abc"
@@ -96,8 +106,16 @@ def test_pt2_loads_with_plain_torch(reg: Registry, tmp_path: Path, monkeypatch: 
 def _register_many(root: str, worker: int, start, n_transfers: int, results) -> None:
     with Registry(Path(root)) as reg:
         start.wait(timeout=120)  # all workers register at the same moment
-        ids = [reg.register("policy", env="pointmass", method="bc", config={"w": worker}, seed=worker,
-                            files={"policy.pt": bytes([worker]) * 5000}).id]
+        ids = [
+            reg.register(
+                "policy",
+                env="pointmass",
+                method="bc",
+                config={"w": worker},
+                seed=worker,
+                files={"policy.pt": bytes([worker]) * 5000},
+            ).id
+        ]
         for i in range(n_transfers):
             payload = bytes([worker]) * (1000 * (i + 1))
             ids.append(add_transfer(reg, "r1", seed=100 * worker + i, files={"policy.pt": payload}).id)
@@ -218,7 +236,10 @@ def test_folder_without_row_and_stale_tmp(reg: Registry) -> None:
     owner = os.open(fresh, os.O_RDONLY)  # as a registration in progress does
     fcntl.flock(owner, fcntl.LOCK_EX)
     problems = reg.verify()
-    assert {(p.severity, p.id, p.file) for p in problems} == {("warning", "r1", None), ("warning", None, ".tmp-deadbeef")}
+    assert {(p.severity, p.id, p.file) for p in problems} == {
+        ("warning", "r1", None),
+        ("warning", None, ".tmp-deadbeef"),
+    }
     assert "not a complete artefact" in next(p.message for p in problems if p.id == "r1")
     assert add_reward(reg).id == "r2"  # the orphan's id is never reused
     reg.verify(clean=True)

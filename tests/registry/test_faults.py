@@ -20,14 +20,15 @@ from bcirl_cli.registry.core import Registry
 ROOT = Path(__file__).resolve().parents[2]
 
 #: registers t3 (a transfer with one file) in the registry given as argv[1]
-REGISTER = ("import sys; from bcirl_cli.registry.core import Registry\n"
-            "with Registry(sys.argv[1]) as r:\n"
-            "    r.register('transfer', env='pointmass', method='ppo', config={'k': 3}, seed=3, parent='r1',"
-            " files={'policy.pt': b'p' * 4000})\n")
-REMOVE = ("import sys; from bcirl_cli.registry.core import Registry\n"
-          "with Registry(sys.argv[1]) as r:\n    r.remove('t2')\n")
-
-
+REGISTER = (
+    "import sys; from bcirl_cli.registry.core import Registry\n"
+    "with Registry(sys.argv[1]) as r:\n"
+    "    r.register('transfer', env='pointmass', method='ppo', config={'k': 3}, seed=3, parent='r1',"
+    " files={'policy.pt': b'p' * 4000})\n"
+)
+REMOVE = (
+    "import sys; from bcirl_cli.registry.core import Registry\nwith Registry(sys.argv[1]) as r:\n    r.remove('t2')\n"
+)
 
 
 @pytest.fixture
@@ -38,13 +39,23 @@ def filled(tmp_path: Path) -> Path:
 
 def snapshot(root: Path) -> dict[str, bytes]:
     """Every file of r1, t1 and t2, by path."""
-    return {str(p.relative_to(root)): p.read_bytes() for a in ("r1", "t1", "t2") for p in sorted((root / a).rglob("*"))
-            if p.is_file()}
+    return {
+        str(p.relative_to(root)): p.read_bytes()
+        for a in ("r1", "t1", "t2")
+        for p in sorted((root / a).rglob("*"))
+        if p.is_file()
+    }
 
 
 def kill_at(point: str, script: str, root: Path) -> None:
-    res = subprocess.run([sys.executable, "-c", script, str(root)], env={**os.environ, "BCIRL_FAULT": point},
-                         capture_output=True, text=True, timeout=300, cwd=ROOT)
+    res = subprocess.run(
+        [sys.executable, "-c", script, str(root)],
+        env={**os.environ, "BCIRL_FAULT": point},
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
     assert res.returncode == -signal.SIGKILL, res.stderr
 
 
@@ -57,8 +68,9 @@ def assert_intact(root: Path, before: dict[str, bytes], *, removed: bool = False
         for a in expect:
             for name in reg.get(a).files:
                 reg.path(a, name)  # hash-checked
-    assert {k: v for k, v in snapshot(root).items() if not (removed and k.startswith("t2"))} == \
-        {k: v for k, v in before.items() if not (removed and k.startswith("t2"))}
+    assert {k: v for k, v in snapshot(root).items() if not (removed and k.startswith("t2"))} == {
+        k: v for k, v in before.items() if not (removed and k.startswith("t2"))
+    }
 
 
 # which state each kill must leave the new artefact t3 in, before and after `verify --clean`
@@ -126,9 +138,13 @@ def test_missing_index_is_refused_then_rebuilt(filled: Path, damage: str, capsys
         db.unlink()
     else:
         db.write_bytes(b"")
-    for args in (["rewards", "list"], ["rewards", "verify"], ["report", "--table", "pointmass"],
-                 ["learn-reward", "--env", "pointmass", "--steps", "1280"],
-                 ["transfer", "--reward", "gt-dense", "--env", "pointmass", "--dist", "train", "--steps", "1280"]):
+    for args in (
+        ["rewards", "list"],
+        ["rewards", "verify"],
+        ["report", "--table", "pointmass"],
+        ["learn-reward", "--env", "pointmass", "--steps", "1280"],
+        ["transfer", "--reward", "gt-dense", "--env", "pointmass", "--dist", "train", "--steps", "1280"],
+    ):
         code, out, err = cli(capsys, "--registry", str(filled), *args)
         line = one_line(err)
         assert code == 2 and "rewards reindex" in line and "3 artefact folder" in line, (args, err)
@@ -163,8 +179,18 @@ def test_corrupt_index_fails_before_training(filled: Path, capsys) -> None:
     db = filled / "registry.db"
     _corrupt_page(db)
     demos = ROOT / "demos" / "pointmass.h5"
-    code, _, err = cli(capsys, "--registry", str(filled), "learn-reward", "--env", "pointmass", "--steps", "1280",
-                       "--demos", str(demos))
+    code, _, err = cli(
+        capsys,
+        "--registry",
+        str(filled),
+        "learn-reward",
+        "--env",
+        "pointmass",
+        "--steps",
+        "1280",
+        "--demos",
+        str(demos),
+    )
     line = one_line(err)
     assert code == 2 and str(filled) in line and "reindex" in line, err
     assert not list((filled / "checkpoints").glob("*/*/latest.pt"))  # no training happened
@@ -178,8 +204,18 @@ def test_immutable_index_fails_before_training(filled: Path, capsys) -> None:
     if shutil.which("chattr") is None or subprocess.run(["chattr", "+i", str(db)], capture_output=True).returncode:
         pytest.skip("chattr +i is not permitted here")
     try:
-        code, _, err = cli(capsys, "--registry", str(filled), "learn-reward", "--env", "pointmass", "--steps", "1280",
-                           "--demos", str(ROOT / "demos" / "pointmass.h5"))
+        code, _, err = cli(
+            capsys,
+            "--registry",
+            str(filled),
+            "learn-reward",
+            "--env",
+            "pointmass",
+            "--steps",
+            "1280",
+            "--demos",
+            str(ROOT / "demos" / "pointmass.h5"),
+        )
     finally:
         subprocess.run(["chattr", "-i", str(db)], check=True)
     line = one_line(err)

@@ -16,11 +16,26 @@ def _made_elsewhere(root) -> tuple:
     """A reward r1 and its transfer t1 in a registry of their own."""
     torch.manual_seed(0)
     with Registry(root) as reg:
-        r = reg.register("reward", env="pointmass", method="bcirl", config={"lr": 1e-3}, seed=3,
-                         metrics={"train_distance": 0.1}, reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))),
-                         files={"policy.pt": b"policy"}, info={"backend": "torch"})
-        t = reg.register("transfer", env="pointmass", method="bcirl", config={"mode": "reward"}, seed=3,
-                         parent=r.id, files={"policy.pt": b"new policy"})
+        r = reg.register(
+            "reward",
+            env="pointmass",
+            method="bcirl",
+            config={"lr": 1e-3},
+            seed=3,
+            metrics={"train_distance": 0.1},
+            reward=RewardNet(RewardSpec(obs_dim=2, hidden=(8,))),
+            files={"policy.pt": b"policy"},
+            info={"backend": "torch"},
+        )
+        t = reg.register(
+            "transfer",
+            env="pointmass",
+            method="bcirl",
+            config={"mode": "reward"},
+            seed=3,
+            parent=r.id,
+            files={"policy.pt": b"new policy"},
+        )
         return pack(reg, r.id), pack(reg, t.id)
 
 
@@ -43,18 +58,22 @@ def test_ingest_with_its_own_id_for_a_workers_inputs(tmp_path):
     with Registry(tmp_path / "w2") as reg:
         reg.ingest(reward.meta.model_copy(update={"id": "r7"}), reward.files, keep_id=True)
         assert reg.ingest(run.meta.model_copy(update={"parent": "r7"}), run.files).parent == "r7"
-        after = reg.register("reward", env="pointmass", method="airl", config={},
-                             reward=RewardNet(RewardSpec(obs_dim=2)))
+        after = reg.register(
+            "reward", env="pointmass", method="airl", config={}, reward=RewardNet(RewardSpec(obs_dim=2))
+        )
         assert after.id == "r8"  # the counter never goes back
         with pytest.raises(BcirlError, match="r7 is already in"):
             reg.ingest(reward.meta.model_copy(update={"id": "r7"}), reward.files, keep_id=True)
 
 
-@pytest.mark.parametrize("damage, words", [
-    (lambda f: {**f, "policy.pt": b"other"}, "does not match its sha256"),
-    (lambda f: {k: v for k, v in f.items() if k != "policy.pt"}, "are not those"),
-    (lambda f: {**f, "extra.bin": b"x"}, "are not those"),
-])
+@pytest.mark.parametrize(
+    "damage, words",
+    [
+        (lambda f: {**f, "policy.pt": b"other"}, "does not match its sha256"),
+        (lambda f: {k: v for k, v in f.items() if k != "policy.pt"}, "are not those"),
+        (lambda f: {**f, "extra.bin": b"x"}, "are not those"),
+    ],
+)
 def test_ingest_refuses_files_that_do_not_match_the_meta(tmp_path, damage, words):
     reward, _ = _made_elsewhere(tmp_path / "worker")
     with Registry(tmp_path / "mine") as reg:

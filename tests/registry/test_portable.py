@@ -57,7 +57,7 @@ def test_the_export_is_the_package_reward_on_1000_observations(tmp_path: Path, e
             assert (got - want).abs().max().item() == 0.0
         for i in range(0, 1000, 50):  # one observation, as a single env gives it (numpy float64)
             one = program(torch.from_numpy(obs[i].numpy().astype(np.float64)))
-            assert one.shape == () and one.item() == package(obs[i:i + 1]).item()
+            assert one.shape == () and one.item() == package(obs[i : i + 1]).item()
         grid = program(obs.reshape(10, 100, obs_dim))  # any leading shape
         assert grid.shape == (10, 100) and torch.equal(grid.reshape(-1), program(obs))
 
@@ -88,9 +88,12 @@ def test_the_readme_s_gymnasium_wrapper_around_the_pt2_alone(tmp_path: Path) -> 
         assert reward == package(torch.as_tensor(obs, dtype=torch.float32).reshape(1, -1)).item()
         assert info["task_reward"] != reward
     # an env whose observations are numpy float64 (most gymnasium envs): the same rewards
-    wide = _readme_wrapper()(gym.wrappers.TransformObservation(
-        gym.make("bcirl/PointMass-v0"), lambda o: o.astype(np.float64), gym.spaces.Box(-np.inf, np.inf, (2,))),
-        str(tmp_path / "reg" / "r1" / "reward.pt2"))
+    wide = _readme_wrapper()(
+        gym.wrappers.TransformObservation(
+            gym.make("bcirl/PointMass-v0"), lambda o: o.astype(np.float64), gym.spaces.Box(-np.inf, np.inf, (2,))
+        ),
+        str(tmp_path / "reg" / "r1" / "reward.pt2"),
+    )
     obs, _ = wide.reset(seed=0)
     obs, reward, *_ = wide.step(np.array([0.5, -0.5]))
     assert obs.dtype == np.float64 and reward == package(torch.as_tensor(obs, dtype=torch.float32)[None]).item()

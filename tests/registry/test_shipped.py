@@ -20,8 +20,11 @@ from bcirl_cli.runs.transfer import transfer_config
 
 
 def _tree_hash(root: Path) -> dict[str, str]:
-    return {p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(root.rglob("*")) if p.is_file()}
+    return {
+        p.relative_to(root).as_posix(): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(root.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture()
@@ -30,12 +33,25 @@ def shipped(tmp_path, monkeypatch) -> Path:
     base = tmp_path / "study"
     with Registry(base / "pm") as reg:
         for seed in (0, 1):
-            r = reg.register("reward", env="pointmass", method="bcirl", config=preset("pointmass", "bcirl"), seed=seed,
-                             reward=RewardNet(RewardSpec(obs_dim=2)), metrics={"train_distance": 0.01 * (seed + 1)})
-            reg.register("transfer", env="pointmass", method="bcirl", seed=seed, parent=r.id,
-                         config=transfer_config("pointmass", mode="reward", dist="test", steps=1280),
-                         metrics={"distance": 0.02 * (seed + 1), "episodes": 100},
-                         info={"mode": "reward", "dist": "test"})
+            r = reg.register(
+                "reward",
+                env="pointmass",
+                method="bcirl",
+                config=preset("pointmass", "bcirl"),
+                seed=seed,
+                reward=RewardNet(RewardSpec(obs_dim=2)),
+                metrics={"train_distance": 0.01 * (seed + 1)},
+            )
+            reg.register(
+                "transfer",
+                env="pointmass",
+                method="bcirl",
+                seed=seed,
+                parent=r.id,
+                config=transfer_config("pointmass", mode="reward", dist="test", steps=1280),
+                metrics={"distance": 0.02 * (seed + 1), "episodes": 100},
+                info={"mode": "reward", "dist": "test"},
+            )
     monkeypatch.setenv("BCIRL_SHIPPED", str(base))
     return base
 
@@ -95,8 +111,14 @@ def test_rewards_show_and_export_read_shipped_ids(shipped, tmp_path):
 def test_the_shipped_layer_refuses_writes(shipped):
     with open_layered(shipped / "mine", create=False) as reg:
         with pytest.raises(BcirlError, match="read-only"):
-            reg.layers["pm"].register("reward", env="pointmass", method="bcirl", config=preset("pointmass", "bcirl"),
-                                      seed=0, reward=RewardNet(RewardSpec(obs_dim=2)))
+            reg.layers["pm"].register(
+                "reward",
+                env="pointmass",
+                method="bcirl",
+                config=preset("pointmass", "bcirl"),
+                seed=0,
+                reward=RewardNet(RewardSpec(obs_dim=2)),
+            )
         assert [m.id for m in reg.find("reward")] == ["pm:r1", "pm:r2"]
         assert reg.get("pm:t2").parent == "pm:r2"
 

@@ -26,18 +26,24 @@ def test_every_shipped_artefact_verifies(root):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("layer, env, method", [
-    ("reach", "fetch", "airl"),  # ~1-2 min
-    ("pointmass", "pointmass", "airl"),  # ~35-55 min on 2 busy cores (the paper's 5M steps)
-])
+@pytest.mark.parametrize(
+    "layer, env, method",
+    [
+        ("reach", "fetch", "airl"),  # ~1-2 min
+        ("pointmass", "pointmass", "airl"),  # ~35-55 min on 2 busy cores (the paper's 5M steps)
+    ],
+)
 def test_a_rerun_from_scratch_gives_the_shipped_reward_bytes(tmp_path, layer, env, method):
     """Seed 0 of the method at its preset and budget, from an empty registry, on the kind of CPU
     that made the shipped run (the earlier CI machines; another kind gives other bytes)."""
     if not (SHIPPED / layer / "registry.db").is_file():
         pytest.skip(f"no shipped registry {layer}")
     with ReadOnlyRegistry(SHIPPED / layer) as shipped:
-        runs = [m for m in shipped.find("reward", env=env, method=method, seed=0)
-                if m.config_hash == config_hash(preset(env, method))]
+        runs = [
+            m
+            for m in shipped.find("reward", env=env, method=method, seed=0)
+            if m.config_hash == config_hash(preset(env, method))
+        ]
         assert runs, f"no shipped {method} seed-0 reward at the current preset in {layer}"
         want = runs[-1]
     demos = ROOT / "demos" / f"{env}.h5"

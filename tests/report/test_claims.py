@@ -31,16 +31,19 @@ from bcirl_cli.runs.variants import variant_config
 
 # Eval (Test) per seed: BC-IRL clearly better than AIRL (the preset), level with the executed-log-pi
 # variant; GCL has one seed only
-TEST = {"bcirl": [0.02, 0.03, 0.025], "airl": [0.15, 0.16, 0.14], "airl/executed-logprob": [0.01, 0.04, 0.02],
-        "gcl": [1.0]}
+TEST = {
+    "bcirl": [0.02, 0.03, 0.025],
+    "airl": [0.15, 0.16, 0.14],
+    "airl/executed-logprob": [0.01, 0.04, 0.02],
+    "gcl": [1.0],
+}
 
 
 def _add(reg: Registry, key: str, seed: int, distance: float) -> None:
     method, _, name = key.partition("/")
     cfg = variant_config("pointmass", method, name) if name else preset("pointmass", method)
     r = add_learned(reg, env="pointmass", method=method, seed=seed, metrics={"train_distance": 0.1}, cfg=cfg)
-    add_transfer(reg, env="pointmass", parent=r, seed=seed, dist="test", metrics={"distance": distance},
-                 method=method)
+    add_transfer(reg, env="pointmass", parent=r, seed=seed, dist="test", metrics={"distance": distance}, method=method)
 
 
 @pytest.fixture(scope="module")
@@ -75,8 +78,9 @@ def test_every_claim_names_its_paper_table_and_numbers():
 def test_verdicts_one_line_per_claim_and_variant(root):
     with Registry(root) as reg:
         verdicts = {(v.claim, v.than): v for v in check_claims(reg, table="pointmass") if v.better == "bcirl"}
-        population = {(v.claim, v.than): v for v in check_claims(reg, table="pointmass")
-                      if v.better == "bcirl/population"}
+        population = {
+            (v.claim, v.than): v for v in check_claims(reg, table="pointmass") if v.better == "bcirl/population"
+        }
     paper = verdicts[("pm-test-airl", "airl")]
     assert paper.verdict == HOLDS and paper.better_seeds == paper.than_seeds == 3
     assert paper.better_mean == pytest.approx(0.025) and paper.than_mean == pytest.approx(0.15)

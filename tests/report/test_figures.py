@@ -48,18 +48,41 @@ def root(tmp_path_factory) -> Path:
     root = base / "reg"
     with Registry(root) as reg:
         for seed in range(3):
-            reg.register("reward", env="pointmass", method="bcirl", config=cfg, seed=seed, reward=bump_reward(),
-                         demos=demos, files={"policy.pt": buf.getvalue()},
-                         metrics={"train_distance": 0.5},
-                         curve=[{"step": 1280 * k, "distance": 1.0 - 0.1 * k - 0.05 * seed} for k in range(1, 6)])
-        reg.register("reward", env="pointmass-obstacle", method="bcirl", config=preset("pointmass-obstacle", "bcirl"),
-                     seed=0, reward=bump_reward(), demos=str(base / "gone.h5"), demos_sha256="0" * 64)
+            reg.register(
+                "reward",
+                env="pointmass",
+                method="bcirl",
+                config=cfg,
+                seed=seed,
+                reward=bump_reward(),
+                demos=demos,
+                files={"policy.pt": buf.getvalue()},
+                metrics={"train_distance": 0.5},
+                curve=[{"step": 1280 * k, "distance": 1.0 - 0.1 * k - 0.05 * seed} for k in range(1, 6)],
+            )
+        reg.register(
+            "reward",
+            env="pointmass-obstacle",
+            method="bcirl",
+            config=preset("pointmass-obstacle", "bcirl"),
+            seed=0,
+            reward=bump_reward(),
+            demos=str(base / "gone.h5"),
+            demos_sha256="0" * 64,
+        )
         run_transfer(reg, reward_id="r1", dist="test", steps=1280, episodes=10)
         for seed, parent in enumerate(["r1", "r2", "r3"]):
-            reg.register("transfer", env="pointmass", method="bcirl", parent=parent, seed=seed,
-                         config=transfer_config("pointmass", mode="reward", dist="train", steps=6400),
-                         info={"mode": "reward", "dist": "train"}, metrics={"distance": 0.3},
-                         curve=[{"step": 1280 * k, "distance": 1.0 / k + 0.02 * seed} for k in range(1, 6)])
+            reg.register(
+                "transfer",
+                env="pointmass",
+                method="bcirl",
+                parent=parent,
+                seed=seed,
+                config=transfer_config("pointmass", mode="reward", dist="train", steps=6400),
+                info={"mode": "reward", "dist": "train"},
+                metrics={"distance": 0.3},
+                curve=[{"step": 1280 * k, "distance": 1.0 / k + 0.02 * seed} for k in range(1, 6)],
+            )
     return root
 
 
@@ -94,16 +117,19 @@ def test_obstacle_rectangle_matches_the_env():
     assert inside_obstacle(c + 0.99 * (pts - c)).all() and not inside_obstacle(c + 1.05 * (pts - c)).any()
 
 
-@pytest.mark.parametrize("name, reward_id, transfer_id", [
-    ("reward", "r1", None),  # demos overlaid
-    ("reward", "r4", None),  # obstacle; demos file missing
-    ("rollouts", "r1", None),  # the reward-learning policy, train and test starts
-    ("rollouts", "r4", None),
-    ("rollouts", None, "t1"),  # a transfer's own policy
-    ("curves", "r1", None),  # reward learning over 3 seeds + transfers with a band
-    ("curves", "r4", None),  # no transfers at all
-    ("curves", None, "t2"),
-])
+@pytest.mark.parametrize(
+    "name, reward_id, transfer_id",
+    [
+        ("reward", "r1", None),  # demos overlaid
+        ("reward", "r4", None),  # obstacle; demos file missing
+        ("rollouts", "r1", None),  # the reward-learning policy, train and test starts
+        ("rollouts", "r4", None),
+        ("rollouts", None, "t1"),  # a transfer's own policy
+        ("curves", "r1", None),  # reward learning over 3 seeds + transfers with a band
+        ("curves", "r4", None),  # no transfers at all
+        ("curves", None, "t2"),
+    ],
+)
 def test_figures_are_written_and_not_blank(root, tmp_path, name, reward_id, transfer_id):
     with Registry(root) as reg:
         if reward_id == "r4" and name == "rollouts":
@@ -142,8 +168,10 @@ def test_figure_errors(root, tmp_path):
 def test_cli_report_figure(root, tmp_path):
     from bcirl_cli.cli.app import app
 
-    res = CliRunner().invoke(app, ["--registry", str(root), "report", "--figure", "reward", "--reward", "r1",
-                                   "--out", str(tmp_path / "figs")])
+    res = CliRunner().invoke(
+        app,
+        ["--registry", str(root), "report", "--figure", "reward", "--reward", "r1", "--out", str(tmp_path / "figs")],
+    )
     assert res.exit_code == 0, res.output
     written = [Path(line) for line in res.stdout.split()]
     assert {p.name for p in written} == {"reward-r1.png", "reward-r1.pdf"} and all(p.is_file() for p in written)
@@ -154,8 +182,15 @@ def test_frames_figure_of_a_reach_policy_and_refusal_on_pointmass(root, tmp_path
     cfg = preset("fetch", "bcirl")
     agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
     with Registry(tmp_path / "reg") as reg:
-        meta = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
-                            reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()})
+        meta = reg.register(
+            "reward",
+            env="fetch",
+            method="bcirl",
+            config=cfg,
+            seed=0,
+            reward=RewardNet(RewardSpec(obs_dim=16)),
+            files={"policy.pt": agent.to_bytes()},
+        )
         paths = make_figure("frames", registry=reg, reward_id=meta.id, out_dir=tmp_path / "figs")
     img = check_image(paths)
     assert img.shape[1] > 3 * img.shape[0]  # a row of frames

@@ -30,10 +30,19 @@ def _learned(reg: Registry, env: str, method: str, seed: int, metrics: dict, obs
     return add_learned(reg, env=env, method=method, seed=seed, metrics=metrics)
 
 
-def _transfer(reg: Registry, env: str, parent: str, seed: int, dist: str, metrics: dict, mode: str = "reward",
-              eval_backend: str = "torch") -> str:
-    return add_transfer(reg, env=env, parent=parent, seed=seed, dist=dist, metrics=metrics, mode=mode,
-                        eval_backend=eval_backend)
+def _transfer(
+    reg: Registry,
+    env: str,
+    parent: str,
+    seed: int,
+    dist: str,
+    metrics: dict,
+    mode: str = "reward",
+    eval_backend: str = "torch",
+) -> str:
+    return add_transfer(
+        reg, env=env, parent=parent, seed=seed, dist=dist, metrics=metrics, mode=mode, eval_backend=eval_backend
+    )
 
 
 def _fetch(success: float) -> dict:
@@ -64,8 +73,15 @@ def test_reach_cells_come_from_the_right_runs(root):
     with Registry(root) as reg:
         t = build_table(reg, "reach")
     assert t.methods == [c.key for c in TABLE_DEFS["reach"].columns]
-    assert t.rows == ("Train", "Start Easy", "Start Medium", "Start Hard", "Region Easy", "Region Medium",
-                      "Region Hard")
+    assert t.rows == (
+        "Train",
+        "Start Easy",
+        "Start Medium",
+        "Start Hard",
+        "Region Easy",
+        "Region Medium",
+        "Region Hard",
+    )
     pol = t.cell("Train", "bcirl-policy")  # the reward-learning run's own train success
     assert pol.values == pytest.approx([0.9, 1.0, 0.8]) and pol.mean == pytest.approx(0.9)
     assert pol.se == pytest.approx(0.1 / math.sqrt(3)) and pol.paper == 1.00
@@ -118,8 +134,10 @@ def test_trifinger_table_in_metres(root):
 
 def test_reach_paper_values_match_the_spec():
     paper = TABLE_DEFS["reach"].paper
-    assert [paper[("Start Hard", k)] for k in ("bcirl-reward", "airl-reward", "bcirl-policy", "airl-policy",
-                                                 "bc-policy", "gail-policy")] == [0.76, 0.34, 0.48, 0.38, 0.35, 0.37]
+    assert [
+        paper[("Start Hard", k)]
+        for k in ("bcirl-reward", "airl-reward", "bcirl-policy", "airl-policy", "bc-policy", "gail-policy")
+    ] == [0.76, 0.34, 0.48, 0.38, 0.35, 0.37]
     assert paper[("Region Medium", "airl-reward")] == 0.88 and paper[("Train", "airl-policy")] == 0.96
     assert TABLE_DEFS["trifinger"].paper[("delta 0.05", "airl")] == 0.0117
 
@@ -142,8 +160,15 @@ def test_reach_lr_cells_come_from_runs_of_exactly_that_variant(tmp_path):
     with Registry(tmp_path / "reg") as reg:
         cfg = variant_config("fetch", "bcirl", row, col)
         assert cfg.ppo.lr == 1e-3 and cfg.reward_lr == 1e-2 and cfg.reward_inputs == "fetch-relative"
-        reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0, metrics={"train_success": 0.6},
-                     reward=RewardNet(RewardSpec(obs_dim=16)))
+        reg.register(
+            "reward",
+            env="fetch",
+            method="bcirl",
+            config=cfg,
+            seed=0,
+            metrics={"train_success": 0.6},
+            reward=RewardNet(RewardSpec(obs_dim=16)),
+        )
         _learned(reg, "fetch", "bcirl", 0, {"train_success": 1.0}, 16)  # the preset: in no grid cell
         t = build_table(reg, "reach-lr")
     assert t.rows == ("policy lr 1e-4", "policy lr 1e-3", "policy lr 1e-2", "policy lr 1e-1")

@@ -42,15 +42,30 @@ def root(tmp_path_factory) -> Path:
         for seed in (0, 1):
             cfg = preset("pointmass", "bcirl")
             policy = Agent.create(obs_dim=2, act_dim=2, cfg=cfg.ppo, seed=seed).to_bytes()
-            reg.register("reward", env="pointmass", method="bcirl", config=cfg, seed=seed, demos=demos,
-                         files={"policy.pt": policy}, metrics={"train_distance": 0.1 + seed}, curve=CURVE,
-                         reward=RewardNet(RewardSpec(obs_dim=2)))
+            reg.register(
+                "reward",
+                env="pointmass",
+                method="bcirl",
+                config=cfg,
+                seed=seed,
+                demos=demos,
+                files={"policy.pt": policy},
+                metrics={"train_distance": 0.1 + seed},
+                curve=CURVE,
+                reward=RewardNet(RewardSpec(obs_dim=2)),
+            )
         for dist in ("train", "test"):
             run_transfer(reg, reward_id="r1", dist=dist, steps=1280, episodes=8)
         airl = add_learned(reg, env="pointmass", method="airl", seed=0, metrics={"train_distance": 0.07})
         run_transfer(reg, reward_id=airl, dist="test", steps=1280, episodes=8)
-        add_learned(reg, env="pointmass", method="airl", seed=1, metrics={"train_distance": 0.02},
-                    cfg=variant_config("pointmass", "airl", "executed-logprob"))
+        add_learned(
+            reg,
+            env="pointmass",
+            method="airl",
+            seed=1,
+            metrics={"train_distance": 0.02},
+            cfg=variant_config("pointmass", "airl", "executed-logprob"),
+        )
     return root
 
 
@@ -108,12 +123,15 @@ def test_rollouts_of_a_shipped_transfer_read_its_policy_through_the_layer(root, 
     assert paths[0].is_file() and not (tmp_path / "mine").exists()
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--figure", "curves", "--table", "pointmass", "--reward", "r1"], "either --table NAME's columns"),
-    (["--figure", "reward", "--table", "reach"], "2-D point-mass arena"),
-    (["--figure", "rollouts", "--table", "pointmass-obstacle"], "no runs in this registry"),
-    (["--figure", "frames", "--table", "pointmass"], "exactly one of"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--figure", "curves", "--table", "pointmass", "--reward", "r1"], "either --table NAME's columns"),
+        (["--figure", "reward", "--table", "reach"], "2-D point-mass arena"),
+        (["--figure", "rollouts", "--table", "pointmass-obstacle"], "no runs in this registry"),
+        (["--figure", "frames", "--table", "pointmass"], "exactly one of"),
+    ],
+)
 def test_cli_table_figure_errors(root, tmp_path, args, message):
     res = bcirl("report", *args, "--out", str(tmp_path / "f"), registry=root)
     assert res.returncode == 2, res.stderr
@@ -122,8 +140,10 @@ def test_cli_table_figure_errors(root, tmp_path, args, message):
 
 
 def test_cli_table_figure(root, tmp_path):
-    res = CliRunner().invoke(app, ["--registry", str(root), "report", "--figure", "curves", "--table", "pointmass",
-                                   "--out", str(tmp_path / "f")])
+    res = CliRunner().invoke(
+        app,
+        ["--registry", str(root), "report", "--figure", "curves", "--table", "pointmass", "--out", str(tmp_path / "f")],
+    )
     assert res.exit_code == 0, res.output
     assert {Path(p).name for p in res.stdout.split()} == {"curves-pointmass.png", "curves-pointmass.pdf"}
 
@@ -140,15 +160,21 @@ def test_probes_figure_draws_each_learner_once_with_its_probe(tmp_path):
     from hand_made import add_transfer
 
     root = tmp_path / "reg"
-    probed = [{"step": 40_000 * k, "distance": 0.05 / k, "probe_distance": 0.08 / k, "probe_success": 0.0}
-              for k in (1, 2, 3)]
+    probed = [
+        {"step": 40_000 * k, "distance": 0.05 / k, "probe_distance": 0.08 / k, "probe_success": 0.0} for k in (1, 2, 3)
+    ]
     with Registry(root) as reg:
         for seed in (0, 1):
-            add_learned(reg, env="trifinger", method="bcirl", seed=seed, metrics={"train_distance": 0.03},
-                        curve=probed)
-            rid = add_learned(reg, env="trifinger", method="bcirl", seed=seed, metrics={"train_distance": 0.01},
-                              curve=[{**p, "step": 4 * p["step"]} for p in probed],
-                              cfg=variant_config("trifinger", "bcirl", "population"))
+            add_learned(reg, env="trifinger", method="bcirl", seed=seed, metrics={"train_distance": 0.03}, curve=probed)
+            rid = add_learned(
+                reg,
+                env="trifinger",
+                method="bcirl",
+                seed=seed,
+                metrics={"train_distance": 0.01},
+                curve=[{**p, "step": 4 * p["step"]} for p in probed],
+                cfg=variant_config("trifinger", "bcirl", "population"),
+            )
             add_transfer(reg, env="trifinger", parent=rid, seed=seed, dist="hard", metrics={"distance": 0.02})
         paths = table_figure("probes", registry=reg, table="trifinger", out_dir=tmp_path / "fig")
     assert [p.suffix for p in paths] == [".png", ".pdf"] and imread(paths[0]).shape[0] > 200

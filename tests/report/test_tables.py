@@ -26,16 +26,38 @@ EVAL_TEST = {0: 0.1, 1: 0.2, 2: 0.6}
 
 
 def _reward(reg: Registry, method: str, seed: int, train: float, env: str = "pointmass") -> str:
-    return reg.register("reward", env=env, method=method, config=preset(env, "bcirl"), seed=seed,
-                        reward=RewardNet(RewardSpec(obs_dim=2)), metrics={"train_distance": train}).id
+    return reg.register(
+        "reward",
+        env=env,
+        method=method,
+        config=preset(env, "bcirl"),
+        seed=seed,
+        reward=RewardNet(RewardSpec(obs_dim=2)),
+        metrics={"train_distance": train},
+    ).id
 
 
-def _transfer(reg: Registry, parent: str, method: str, seed: int, dist: str, distance: float, mode: str = "reward",
-              env: str = "pointmass") -> str:
+def _transfer(
+    reg: Registry,
+    parent: str,
+    method: str,
+    seed: int,
+    dist: str,
+    distance: float,
+    mode: str = "reward",
+    env: str = "pointmass",
+) -> str:
     cfg = transfer_config(env, mode=mode, dist=dist, steps=1280)
-    return reg.register("transfer", env=env, method=method, config=cfg, seed=seed, parent=parent,
-                        metrics={"distance": distance, "distance_se": 0.01, "success_rate": 0.0, "episodes": 100},
-                        info={"mode": mode, "dist": dist}).id
+    return reg.register(
+        "transfer",
+        env=env,
+        method=method,
+        config=cfg,
+        seed=seed,
+        parent=parent,
+        metrics={"distance": distance, "distance_se": 0.01, "success_rate": 0.0, "episodes": 100},
+        info={"mode": mode, "dist": dist},
+    ).id
 
 
 @pytest.fixture(scope="module")
@@ -89,7 +111,9 @@ def test_columns_can_be_fixed_and_other_tables_are_separate(root):
         obstacle = build_table(reg, "pointmass-obstacle")
     assert t.methods == ["bcirl", "bcirl/population", "maxent", "firl"]
     assert t.cell("Train", "maxent").paper is None and t.cell("Train", "firl").n == 0
-    assert obstacle.methods == ["bcirl", "bcirl/population"] and obstacle.cell("Eval (Test)", "bcirl").mean == pytest.approx(3.0)
+    assert obstacle.methods == ["bcirl", "bcirl/population"] and obstacle.cell(
+        "Eval (Test)", "bcirl"
+    ).mean == pytest.approx(3.0)
     assert obstacle.cell("Eval (Train)", "bcirl").n == 0 and obstacle.cell("Eval (Test)", "bcirl").paper == 0.79
 
 
@@ -131,8 +155,14 @@ def test_every_format_carries_the_same_numbers(root):
 
 
 def test_paper_values_match_the_spec():
-    assert PAPER["pointmass"]["Eval (Test)"] == {"bcirl": 0.04, "airl": 0.53, "gcl": 1.60, "maxent": 0.36, "firl": 1.04,
-                                                 "bcirl-mpc": 0.07}  # the appendix's MPC inner loop
+    assert PAPER["pointmass"]["Eval (Test)"] == {
+        "bcirl": 0.04,
+        "airl": 0.53,
+        "gcl": 1.60,
+        "maxent": 0.36,
+        "firl": 1.04,
+        "bcirl-mpc": 0.07,
+    }  # the appendix's MPC inner loop
     assert PAPER["pointmass-obstacle"]["Train"]["maxent"] is None
     assert PAPER["pointmass-obstacle"]["Eval (Train)"]["firl"] == 0.61
 
@@ -146,19 +176,23 @@ def test_cli_report_table(root, tmp_path):
     with Registry(root) as reg:
         assert json.loads(res.stdout) == json.loads(render(build_table(reg, "pointmass"), "json"))
     out = tmp_path / "t" / "table.tex"
-    res = runner.invoke(app, ["--registry", str(root), "report", "--table", "pointmass", "--format", "latex",
-                              "--out", str(out)])
+    res = runner.invoke(
+        app, ["--registry", str(root), "report", "--table", "pointmass", "--format", "latex", "--out", str(out)]
+    )
     assert res.exit_code == 0 and out.read_text().startswith("% Point mass")
     res = runner.invoke(app, ["--registry", str(root), "report", "--table", "pointmass"])
     assert res.exit_code == 0 and "BC-IRL" in res.stdout and "0.040 ± 0.012" in res.stdout
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--table", "fetch"], "unknown table"),
-    (["--table", "pointmass", "--format", "yaml"], "unknown format"),
-    ([], "exactly one of"),
-    (["--table", "pointmass", "--figure", "frames"], "exactly one of"),  # reward/rollouts/curves draw a table
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--table", "fetch"], "unknown table"),
+        (["--table", "pointmass", "--format", "yaml"], "unknown format"),
+        ([], "exactly one of"),
+        (["--table", "pointmass", "--figure", "frames"], "exactly one of"),  # reward/rollouts/curves draw a table
+    ],
+)
 def test_cli_report_errors(root, args, needle):
     from bcirl_cli.cli.app import app
 
@@ -171,10 +205,17 @@ def test_a_column_not_run_with_its_preset_is_named_in_the_notes(root, tmp_path):
         t = build_table(reg, "pointmass")
     assert not any(n.startswith("BC-IRL: not the preset") for n in t.notes)  # registered with its preset
     airl = [n for n in t.notes if n.startswith("AIRL: not the preset config")]  # registered with BC-IRL's
-    assert len(airl) == 1 and 'logprob=null' in airl[0] and "more)" in airl[0]
+    assert len(airl) == 1 and "logprob=null" in airl[0] and "more)" in airl[0]
     with Registry(tmp_path / "reg") as reg:
         cfg = preset("pointmass", "bcirl").model_copy(update={"reward_lr": 3e-4})
-        reg.register("reward", env="pointmass", method="bcirl", config=cfg, seed=0,
-                     reward=RewardNet(RewardSpec(obs_dim=2)), metrics={"train_distance": 0.1})
+        reg.register(
+            "reward",
+            env="pointmass",
+            method="bcirl",
+            config=cfg,
+            seed=0,
+            reward=RewardNet(RewardSpec(obs_dim=2)),
+            metrics={"train_distance": 0.1},
+        )
         t = build_table(reg, "pointmass")
     assert "BC-IRL: not the preset config (reward_lr=0.0003)" in t.notes

@@ -31,8 +31,14 @@ class Probe:
         return Ev(mean=-self.runs, success_rate=0.5)
 
 
-def _loop(iterations: int, *, eval_every: int, probe: Probe | None = None, checkpoint: Checkpoint | None = None,
-          log: list | None = None):
+def _loop(
+    iterations: int,
+    *,
+    eval_every: int,
+    probe: Probe | None = None,
+    checkpoint: Checkpoint | None = None,
+    log: list | None = None,
+):
     seen = [] if log is None else log
     counter = torch.zeros(())  # a part whose state a snapshot holds
 
@@ -45,10 +51,19 @@ def _loop(iterations: int, *, eval_every: int, probe: Probe | None = None, check
         return Ev(mean=float(counter), success_rate=seed / 100_000)
 
     progress: list[tuple] = []
-    result = run_loop(iterations=iterations, step=step, parts={"generator": torch.Generator().manual_seed(0)},
-                      seeds=Seeds(0), eval_every=eval_every, evaluate=evaluate, steps_per_iteration=10,
-                      curve_stats=("loss",), progress=lambda *a: progress.append(a), checkpoint=checkpoint,
-                      probe=probe)
+    result = run_loop(
+        iterations=iterations,
+        step=step,
+        parts={"generator": torch.Generator().manual_seed(0)},
+        seeds=Seeds(0),
+        eval_every=eval_every,
+        evaluate=evaluate,
+        steps_per_iteration=10,
+        curve_stats=("loss",),
+        progress=lambda *a: progress.append(a),
+        checkpoint=checkpoint,
+        probe=probe,
+    )
     return result, progress
 
 
@@ -66,7 +81,11 @@ def test_probe_points_sit_beside_evaluations_or_alone() -> None:
     result, _ = _loop(5, eval_every=3, probe=probe)
     assert probe.runs == 2
     assert [(p["step"], "distance" in p, p.get("probe_distance")) for p in result.curve] == [
-        (20, False, -1), (30, True, None), (40, False, -2), (50, True, None)]
+        (20, False, -1),
+        (30, True, None),
+        (40, False, -2),
+        (50, True, None),
+    ]
     assert all(p["probe_success"] == 0.5 for p in result.curve if "probe_distance" in p)
 
 
@@ -95,8 +114,15 @@ def test_a_stack_of_seeds_takes_one_curve_each_and_one_probe_each() -> None:
     def evaluate(seed: list[int]) -> list[Ev]:
         return [Ev(mean=float(s), success_rate=0.0) for s in seed]
 
-    result = run_loop(iterations=2, step=lambda it: {"loss": [1.0, 2.0]}, parts={}, seeds=seeds, eval_every=1,
-                      evaluate=evaluate, curve_stats=("loss",))
+    result = run_loop(
+        iterations=2,
+        step=lambda it: {"loss": [1.0, 2.0]},
+        parts={},
+        seeds=seeds,
+        eval_every=1,
+        evaluate=evaluate,
+        curve_stats=("loss",),
+    )
     assert [[p["loss"] for p in c] for c in result.curves] == [[1.0, 1.0], [2.0, 2.0]]
     assert [c[0]["distance"] for c in result.curves] == [s.curve_eval for s in seeds]
 
@@ -110,7 +136,8 @@ def test_a_stack_of_seeds_takes_one_curve_each_and_one_probe_each() -> None:
         def run(self) -> list[Ev]:
             return [Ev(mean=10.0 * (i + 1) + m.run().mean, success_rate=0.5) for i, m in enumerate(self.members)]
 
-    probed = run_loop(iterations=4, step=lambda it: {}, parts={}, seeds=seeds, eval_every=4, evaluate=evaluate,
-                      probe=StackProbe())
+    probed = run_loop(
+        iterations=4, step=lambda it: {}, parts={}, seeds=seeds, eval_every=4, evaluate=evaluate, probe=StackProbe()
+    )
     assert [[p.get("probe_distance") for p in c] for c in probed.curves] == [[9.0, 8.0], [19.0, 18.0]]
     assert [[p["step"] for p in c] for c in probed.curves] == [[2, 4], [2, 4]]

@@ -39,7 +39,11 @@ def test_the_pure_forward_passes_are_the_modules_own() -> None:
 
 def test_a_stacked_layer_is_each_seeds_layer() -> None:
     gen = torch.Generator().manual_seed(1)
-    x, w, b = torch.randn(3, 10, 6, generator=gen), torch.randn(3, 4, 6, generator=gen), torch.randn(3, 4, generator=gen)
+    x, w, b = (
+        torch.randn(3, 10, 6, generator=gen),
+        torch.randn(3, 4, 6, generator=gen),
+        torch.randn(3, 4, generator=gen),
+    )
     want = torch.stack([torch.nn.functional.linear(x[s], w[s], b[s]) for s in range(3)])
     assert torch.allclose(linear(x, w, b), want, atol=1e-6)
     with shared_arithmetic():  # a population: one batched product whatever the bytes

@@ -52,8 +52,14 @@ def test_per_member_step_counts_match_each_members_own_adam() -> None:
     """A population's members restart apart: each row follows its own count's bias correction."""
     rows = torch.zeros(2, 5, dtype=torch.float64)
     state = AdamState(torch.tensor([0.0, 3.0], dtype=torch.float64), torch.zeros_like(rows), torch.zeros_like(rows))
-    one, one_state = rows[1].clone(), AdamState(3, torch.zeros(5, dtype=torch.float64), torch.zeros(5, dtype=torch.float64))
-    zero, zero_state = rows[0].clone(), AdamState(0, torch.zeros(5, dtype=torch.float64), torch.zeros(5, dtype=torch.float64))
+    one, one_state = (
+        rows[1].clone(),
+        AdamState(3, torch.zeros(5, dtype=torch.float64), torch.zeros(5, dtype=torch.float64)),
+    )
+    zero, zero_state = (
+        rows[0].clone(),
+        AdamState(0, torch.zeros(5, dtype=torch.float64), torch.zeros(5, dtype=torch.float64)),
+    )
     for g in _grads(4, 10):
         g = g.double().view(2, 5)
         rows, state = adam_step(rows, g, state, lr=1e-2)

@@ -35,7 +35,7 @@ def test_functional_adam_matches_torch_adam():
     ref = w.clone().requires_grad_(True)
     opt = torch.optim.Adam([ref], lr=1e-2, eps=1e-5)
     p, st = w.clone().requires_grad_(True), AdamState.zeros_like(w)
-    for i in range(5):
+    for _i in range(5):
         g = torch.randn(10)
         ref.grad = g.clone()
         opt.step()

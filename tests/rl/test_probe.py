@@ -14,8 +14,12 @@ ROOT = Path(__file__).resolve().parents[2]
 #: (env, method, steps, settings): three outer iterations, a probe after the second and the third
 RUNS = {
     "pointmass-bcirl": ("pointmass", "bcirl", 240, ["ppo.num_envs=16", "eval_episodes=4"]),
-    "trifinger-bcirl-population": ("trifinger", "bcirl", 120, ["eval_episodes=4", "population=3",
-                                                               "population_lifetime=2"]),
+    "trifinger-bcirl-population": (
+        "trifinger",
+        "bcirl",
+        120,
+        ["eval_episodes=4", "population=3", "population_lifetime=2"],
+    ),
     "fetch-airl": ("fetch", "airl", 240, ["ppo.num_envs=4", "eval_episodes=4"]),
 }
 PROBE = ["probe_every=1", "probe_steps=320", "probe_episodes=5"]
@@ -23,8 +27,15 @@ PROBE = ["probe_every=1", "probe_steps=320", "probe_episodes=5"]
 
 def _learn(reg: Registry, name: str, extra: list[str]):
     env, method, steps, sets = RUNS[name]
-    return run_learn(reg, env_id=env, method=method, steps=steps, overrides=[*sets, *extra], seed=3,
-                     demos_path=ROOT / "demos" / f"{env}.h5")
+    return run_learn(
+        reg,
+        env_id=env,
+        method=method,
+        steps=steps,
+        overrides=[*sets, *extra],
+        seed=3,
+        demos_path=ROOT / "demos" / f"{env}.h5",
+    )
 
 
 @pytest.mark.parametrize("name", list(RUNS))

@@ -47,24 +47,39 @@ def _task(env_id: str):
 
 def _envs(env_id: str, cfg, seed: int):
     s = Seeds(seed)
-    return (make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=s.train_env),
-            make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=s.curve_env))
+    return (
+        make_env(env_id, num_envs=cfg.ppo.num_envs, dist="train", seed=s.train_env),
+        make_env(env_id, num_envs=cfg.eval_episodes, dist="train", seed=s.curve_env),
+    )
 
 
 def _same_agent(a, b) -> bool:
-    return (torch.equal(a.actor_params, b.actor_params) and torch.equal(a.critic_params, b.critic_params)
-            and torch.equal(a.actor_opt.m, b.actor_opt.m) and torch.equal(a.critic_opt.v, b.critic_opt.v))
+    return (
+        torch.equal(a.actor_params, b.actor_params)
+        and torch.equal(a.critic_params, b.critic_params)
+        and torch.equal(a.actor_opt.m, b.actor_opt.m)
+        and torch.equal(a.critic_opt.v, b.critic_opt.v)
+    )
 
 
 @pytest.mark.parametrize("env_id", [_task(e) for e in TASKS])
 def test_bcirl_stack_has_each_seeds_single_run_bytes(env_id: str) -> None:
     steps, sets = TASKS[env_id]
     plan = prepare_learn(env_id=env_id, method="bcirl", steps=steps, overrides=sets)
-    singles = [learn_bcirl(**dict(zip(("env", "eval_env"), _envs(env_id, plan.cfg, s))), demos=plan.demos,
-                           cfg=plan.cfg, seeds=Seeds(s)) for s in SEEDS]
+    singles = [
+        learn_bcirl(
+            **dict(zip(("env", "eval_env"), _envs(env_id, plan.cfg, s))), demos=plan.demos, cfg=plan.cfg, seeds=Seeds(s)
+        )
+        for s in SEEDS
+    ]
     pairs = [_envs(env_id, plan.cfg, s) for s in SEEDS]
-    stacked = learn_bcirl_seeds(envs=[e for e, _ in pairs], eval_envs=[v for _, v in pairs], demos=plan.demos,
-                                cfg=plan.cfg, seeds=[Seeds(s) for s in SEEDS])
+    stacked = learn_bcirl_seeds(
+        envs=[e for e, _ in pairs],
+        eval_envs=[v for _, v in pairs],
+        demos=plan.demos,
+        cfg=plan.cfg,
+        seeds=[Seeds(s) for s in SEEDS],
+    )
     assert len(stacked) == len(SEEDS)
     for one, many in zip(singles, stacked):
         r1, r2 = one.reward.state_dict(), many.reward.state_dict()
@@ -84,14 +99,27 @@ def test_ppo_stack_with_one_reward_per_seed_has_single_run_bytes() -> None:
 
     def envs(seed: int):
         s = Seeds(seed)
-        return (make_env("pointmass", num_envs=16, dist="test", seed=s.train_env),
-                make_env("pointmass", num_envs=4, dist="test", seed=s.curve_env))
+        return (
+            make_env("pointmass", num_envs=16, dist="test", seed=s.train_env),
+            make_env("pointmass", num_envs=4, dist="test", seed=s.curve_env),
+        )
 
-    singles = [train_ppo(env=envs(s)[0], eval_env=envs(s)[1], reward_fn=r, cfg=cfg, total_steps=800,
-                         seeds=Seeds(s), eval_every=3) for s, r in zip(SEEDS, rewards)]
+    singles = [
+        train_ppo(
+            env=envs(s)[0], eval_env=envs(s)[1], reward_fn=r, cfg=cfg, total_steps=800, seeds=Seeds(s), eval_every=3
+        )
+        for s, r in zip(SEEDS, rewards)
+    ]
     pairs = [envs(s) for s in SEEDS]
-    stacked = train_ppo_seeds(envs=[e for e, _ in pairs], eval_envs=[v for _, v in pairs], reward_fns=rewards,
-                              cfg=cfg, total_steps=800, seeds=[Seeds(s) for s in SEEDS], eval_every=3)
+    stacked = train_ppo_seeds(
+        envs=[e for e, _ in pairs],
+        eval_envs=[v for _, v in pairs],
+        reward_fns=rewards,
+        cfg=cfg,
+        total_steps=800,
+        seeds=[Seeds(s) for s in SEEDS],
+        eval_every=3,
+    )
     for one, many in zip(singles, stacked):
         assert _same_agent(one.agent, many.agent)
         assert one.curve == many.curve and one.final.mean == many.final.mean
@@ -111,8 +139,19 @@ def test_env_stack_steps_each_env_as_its_own() -> None:
     assert stack.t == 1 and step.done is False
 
 
-@pytest.mark.parametrize("rows,ins,outs", [(10, 4, 5), (320, 2, 128), (320, 128, 128), (40, 9, 128), (64, 1, 128),
-                                          (320, 128, 1), (1, 13, 256), (1280, 16, 2)])
+@pytest.mark.parametrize(
+    "rows,ins,outs",
+    [
+        (10, 4, 5),
+        (320, 2, 128),
+        (320, 128, 128),
+        (40, 9, 128),
+        (64, 1, 128),
+        (320, 128, 1),
+        (1, 13, 256),
+        (1280, 16, 2),
+    ],
+)
 def test_a_stacked_layer_and_its_gradients_are_each_seeds(rows: int, ins: int, outs: int) -> None:
     torch.manual_seed(rows + ins + outs)
     x, w, b = (torch.randn(*shape, requires_grad=True) for shape in ((3, rows, ins), (3, outs, ins), (3, outs)))
@@ -120,14 +159,18 @@ def test_a_stacked_layer_and_its_gradients_are_each_seeds(rows: int, ins: int, o
     stacked = linear(x, w, b)
     alone = torch.stack([torch.nn.functional.linear(x[i], w[i], b[i]) for i in range(3)])
     assert torch.equal(stacked, alone)
-    for a, c in zip(torch.autograd.grad((stacked * g).sum(), (x, w, b)), torch.autograd.grad((alone * g).sum(), (x, w, b))):
+    for a, c in zip(
+        torch.autograd.grad((stacked * g).sum(), (x, w, b)), torch.autograd.grad((alone * g).sum(), (x, w, b))
+    ):
         assert torch.equal(a, c)
 
 
 def test_stacked_draws_are_each_seeds() -> None:
     gens = GeneratorStack([torch.Generator().manual_seed(s) for s in SEEDS])
     perms = gens.randperm(6)
-    assert all(torch.equal(perms[i], torch.randperm(6, generator=torch.Generator().manual_seed(s)))
-               for i, s in enumerate(SEEDS))
+    assert all(
+        torch.equal(perms[i], torch.randperm(6, generator=torch.Generator().manual_seed(s)))
+        for i, s in enumerate(SEEDS)
+    )
     data = torch.arange(3 * 6).reshape(3, 6)
     assert torch.equal(take(data, perms), torch.stack([data[i][perms[i]] for i in range(3)]))

@@ -39,7 +39,8 @@ def test_the_working_folder_comes_first_then_the_shipped_file(elsewhere: Path) -
     own = write_proportional_demos(elsewhere / "demos" / "pointmass.h5")
     assert collect.default_demos("pointmass") == Path("demos/pointmass.h5") and own.is_file()
     assert collect.demos_choice("pointmass", Path("demos/pointmass.h5")) == (
-        "demos: demos/pointmass.h5 from the working folder, used before the shipped pointmass.h5")
+        "demos: demos/pointmass.h5 from the working folder, used before the shipped pointmass.h5"
+    )
     # an env with no shipped demos: the working folder's path, whose absence is the error
     assert collect.default_demos("gym:Pendulum-v1") == Path("demos/gym-Pendulum-v1.h5")
 

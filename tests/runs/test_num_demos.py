@@ -28,12 +28,24 @@ FETCH = ROOT / "demos" / "fetch.h5"  # 100 episodes of 20 steps
 
 
 def bcirl(*args: str, registry: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args],
-                          capture_output=True, text=True, cwd=ROOT, timeout=600)
+    return subprocess.run(
+        [sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        timeout=600,
+    )
 
 
-@pytest.mark.parametrize("value, needle", [("0", "greater than or equal to 1"), ("2.5", "valid integer"),
-                                           ("abc", "valid integer"), ("true", "valid integer")])
+@pytest.mark.parametrize(
+    "value, needle",
+    [
+        ("0", "greater than or equal to 1"),
+        ("2.5", "valid integer"),
+        ("abc", "valid integer"),
+        ("true", "valid integer"),
+    ],
+)
 def test_bad_values_are_rejected_by_the_config(value, needle):
     with pytest.raises(BcirlError, match=f"num_demos: .*{needle}"):
         with_overrides(preset("fetch", "bcirl"), [f"num_demos={value}"])
@@ -84,9 +96,17 @@ def test_cli_subset_past_the_file_is_one_line_exit_2(tmp_path):
 def test_reproduce_checks_every_subset_before_any_run(tmp_path):
     ds = read_demos(FETCH, env="fetch")
     small = tmp_path / "fetch-30.h5"
-    write_demos(small, DemoSet.build(ds.episodes[:30], env_id="fetch", dist="train", seed=0,
-                                     expert_metric=ds.attrs.expert_metric,
-                                     expert_metric_name=ds.attrs.expert_metric_name))
+    write_demos(
+        small,
+        DemoSet.build(
+            ds.episodes[:30],
+            env_id="fetch",
+            dist="train",
+            seed=0,
+            expert_metric=ds.attrs.expert_metric,
+            expert_metric_name=ds.attrs.expert_metric_name,
+        ),
+    )
     with Registry(tmp_path / "reg") as reg:
         with pytest.raises(BcirlError, match=r"num_demos: 50 is more than the 30 episode\(s\) in .*fetch-30.h5"):
             reproduce(registry=reg, table="reach-demos", seeds=1, steps_scale=1e-6, demos_path=small)
@@ -99,15 +119,22 @@ def test_reproduce_reach_demos_fills_every_cell_and_reuses_them(tmp_path):
     set_determinism()
     with Registry(tmp_path / "reg") as reg:
         out = reproduce(registry=reg, table="reach-demos", seeds=1, steps_scale=1e-3, demos_path=FETCH)
-        assert sorted(out.rewards) == [("bcirl", 0), ("bcirl", 0, "num_demos=25"), ("bcirl", 0, "num_demos=5"),
-                                       ("bcirl", 0, "num_demos=50")]
+        assert sorted(out.rewards) == [
+            ("bcirl", 0),
+            ("bcirl", 0, "num_demos=25"),
+            ("bcirl", 0, "num_demos=5"),
+            ("bcirl", 0, "num_demos=50"),
+        ]
         assert len(out.transfers) == 4 and len(out.created) == 8
         subsets = {reg.get(out.rewards[k]).config.get("num_demos") for k in out.rewards}
         assert subsets == {None, 50, 25, 5}
-        t = build_table(reg, out.table, methods=out.methods, reward_ids=out.rewards.values(),
-                        transfer_ids=out.transfers.values())
-        for col, key in zip(t.methods, [("bcirl", 0), ("bcirl", 0, "num_demos=50"), ("bcirl", 0, "num_demos=25"),
-                                        ("bcirl", 0, "num_demos=5")]):
+        t = build_table(
+            reg, out.table, methods=out.methods, reward_ids=out.rewards.values(), transfer_ids=out.transfers.values()
+        )
+        for col, key in zip(
+            t.methods,
+            [("bcirl", 0), ("bcirl", 0, "num_demos=50"), ("bcirl", 0, "num_demos=25"), ("bcirl", 0, "num_demos=5")],
+        ):
             assert t.cell("Train", col).ids == [out.rewards[key]]
             hard = t.cell("Start Hard", col)
             assert hard.n == 1 and reg.get(hard.ids[0]).parent == out.rewards[key]

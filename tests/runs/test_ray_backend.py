@@ -22,8 +22,23 @@ from bcirl_cli.runs.reproduce import reproduce  # noqa: E402
 from bcirl_cli.runs.sweep import plan_sweep, sweep  # noqa: E402
 
 #: 2 x 2 grid of tiny BC-IRL runs: 32 envs x 5 steps x 4 inner updates, 2 iterations each
-SWEEP = ["sweep", "--env", "pointmass", "--method", "bcirl", "--grid", "ppo.lr=1e-4,1e-3", "--grid",
-         "reward_lr=1e-4,1e-3", "--seeds", "0", "--steps", "1280", "--set", "ppo.num_envs=32"]
+SWEEP = [
+    "sweep",
+    "--env",
+    "pointmass",
+    "--method",
+    "bcirl",
+    "--grid",
+    "ppo.lr=1e-4,1e-3",
+    "--grid",
+    "reward_lr=1e-4,1e-3",
+    "--seeds",
+    "0",
+    "--steps",
+    "1280",
+    "--set",
+    "ppo.num_envs=32",
+]
 SCALE = 5e-4  # reproduce: one BC-IRL iteration and one PPO update per run
 
 
@@ -83,8 +98,15 @@ def _same_runs(a: dict, b: dict) -> None:
 def swept(tmp_path_factory, demos) -> dict:
     """The 2 x 2 sweep on the serial backend (library) and on Ray (the CLI), then the Ray one again."""
     base = tmp_path_factory.mktemp("sweep")
-    plan = plan_sweep(env_id="pointmass", method="bcirl", grid=["ppo.lr=1e-4,1e-3", "reward_lr=1e-4,1e-3"],
-                      seeds=[0], steps=1280, overrides=["ppo.num_envs=32"], demos_path=demos)
+    plan = plan_sweep(
+        env_id="pointmass",
+        method="bcirl",
+        grid=["ppo.lr=1e-4,1e-3", "reward_lr=1e-4,1e-3"],
+        seeds=[0],
+        steps=1280,
+        overrides=["ppo.num_envs=32"],
+        demos_path=demos,
+    )
     with Registry(base / "serial") as reg:
         sweep(plan, registry=reg)
     first = _main("--registry", str(base / "ray"), *SWEEP, "--demos", str(demos), "--backend", "ray", "--json")
@@ -119,15 +141,32 @@ def test_a_rerun_reruns_nothing_on_either_registry(swept):
 
 
 def test_a_failing_run_leaves_the_others_registered(tmp_path, demos):
-    plan = plan_sweep(env_id="pointmass", method="bcirl", grid=["reward_lr=3e-3"], seeds=[5], steps=640,
-                      overrides=["ppo.num_envs=32"], demos_path=demos)
+    plan = plan_sweep(
+        env_id="pointmass",
+        method="bcirl",
+        grid=["reward_lr=3e-3"],
+        seeds=[5],
+        steps=640,
+        overrides=["ppo.num_envs=32"],
+        demos_path=demos,
+    )
     good = plan.points[0].job
-    bad = LearnJob(env_id=good.env_id, method=good.method, cfg=good.cfg, seed=6, demos_path=good.demos_path,
-                   demos_sha256="0" * 64)  # the worker finds other demos than were planned
-    steps = [Step("good", "good", 640, make=lambda _ids: good), Step("bad", "bad", 640, make=lambda _ids: bad),
-             Step("after-bad", "after bad", 0, after=("bad",),
-                  make=lambda ids: TransferJob(reward_id=ids["bad"], dist="train", mode="reward", steps=None,
-                                               episodes=10, eval_backend="torch", seed=0))]
+    bad = LearnJob(
+        env_id=good.env_id, method=good.method, cfg=good.cfg, seed=6, demos_path=good.demos_path, demos_sha256="0" * 64
+    )  # the worker finds other demos than were planned
+    steps = [
+        Step("good", "good", 640, make=lambda _ids: good),
+        Step("bad", "bad", 640, make=lambda _ids: bad),
+        Step(
+            "after-bad",
+            "after bad",
+            0,
+            after=("bad",),
+            make=lambda ids: TransferJob(
+                reward_id=ids["bad"], dist="train", mode="reward", steps=None, episodes=10, eval_backend="torch", seed=0
+            ),
+        ),
+    ]
     events: list = []
     with Registry(tmp_path / "reg") as reg:
         with pytest.raises(RunsFailed) as e:
@@ -135,16 +174,37 @@ def test_a_failing_run_leaves_the_others_registered(tmp_path, demos):
         assert [m.seed for m in reg.find("reward")] == [5] and reg.find("transfer") == []
     assert e.value.exit_code == 1 and "2 run(s) failed" in str(e.value) and "changed since" in str(e.value)
     assert {(ev.key, ev.event) for ev in events if ev.event in ("done", "failed")} == {
-        ("good", "done"), ("bad", "failed"), ("after-bad", "failed")}
+        ("good", "done"),
+        ("bad", "failed"),
+        ("after-bad", "failed"),
+    }
 
 
 def test_reproduce_on_ray_registers_what_the_serial_backend_does(tmp_path, demos):
     """Transfers run on workers too: each gets its reward shipped, and its lineage names the driver's id."""
     with Registry(tmp_path / "serial") as reg:
         reproduce(registry=reg, methods=["bcirl"], seeds=1, steps_scale=SCALE, demos_path=demos, episodes=10)
-    code, out, err = _main("--registry", str(tmp_path / "ray"), "reproduce", "--table", "pointmass", "--methods",
-                           "bcirl", "--seeds", "1", "--steps-scale", str(SCALE), "--demos", str(demos),
-                           "--episodes", "10", "--format", "csv", "--backend", "ray")
+    code, out, err = _main(
+        "--registry",
+        str(tmp_path / "ray"),
+        "reproduce",
+        "--table",
+        "pointmass",
+        "--methods",
+        "bcirl",
+        "--seeds",
+        "1",
+        "--steps-scale",
+        str(SCALE),
+        "--demos",
+        str(demos),
+        "--episodes",
+        "10",
+        "--format",
+        "csv",
+        "--backend",
+        "ray",
+    )
     assert code == 0, err
     # BC-IRL and its population column, each a learning run and 2 transfers
     assert "6 runs made, 0 reused" in err and out.count("pointmass,") == 6  # 3 rows x 2 columns
@@ -157,8 +217,17 @@ def test_reproduce_on_ray_registers_what_the_serial_backend_does(tmp_path, demos
 
 
 def test_an_address_no_cluster_answers_is_one_line_exit_2(tmp_path, demos):
-    code, _, err = _main("--registry", str(tmp_path / "reg"), *SWEEP, "--demos", str(demos), "--backend", "ray",
-                         "--address", "127.0.0.1:1")
+    code, _, err = _main(
+        "--registry",
+        str(tmp_path / "reg"),
+        *SWEEP,
+        "--demos",
+        str(demos),
+        "--backend",
+        "ray",
+        "--address",
+        "127.0.0.1:1",
+    )
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert code == 2 and len(lines) == 1 and lines[0].startswith("error: --address: no Ray cluster answers"), err
     assert not (tmp_path / "reg").exists()

@@ -17,8 +17,10 @@ from bcirl_cli.runs.reproduce import ReproduceEvent, ReproduceOutcome, reproduce
 
 
 def _table(reg: Registry, out: ReproduceOutcome) -> PaperTable:
-    return build_table(reg, out.table, methods=out.methods, reward_ids=out.rewards.values(),
-                       transfer_ids=out.transfers.values())
+    return build_table(
+        reg, out.table, methods=out.methods, reward_ids=out.rewards.values(), transfer_ids=out.transfers.values()
+    )
+
 
 SCALE = 5e-4  # 5M env steps -> 2,500: one BC-IRL iteration and one PPO update per run
 
@@ -47,15 +49,37 @@ def interrupted(tmp_path_factory) -> dict:
 
     with Registry(root) as reg:
         with pytest.raises(Interrupt):
-            reproduce(registry=reg, methods=["bcirl", "maxent"], seeds=1, steps_scale=SCALE, demos_path=demos,
-                      progress=stop_after_first_run)
-        after_interrupt = {"rewards": [m.id for m in reg.find("reward")], "transfers": [m.id for m in reg.find("transfer")]}
+            reproduce(
+                registry=reg,
+                methods=["bcirl", "maxent"],
+                seeds=1,
+                steps_scale=SCALE,
+                demos_path=demos,
+                progress=stop_after_first_run,
+            )
+        after_interrupt = {
+            "rewards": [m.id for m in reg.find("reward")],
+            "transfers": [m.id for m in reg.find("transfer")],
+        }
         second: list[ReproduceEvent] = []
-        outcome = reproduce(registry=reg, methods=["bcirl", "maxent"], seeds=1, steps_scale=SCALE, demos_path=demos,
-                            progress=second.append)
+        outcome = reproduce(
+            registry=reg,
+            methods=["bcirl", "maxent"],
+            seeds=1,
+            steps_scale=SCALE,
+            demos_path=demos,
+            progress=second.append,
+        )
         final = {"rewards": [m.id for m in reg.find("reward")], "transfers": [m.id for m in reg.find("transfer")]}
-    return {"root": root, "demos": demos, "first": first, "second": second, "after_interrupt": after_interrupt,
-            "outcome": outcome, "final": final}
+    return {
+        "root": root,
+        "demos": demos,
+        "first": first,
+        "second": second,
+        "after_interrupt": after_interrupt,
+        "outcome": outcome,
+        "final": final,
+    }
 
 
 def test_interrupt_leaves_the_finished_run_registered(interrupted):
@@ -70,16 +94,31 @@ def test_rerun_reuses_the_first_run_and_does_the_rest(interrupted):
     done = [e for e in interrupted["second"] if e.event == "done"]
     # BC-IRL's preset, then its population variant (its own column), then MaxEnt: each with 2 transfers
     assert [(e.artefact_id, e.reused) for e in done] == [
-        ("r1", True), ("t1", False), ("t2", False), ("r2", False), ("t3", False), ("t4", False), ("r3", False),
-        ("t5", False), ("t6", False)]
-    assert interrupted["final"] == {"rewards": ["r1", "r2", "r3"],
-                                    "transfers": ["t1", "t2", "t3", "t4", "t5", "t6"]}  # no duplicate
+        ("r1", True),
+        ("t1", False),
+        ("t2", False),
+        ("r2", False),
+        ("t3", False),
+        ("t4", False),
+        ("r3", False),
+        ("t5", False),
+        ("t6", False),
+    ]
+    assert interrupted["final"] == {
+        "rewards": ["r1", "r2", "r3"],
+        "transfers": ["t1", "t2", "t3", "t4", "t5", "t6"],
+    }  # no duplicate
     assert out.reused == ["r1"] and out.created == ["t1", "t2", "r2", "t3", "t4", "r3", "t5", "t6"]
     assert out.rewards == {("bcirl", 0): "r1", ("bcirl", 0, POPULATION): "r2", ("maxent", 0): "r3"}
     rt = ("reward", "torch")  # every point-mass transfer: a new policy on the frozen reward, torch physics
-    assert out.transfers == {("bcirl", 0, "train", *rt): "t1", ("bcirl", 0, "test", *rt): "t2",
-                             ("bcirl", 0, "train", *rt, POPULATION): "t3", ("bcirl", 0, "test", *rt, POPULATION): "t4",
-                             ("maxent", 0, "train", *rt): "t5", ("maxent", 0, "test", *rt): "t6"}
+    assert out.transfers == {
+        ("bcirl", 0, "train", *rt): "t1",
+        ("bcirl", 0, "test", *rt): "t2",
+        ("bcirl", 0, "train", *rt, POPULATION): "t3",
+        ("bcirl", 0, "test", *rt, POPULATION): "t4",
+        ("maxent", 0, "train", *rt): "t5",
+        ("maxent", 0, "test", *rt): "t6",
+    }
     # progress: overall steps rise to the total, every env step counted (the population's 4 learners
     # take 4 x 1280 in their one iteration; MaxEnt's reward learning takes none)
     steps = [e.steps_done for e in interrupted["second"] if e.event in ("progress", "done")]
@@ -117,17 +156,38 @@ def test_a_different_budget_is_a_different_run(interrupted):
 
     with Registry(interrupted["root"]) as reg:
         with pytest.raises(Interrupt):
-            reproduce(registry=reg, methods=["bcirl"], seeds=1, steps_scale=2 * SCALE,
-                      demos_path=interrupted["demos"], progress=stop_at_first_start)
+            reproduce(
+                registry=reg,
+                methods=["bcirl"],
+                seeds=1,
+                steps_scale=2 * SCALE,
+                demos_path=interrupted["demos"],
+                progress=stop_at_first_start,
+            )
     assert [e.event for e in events] == ["start"] and events[0].run.kind == "reward"
 
 
 def test_cli_reproduce_prints_the_table(interrupted):
     from bcirl_cli.cli.app import app
 
-    res = CliRunner().invoke(app, ["--registry", str(interrupted["root"]), "reproduce", "--methods", "bcirl,maxent",
-                                   "--seeds", "1", "--steps-scale", str(SCALE), "--demos", str(interrupted["demos"]),
-                                   "--format", "markdown"])
+    res = CliRunner().invoke(
+        app,
+        [
+            "--registry",
+            str(interrupted["root"]),
+            "reproduce",
+            "--methods",
+            "bcirl,maxent",
+            "--seeds",
+            "1",
+            "--steps-scale",
+            str(SCALE),
+            "--demos",
+            str(interrupted["demos"]),
+            "--format",
+            "markdown",
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "| Train | " in res.stdout and "| NA (paper NA)" in res.stdout
     with Registry(interrupted["root"]) as reg:
@@ -135,13 +195,16 @@ def test_cli_reproduce_prints_the_table(interrupted):
     assert f"{train:.3f} (n=1; paper 0.03)" in res.stdout
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    ({"table": "fetch"}, "unknown table"),
-    ({"seeds": 0}, "^seeds: must be at least 1"),
-    ({"steps_scale": 0.0}, "^steps_scale: must be positive"),
-    ({"methods": ["bcril"]}, "unknown method"),
-    ({"methods": ["bc"]}, "unknown method"),  # a policy, no reward: not a column of these tables
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"table": "fetch"}, "unknown table"),
+        ({"seeds": 0}, "^seeds: must be at least 1"),
+        ({"steps_scale": 0.0}, "^steps_scale: must be positive"),
+        ({"methods": ["bcril"]}, "unknown method"),
+        ({"methods": ["bc"]}, "unknown method"),  # a policy, no reward: not a column of these tables
+    ],
+)
 def test_bad_arguments(tmp_path, kwargs, needle):
     with Registry(tmp_path / "reg") as reg:
         with pytest.raises(BcirlError, match=needle):
@@ -156,8 +219,9 @@ def test_reach_table_runs_the_policy_columns_and_reuses_them(tmp_path):
     test distribution (the Train cell is the learning run's own); a rerun makes nothing new."""
     torch.set_num_threads(1)
     with Registry(tmp_path / "reg") as reg:
-        out = reproduce(registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3,
-                        demos_path=FETCH_DEMOS)
+        out = reproduce(
+            registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3, demos_path=FETCH_DEMOS
+        )
         assert sorted(out.rewards) == [("bc", 0), ("gail", 0)]
         assert out.rewards[("bc", 0)].startswith("p") and out.rewards[("gail", 0)].startswith("r")
         modes = {(k[0], k[3], k[4]) for k in out.transfers}
@@ -166,8 +230,9 @@ def test_reach_table_runs_the_policy_columns_and_reuses_them(tmp_path):
         assert t.methods == ["bc-policy", "gail-policy"]
         assert all(t.cell(row, col).n == 1 for row in t.rows for col in t.methods)
         assert t.cell("Train", "bc-policy").ids == [out.rewards[("bc", 0)]]
-        again = reproduce(registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3,
-                          demos_path=FETCH_DEMOS)
+        again = reproduce(
+            registry=reg, table="reach", methods=["bc", "gail"], seeds=1, steps_scale=1e-3, demos_path=FETCH_DEMOS
+        )
         assert again.created == [] and len(again.reused) == 14
     with Registry(tmp_path / "reg2") as reg, pytest.raises(BcirlError, match="unknown method.*choose from airl, bc"):
         reproduce(registry=reg, table="reach", methods=["gcl"])

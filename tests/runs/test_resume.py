@@ -22,7 +22,10 @@ TINY = ["ppo.num_envs=16", "eval_episodes=4", "checkpoint_every=1"]
 
 #: a tiny budget per method: three outer iterations (or three gradient steps)
 SETTINGS = {
-    "bcirl": (TINY, 240), "airl": (TINY, 240), "gail": (TINY, 240), "firl": (TINY + ["disc_updates=2"], 240),
+    "bcirl": (TINY, 240),
+    "airl": (TINY, 240),
+    "gail": (TINY, 240),
+    "firl": (TINY + ["disc_updates=2"], 240),
     "gcl": (TINY + ["demo_density_steps=5"], 240),
     "bc": (["ppo.num_envs=16", "eval_episodes=4", "iterations=3", "eval_every=2"], None),
     "maxent": (["iterations=3", "grid=16", "eval_every=2"], None),
@@ -43,8 +46,17 @@ def _result_bytes(reg: Registry, aid: str) -> dict[str, torch.Tensor] | bytes:
 
 def _learn(reg: Registry, method: str, **kw):
     overrides, steps = SETTINGS[method]
-    return run_learn(reg, env_id="pointmass", method=method, steps=steps, overrides=overrides, demos_path=SHIPPED,
-                     seed=3, checkpoint_every=1, **kw)
+    return run_learn(
+        reg,
+        env_id="pointmass",
+        method=method,
+        steps=steps,
+        overrides=overrides,
+        demos_path=SHIPPED,
+        seed=3,
+        checkpoint_every=1,
+        **kw,
+    )
 
 
 @pytest.mark.parametrize("method", list(SETTINGS))
@@ -76,13 +88,30 @@ def test_killed_run_resumes_to_the_same_bytes(method: str, tmp_path: Path, monke
 
 @pytest.mark.parametrize("method", ["bcirl", "airl"])
 def test_sigkilled_cli_run_resumes_byte_identical(method: str, tmp_path: Path) -> None:
-    args = ["--env", "pointmass", "--method", method, "--steps", "240", "--seed", "1", "--demos", str(SHIPPED),
-            *[x for kv in TINY for x in ("--set", kv)]]
+    args = [
+        "--env",
+        "pointmass",
+        "--method",
+        method,
+        "--steps",
+        "240",
+        "--seed",
+        "1",
+        "--demos",
+        str(SHIPPED),
+        *[x for kv in TINY for x in ("--set", kv)],
+    ]
 
     def run(registry: Path, *extra: str, fault: str | None = None) -> subprocess.CompletedProcess:
         env = {**os.environ, **({"BCIRL_FAULT": fault} if fault else {})}
-        return subprocess.run([sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), "learn-reward",
-                               *args, *extra], capture_output=True, text=True, env=env, timeout=600, cwd=ROOT)
+        return subprocess.run(
+            [sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), "learn-reward", *args, *extra],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=600,
+            cwd=ROOT,
+        )
 
     with Registry(tmp_path / "a") as reg:  # the uninterrupted run, in this process (the same config)
         run_learn(reg, env_id="pointmass", method=method, steps=240, overrides=TINY, demos_path=SHIPPED, seed=1)
@@ -111,8 +140,17 @@ def test_concurrent_runs_never_share_a_checkpoint(tmp_path: Path) -> None:
 @pytest.mark.parametrize("mode", ["reward", "policy+reward"])
 def test_killed_transfer_resumes_to_the_same_bytes(mode: str, tmp_path: Path, monkeypatch) -> None:
     def run(reg: Registry, reward_id: str, **kw):
-        return run_transfer(reg, reward_id=reward_id, dist="test", mode=mode, steps=3 * 1280, seed=2,
-                            episodes=4, checkpoint_every=1, **kw)
+        return run_transfer(
+            reg,
+            reward_id=reward_id,
+            dist="test",
+            mode=mode,
+            steps=3 * 1280,
+            seed=2,
+            episodes=4,
+            checkpoint_every=1,
+            **kw,
+        )
 
     original = RunCheckpoints.write
 

@@ -31,8 +31,16 @@ def reproduced(tmp_path_factory) -> dict:
     events: dict[str, list] = {"serial": [], "stacked": []}
     for name, backend in (("serial", SerialBackend()), ("stacked", SerialBackend(stack=True))):
         with Registry(base / name) as reg:
-            reproduce(registry=reg, methods=["bcirl", "airl"], seeds=3, steps_scale=SCALE, demos_path=demos,
-                      episodes=10, backend=backend, progress=events[name].append)
+            reproduce(
+                registry=reg,
+                methods=["bcirl", "airl"],
+                seeds=3,
+                steps_scale=SCALE,
+                demos_path=demos,
+                episodes=10,
+                backend=backend,
+                progress=events[name].append,
+            )
     return {"base": base, "events": events, "demos": demos}
 
 
@@ -64,8 +72,15 @@ def test_every_run_is_reported_done_once(reproduced) -> None:
 
 def test_a_stacked_rerun_reuses_everything(reproduced) -> None:
     with Registry(reproduced["base"] / "stacked") as reg:
-        outcome = reproduce(registry=reg, methods=["bcirl", "airl"], seeds=3, steps_scale=SCALE,
-                            demos_path=reproduced["demos"], episodes=10, backend=SerialBackend(stack=True))
+        outcome = reproduce(
+            registry=reg,
+            methods=["bcirl", "airl"],
+            seeds=3,
+            steps_scale=SCALE,
+            demos_path=reproduced["demos"],
+            episodes=10,
+            backend=SerialBackend(stack=True),
+        )
     assert outcome.created == [] and len(outcome.reused) == 36
 
 

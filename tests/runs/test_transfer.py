@@ -25,7 +25,6 @@ from bcirl_cli.runs.transfer import find_transfer, method_ppo, transfer_config
 UPDATE = 1280  # env steps of one point-mass PPO update (256 envs x 5 steps)
 
 
-
 def bump_reward(k: float = 2.0, c: float = 0.5) -> RewardNet:
     """A hand-set 'learned' reward: tanh(k(x+c)) - tanh(k(x-c)) + the same in y, peaked at the goal."""
     net = RewardNet(RewardSpec(obs_dim=2, hidden=(4,)))
@@ -37,16 +36,31 @@ def bump_reward(k: float = 2.0, c: float = 0.5) -> RewardNet:
     return net
 
 
-def register_reward(reg: Registry, *, policy: bytes | None = None, net: RewardNet | None = None, seed: int = 0,
-                    env: str = "pointmass", ppo_from: str = "bcirl") -> str:
+def register_reward(
+    reg: Registry,
+    *,
+    policy: bytes | None = None,
+    net: RewardNet | None = None,
+    seed: int = 0,
+    env: str = "pointmass",
+    ppo_from: str = "bcirl",
+) -> str:
     """``ppo_from``: the preset whose policy architecture ``policy`` was trained with."""
     cfg = preset(env, "bcirl")
     cfg = cfg.model_copy(update={"ppo": preset(env, ppo_from).ppo})
     if policy is None and net is None:  # an untrained policy of the preset's architecture
         policy = Agent.create(obs_dim=2, act_dim=2, cfg=cfg.ppo, seed=seed).to_bytes()
     files = {"policy.pt": policy} if policy is not None else {}
-    meta = reg.register("reward", env=env, method="bcirl", config=cfg, seed=seed, reward=net or bump_reward(),
-                        metrics={"train_distance": 0.5}, files=files)
+    meta = reg.register(
+        "reward",
+        env=env,
+        method="bcirl",
+        config=cfg,
+        seed=seed,
+        reward=net or bump_reward(),
+        metrics={"train_distance": 0.5},
+        files=files,
+    )
     return meta.id
 
 
@@ -66,10 +80,19 @@ def trained(tmp_path_factory) -> dict:
     # where both runs' policies started: a fresh policy of the same seed on the same 100 test episodes
     seeds = Seeds(0)
     fresh = Agent.create(obs_dim=2, act_dim=2, cfg=preset("pointmass", "bcirl").ppo, seed=seeds.policy_init)
-    start = evaluate(make_env("pointmass", num_envs=100, dist="test", seed=seeds.final_env), fresh,
-                     seed=seeds.transfer_eval)
-    return {"root": root, "r1": r1, "r2": r2, "gt": gt, "learned": learned, "before": before, "after": after,
-            "start": start}
+    start = evaluate(
+        make_env("pointmass", num_envs=100, dist="test", seed=seeds.final_env), fresh, seed=seeds.transfer_eval
+    )
+    return {
+        "root": root,
+        "r1": r1,
+        "r2": r2,
+        "gt": gt,
+        "learned": learned,
+        "before": before,
+        "after": after,
+        "start": start,
+    }
 
 
 def test_reward_mode_trains_a_new_policy_with_the_frozen_reward(trained):
@@ -140,8 +163,7 @@ def test_policy_mode_runs_the_reward_learning_policy_zero_shot(trained):
 
 def test_policy_plus_reward_fine_tunes_from_the_stored_policy(trained):
     with Registry(trained["root"]) as reg:
-        tuned = run_transfer(reg, reward_id=trained["r2"], dist="test", mode="policy+reward",
-                         steps=2 * UPDATE, seed=0)
+        tuned = run_transfer(reg, reward_id=trained["r2"], dist="test", mode="policy+reward", steps=2 * UPDATE, seed=0)
         scratch = run_transfer(reg, reward_id=trained["r2"], dist="test", mode="reward", steps=2 * UPDATE, seed=0)
         assert tuned.meta.config["mode"] == "policy+reward" and "policy.pt" in tuned.meta.files
         # starts from the trained policy (step-0 point of the curve), so it is far ahead of a
@@ -157,24 +179,28 @@ def error_root(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("errors") / "reg"
     with Registry(root) as reg:
         register_reward(reg)
-        reg.register("reward", env="pointmass", method="bcirl", config=preset("pointmass", "bcirl"), seed=1,
-                     reward=bump_reward())
+        reg.register(
+            "reward", env="pointmass", method="bcirl", config=preset("pointmass", "bcirl"), seed=1, reward=bump_reward()
+        )
     return root
 
 
-@pytest.mark.parametrize("kwargs, needle", [
-    ({"reward_id": "r99", "dist": "test"}, "no artefact r99"),
-    ({"reward_id": "banana", "dist": "test"}, "not an artefact id"),
-    ({"reward_id": "r1", "dist": "moon"}, "unknown distribution 'moon'"),
-    ({"reward_id": "r1", "dist": "test", "mode": "sideways"}, "^mode: unknown mode"),
-    ({"reward_id": "r1", "dist": "test", "steps": 100}, "less than one PPO update"),
-    ({"reward_id": "r1", "dist": "test", "env": "pointmass-obstacle"}, "was learned on 'pointmass'"),
-    ({"reward_id": "r2", "dist": "test", "mode": "policy"}, "has no policy.pt"),
-    ({"reward_id": "r2", "dist": "test", "mode": "policy+reward"}, "has no policy.pt"),
-    ({"reward_id": "gt-dense", "dist": "test"}, "^env: gt-dense is the env's own reward"),
-    ({"reward_id": "gt-sparse", "dist": "test", "env": "pointmass", "mode": "policy"}, "needs a learned policy"),
-    ({"reward_id": "r1", "dist": "test", "backend": "pybullet"}, "no backend 'pybullet'"),
-])
+@pytest.mark.parametrize(
+    "kwargs, needle",
+    [
+        ({"reward_id": "r99", "dist": "test"}, "no artefact r99"),
+        ({"reward_id": "banana", "dist": "test"}, "not an artefact id"),
+        ({"reward_id": "r1", "dist": "moon"}, "unknown distribution 'moon'"),
+        ({"reward_id": "r1", "dist": "test", "mode": "sideways"}, "^mode: unknown mode"),
+        ({"reward_id": "r1", "dist": "test", "steps": 100}, "less than one PPO update"),
+        ({"reward_id": "r1", "dist": "test", "env": "pointmass-obstacle"}, "was learned on 'pointmass'"),
+        ({"reward_id": "r2", "dist": "test", "mode": "policy"}, "has no policy.pt"),
+        ({"reward_id": "r2", "dist": "test", "mode": "policy+reward"}, "has no policy.pt"),
+        ({"reward_id": "gt-dense", "dist": "test"}, "^env: gt-dense is the env's own reward"),
+        ({"reward_id": "gt-sparse", "dist": "test", "env": "pointmass", "mode": "policy"}, "needs a learned policy"),
+        ({"reward_id": "r1", "dist": "test", "backend": "pybullet"}, "no backend 'pybullet'"),
+    ],
+)
 def test_bad_requests_are_clear_errors_and_register_nothing(error_root, kwargs, needle):
     with Registry(error_root) as reg:
         with pytest.raises(BcirlError, match=needle.replace("(", r"\(")):
@@ -189,8 +215,23 @@ def test_cli_transfer_json_and_rewards_show_lists_children(tmp_path):
     with Registry(root) as reg:
         register_reward(reg)
     runner = CliRunner()
-    res = runner.invoke(app, ["--registry", str(root), "transfer", "--reward", "r1", "--dist", "train",
-                              "--steps", str(UPDATE), "--episodes", "10", "--json"])
+    res = runner.invoke(
+        app,
+        [
+            "--registry",
+            str(root),
+            "transfer",
+            "--reward",
+            "r1",
+            "--dist",
+            "train",
+            "--steps",
+            str(UPDATE),
+            "--episodes",
+            "10",
+            "--json",
+        ],
+    )
     assert res.exit_code == 0, res.output
     payload = json.loads(res.stdout.strip().splitlines()[-1])
     assert payload["id"] == "t1" and payload["parent"] == "r1" and payload["metrics"]["episodes"] == 10
@@ -228,11 +269,26 @@ def test_zero_shot_on_pybullet_matches_the_torch_model(tmp_path):
     cfg = preset("fetch", "bcirl")
     agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
     with Registry(tmp_path / "reg") as reg:
-        rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
-                           reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()}).id
+        rid = reg.register(
+            "reward",
+            env="fetch",
+            method="bcirl",
+            config=cfg,
+            seed=0,
+            reward=RewardNet(RewardSpec(obs_dim=16)),
+            files={"policy.pt": agent.to_bytes()},
+        ).id
         on_torch = run_transfer(reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0)
-        on_bullet = run_transfer(reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0,
-                             backend="torch", eval_backend="pybullet")
+        on_bullet = run_transfer(
+            reg,
+            reward_id=rid,
+            dist="train",
+            mode="policy",
+            episodes=4,
+            seed=0,
+            backend="torch",
+            eval_backend="pybullet",
+        )
     assert on_bullet.meta.config["eval_backend"] == "pybullet"
     assert on_torch.metrics["distance"] == pytest.approx(on_bullet.metrics["distance"], abs=0.02)
 
@@ -243,11 +299,17 @@ def test_a_reward_run_evaluated_elsewhere_reuses_the_policy_trained_on_torch(tmp
     cfg = preset("fetch", "bcirl")
     agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
     with Registry(tmp_path / "reg") as reg:
-        rid = reg.register("reward", env="fetch", method="bcirl", config=cfg, seed=0,
-                           reward=RewardNet(RewardSpec(obs_dim=16)), files={"policy.pt": agent.to_bytes()}).id
+        rid = reg.register(
+            "reward",
+            env="fetch",
+            method="bcirl",
+            config=cfg,
+            seed=0,
+            reward=RewardNet(RewardSpec(obs_dim=16)),
+            files={"policy.pt": agent.to_bytes()},
+        ).id
         first = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=20, seed=0)
-        second = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=20, seed=0,
-                              eval_backend="pybullet")
+        second = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=20, seed=0, eval_backend="pybullet")
         assert second.meta.info["policy_from"] == first.meta.id and "policy_from" not in first.meta.info
         assert reg.path(second.meta.id, "policy.pt").read_bytes() == reg.path(first.meta.id, "policy.pt").read_bytes()
         assert second.meta.config["eval_backend"] == "pybullet" and second.meta.info["env_steps"] == 4100

@@ -27,13 +27,18 @@ def test_a_variant_is_the_preset_with_its_settings_and_is_identified_by_its_conf
     # the point-mass presets are the paper's AIRL and GCL; the corrections are the variants
     assert preset("pointmass", "airl").logprob == "raw" and preset("pointmass", "gcl").proposal == "policy"
     assert identify("pointmass", "airl", variant_config("pointmass", "airl", "raw-logprob")) is None
-    assert describe("pointmass", "airl", "executed-logprob") == "executed-logprob: logprob=executed (preset: logprob=raw)"
+    assert (
+        describe("pointmass", "airl", "executed-logprob") == "executed-logprob: logprob=executed (preset: logprob=raw)"
+    )
     other = with_overrides(preset("pointmass", "airl"), ["logprob=executed", "reward_lr=3e-4"])
     assert identify("pointmass", "airl", other) is None  # a variant plus more is not that variant
 
 
 def test_an_unknown_variant_is_one_line_naming_the_choices():
-    with pytest.raises(BcirlError, match=r"variant: method .airl. has no variant 'nope' \(it has: executed-logprob, raw-logprob, no-logprob\)"):
+    with pytest.raises(
+        BcirlError,
+        match=r"variant: method .airl. has no variant 'nope' \(it has: executed-logprob, raw-logprob, no-logprob\)",
+    ):
         variant("airl", "nope")
 
 
@@ -41,9 +46,14 @@ def test_the_point_mass_tables_have_a_column_per_correction_after_its_method():
     for table in ("pointmass", "pointmass-obstacle"):
         cols = TABLE_DEFS[table].method_columns(["bcirl", "airl", "gcl", "maxent"])
         assert [(c.key, c.label) for c in cols] == [
-            ("bcirl", "BC-IRL"), ("bcirl/population", "BC-IRL (population)"), ("airl", "AIRL"),
+            ("bcirl", "BC-IRL"),
+            ("bcirl/population", "BC-IRL (population)"),
+            ("airl", "AIRL"),
             ("airl/executed-logprob", "AIRL (executed-action log pi)"),
-            ("gcl", "GCL"), ("gcl/mixture-proposal", "GCL (mixture proposal)"), ("maxent", "MaxEnt")]
+            ("gcl", "GCL"),
+            ("gcl/mixture-proposal", "GCL (mixture proposal)"),
+            ("maxent", "MaxEnt"),
+        ]
 
 
 def test_cli_variant_records_its_name_and_the_report_puts_the_run_in_its_column(tmp_path):
@@ -54,7 +64,9 @@ def test_cli_variant_records_its_name_and_the_report_puts_the_run_in_its_column(
     same = bcirl("learn-reward", *steps, "--set", "logprob=executed", registry=reg)  # the same run by --set
     paper = bcirl("learn-reward", *steps, registry=reg)
     assert same.returncode == 0 and paper.returncode == 0
-    metas = [json.loads(bcirl("rewards", "show", r, "--json", registry=reg).stdout)["artefact"] for r in ("r1", "r2", "r3")]
+    metas = [
+        json.loads(bcirl("rewards", "show", r, "--json", registry=reg).stdout)["artefact"] for r in ("r1", "r2", "r3")
+    ]
     assert [m["info"].get("variant") for m in metas] == ["executed-logprob", "executed-logprob", None]
     assert metas[0]["config_hash"] == metas[1]["config_hash"] != metas[2]["config_hash"]
     files = [(reg / r / "reward.safetensors").read_bytes() for r in ("r1", "r2")]
