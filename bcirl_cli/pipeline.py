@@ -16,7 +16,8 @@ from bcirl_cli.runs.checks import check_seed, parse_seeds, set_determinism
 from bcirl_cli.runs.collect import CollectPlan, collect_demos, default_demos, prepare_collect, train_expert
 from bcirl_cli.runs.learn import LearnOutcome, LearnPlan, learn_reward, learn_rewards, load_demos, prepare_learn
 from bcirl_cli.runs.reproduce import reproduce
-from bcirl_cli.runs.transfer import TransferOutcome, TransferPlan, prepare_transfer, transfer, transfer_seeds
+from bcirl_cli.runs.transfer import TransferOutcome, transfer, transfer_seeds
+from bcirl_cli.runs.transfer_plan import TransferPlan, prepare_transfer
 
 __all__ = [
     "CollectPlan",

@@ -221,8 +221,10 @@ def trifinger_phases(env, eval_env, demos, cfg, *, n: int) -> dict[str, float]:
     import torch
 
     from bcirl_cli.methods.bcirl import bc_loss, differentiable_inner_update
+    from bcirl_cli.rl.agent import Agent
+    from bcirl_cli.rl.evaluation import evaluate
     from bcirl_cli.rl.nets import RewardNet, RewardSpec
-    from bcirl_cli.rl.ppo import Agent, evaluate, rollout
+    from bcirl_cli.rl.ppo import rollout
 
     agent = Agent.create(obs_dim=env.obs_dim, act_dim=env.act_dim, cfg=cfg.ppo, seed=0)
     reward = RewardNet(RewardSpec(obs_dim=env.obs_dim, hidden=cfg.reward_hidden))

@@ -51,7 +51,7 @@ def rate(env_name: str, num_envs: int, backend: str, rollouts: int) -> dict:
 
     from bcirl_cli.config import PPOConfig
     from bcirl_cli.envs import make_env
-    from bcirl_cli.rl.ppo import Agent
+    from bcirl_cli.rl.agent import Agent
 
     torch.set_num_threads(1)
     _register()

@@ -6,7 +6,8 @@ from typing import Any
 
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.runs import learn
-from bcirl_cli.runs.transfer import TransferOutcome, prepare_transfer, transfer
+from bcirl_cli.runs.transfer import TransferOutcome, transfer
+from bcirl_cli.runs.transfer_plan import prepare_transfer
 
 
 def run_transfer(

@@ -20,7 +20,8 @@ from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.registry.shipped import SHIPPED, ReadOnlyRegistry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.runs.transfer import prepare_transfer, transfer
+from bcirl_cli.runs.transfer import transfer
+from bcirl_cli.runs.transfer_plan import prepare_transfer
 
 
 @pytest.fixture

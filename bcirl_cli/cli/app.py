@@ -29,6 +29,7 @@ from bcirl_cli.cli.common import (
     shown,
 )
 from bcirl_cli.cli.style import Command, Group
+from bcirl_cli.cli.wording import click_exceptions, worded
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import method_choices
 
@@ -254,7 +255,8 @@ def transfer_cmd(
     from bcirl_cli.envs.gym_env import transfer_dist
     from bcirl_cli.registry.shipped import open_layered
     from bcirl_cli.runs import checks
-    from bcirl_cli.runs.transfer import GT_REWARDS, prepare_transfer, transfer
+    from bcirl_cli.runs.transfer import transfer
+    from bcirl_cli.runs.transfer_plan import GT_REWARDS, prepare_transfer
 
     checks.check_seed(seed)
     checks.set_determinism()
@@ -355,57 +357,12 @@ def _add_sweep_command() -> None:
 _add_sweep_command()
 
 
-#: library field -> the option that sets it, for error messages
-FLAGS = {
-    "env": "--env",
-    "method": "--method",
-    "dist": "--dist",
-    "mode": "--mode",
-    "steps": "--steps",
-    "seed": "--seed",
-    "seeds": "--seeds",
-    "episodes": "--episodes",
-    "backend": "--backend",
-    "eval_backend": "--eval-backend",
-    "inner_updates": "--inner-updates",
-    "num": "--num",
-    "out": "--out",
-    "reward": "--reward",
-    "demos": "--demos",
-    "table": "--table",
-    "format": "--format",
-    "figure": "--figure",
-    "transfer": "--transfer",
-    "methods": "--methods",
-    "steps_scale": "--steps-scale",
-    "overrides": "--set",
-    "variant": "--variant",
-    "reward_inputs": "--set reward_inputs",
-    "env_kwargs": "--env-kwargs",
-    "stack": "--stack",
-    "transfer_kwargs": "--transfer-kwargs",
-    "id": "--id",
-    "grid": "--grid",
-    "address": "--address",
-    "num_cpus": "--num-cpus",
-    "env_backend": "--env-backend",
-}
-
-
-def _worded(e: BcirlError) -> str:
-    """The error's line with its field replaced by the option that sets it."""
-    field = getattr(e, "field", None)
-    if field is None:
-        return str(e)
-    return f"{FLAGS.get(field, field)}: {e.message}"
-
-
 def main() -> None:
     try:
         rc = app(standalone_mode=False)  # a command's typer.Exit(code) comes back as the return value
         sys.exit(rc if isinstance(rc, int) else 0)
     except BcirlError as e:
-        err.print(f"[red]error:[/red] {_worded(e)}", highlight=False, soft_wrap=True)
+        err.print(f"[red]error:[/red] {worded(e)}", highlight=False, soft_wrap=True)
         sys.exit(e.exit_code)
     except typer.Exit as e:
         sys.exit(e.exit_code)
@@ -416,24 +373,10 @@ def main() -> None:
         err.print("aborted")
         sys.exit(130)
     except Exception as e:  # usage errors come through here in non-standalone mode
-        if not isinstance(e, _click_exceptions()):
+        if not isinstance(e, click_exceptions()):
             raise
         # one line, like every other bad input: what is wrong and where to look
         ctx = getattr(e, "ctx", None)
         where = f"; see '{ctx.command_path} --help'" if ctx is not None else ""
         err.print(f"[red]error:[/red] {e.format_message()}{where}", highlight=False, soft_wrap=True)
         sys.exit(e.exit_code)
-
-
-def _click_exceptions() -> tuple[type[Exception], ...]:
-    """Click's exception base, both the standalone package's and the copy newer Typer vendors."""
-    import click
-
-    classes: list[type[Exception]] = [click.ClickException]
-    try:
-        from typer._click.exceptions import ClickException as Vendored
-    except ImportError:
-        pass
-    else:
-        classes.append(Vendored)
-    return tuple(classes)

@@ -82,8 +82,9 @@ def transfer_seeds(ctx: typer.Context, rewards_text: str, seeds_text: str, *, as
     from bcirl_cli.cli.common import emit, interrupted, metrics_table, progress_bar, registry_root, shown
     from bcirl_cli.registry.shipped import open_layered
     from bcirl_cli.runs import checks
-    from bcirl_cli.runs.transfer import GT_REWARDS, prepare_transfer, stackable
+    from bcirl_cli.runs.transfer import stackable
     from bcirl_cli.runs.transfer import transfer_seeds as run_seeds
+    from bcirl_cli.runs.transfer_plan import GT_REWARDS, prepare_transfer
 
     seeds = checks.parse_seeds(seeds_text)
     rewards = rewards_text.split(",")

@@ -20,8 +20,9 @@ from bcirl_cli.config import AIRLConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import bce_step, irl_learner
+from bcirl_cli.rl.agent import Agent, executed_logprob, gaussian_logprob
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob, gaussian_logprob
+from bcirl_cli.rl.ppo import Rollout
 
 
 class AIRLObjective:

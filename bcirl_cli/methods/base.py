@@ -12,9 +12,9 @@ from typing import Protocol
 import torch
 
 from bcirl_cli.envs.base import BatchedEnv
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.nets import RewardNet
-from bcirl_cli.rl.ppo import Agent
 from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds

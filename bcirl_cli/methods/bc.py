@@ -13,8 +13,9 @@ from bcirl_cli.config import BCConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.methods.bcirl import bc_loss
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.evaluation import evaluate
 from bcirl_cli.rl.loop import Progress, run_loop
-from bcirl_cli.rl.ppo import Agent, evaluate
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 

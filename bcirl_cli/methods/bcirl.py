@@ -17,11 +17,13 @@ import torch
 from bcirl_cli.config import BCIRLConfig, PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos, MethodResult
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.evaluation import evaluate
 from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.nets import Params, RewardNet, RewardSpec, shared_arithmetic
 from bcirl_cli.rl.optim import AdamState
 from bcirl_cli.rl.population import Restarts, counted_per_member, fresh_agent, members, restart
-from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
+from bcirl_cli.rl.ppo import Batch, Rollout, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.probe import BoundProbe, Probe, StackProbe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds

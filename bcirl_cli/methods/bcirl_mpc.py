@@ -21,9 +21,9 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import MPC_ENVS
 from bcirl_cli.methods.base import Demos, MethodResult
 from bcirl_cli.methods.bcirl import action_loss
+from bcirl_cli.rl.evaluation import Evaluation, evaluate_controller
 from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Evaluation, evaluate_controller
 from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds

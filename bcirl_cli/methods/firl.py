@@ -18,8 +18,9 @@ import torch.nn.functional as F
 from bcirl_cli.config import FIRLConfig
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import StateRewardObjective, bce_step, irl_learner, sample_demos, sample_transitions
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.nets import RewardNet, RewardSpec, mlp
-from bcirl_cli.rl.ppo import Agent, Rollout
+from bcirl_cli.rl.ppo import Rollout
 
 _LOG2 = math.log(2.0)
 

@@ -14,8 +14,9 @@ import torch
 from bcirl_cli.config import GAILConfig
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import StateRewardObjective, bce_step, irl_learner, sample_demos, sample_transitions
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent, Rollout
+from bcirl_cli.rl.ppo import Rollout
 
 
 class GAILObjective(StateRewardObjective):

@@ -19,8 +19,9 @@ from bcirl_cli.config import GCLConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import StateRewardObjective, irl_learner
+from bcirl_cli.rl.agent import Agent, executed_logprob
 from bcirl_cli.rl.nets import RewardNet, RewardSpec, mlp
-from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
+from bcirl_cli.rl.ppo import Rollout
 
 
 def _per_trajectory(

@@ -16,9 +16,11 @@ import torch.nn.functional as F
 from bcirl_cli.config import IRLConfig
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos, MethodResult
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.evaluation import evaluate
 from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.nets import RewardNet
-from bcirl_cli.rl.ppo import Agent, Batch, Rollout, evaluate, learning_rate, ppo_update, rollout
+from bcirl_cli.rl.ppo import Batch, Rollout, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.probe import Probe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds

@@ -8,7 +8,7 @@ from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs import env_class
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.agent import Agent
 
 POLICY_FILE = "policy.pt"
 

@@ -19,39 +19,22 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
-import torch
-from matplotlib.collections import LineCollection
 from matplotlib.figure import Figure
-from matplotlib.patches import Polygon
 
 from bcirl_cli.envs import env_class, make_env
-from bcirl_cli.envs.pointmass import ARENA, OBSTACLE_ANGLE, OBSTACLE_CENTRE, OBSTACLE_SIZE
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.report.arena import demo_paths, draw_arena, draw_rollouts, heatmap, policy_rollouts, require_pointmass
+from bcirl_cli.report.names import FIGURES
 
-POINTMASS_ENVS = ("pointmass", "pointmass-obstacle")
-from bcirl_cli.report.names import FIGURES  # noqa: E402, F401 - the figures of one run
-
-GRID = 151  # heatmap resolution per axis
 DPI = 120
 
 
-def obstacle_corners() -> np.ndarray:
-    """The obstacle rectangle's 4 corners (4, 2), from the env's constants."""
-    (cx, cy), (length, thick), a = OBSTACLE_CENTRE, OBSTACLE_SIZE, OBSTACLE_ANGLE
-    along = np.array([math.cos(a), math.sin(a)])
-    across = np.array([-math.sin(a), math.cos(a)])
-    c = np.array([cx, cy])
-    return np.stack(
-        [c + sx * length / 2 * along + sy * thick / 2 * across for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]
-    )
-
-
-def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
+def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
     for ext in ("png", "pdf"):
@@ -61,116 +44,15 @@ def _save(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
     return paths
 
 
-def _require_pointmass(meta: ArtefactMeta, figure: str) -> None:
-    if meta.env not in POINTMASS_ENVS:
-        raise BcirlError(
-            f"figure {figure!r} draws the 2-D point-mass arena; {meta.id} is for {meta.env!r} (use --figure curves)"
-        )
-
-
-def reward_grid(registry: Registry, reward_id: str, n: int = GRID) -> tuple[np.ndarray, np.ndarray]:
-    """(xs, values (n, n)) of the reward on an n x n grid over the arena; values[i, j] at (xs[j], xs[i])."""
-    net = registry.load_reward(reward_id)
-    xs = np.linspace(-ARENA, ARENA, n)
-    gx, gy = np.meshgrid(xs, xs)
-    pts = torch.tensor(np.stack([gx.ravel(), gy.ravel()], axis=1), dtype=torch.float32)
-    with torch.no_grad():
-        values = net(pts).reshape(n, n).numpy()
-    return xs, values
-
-
-def _demo_file(meta: ArtefactMeta) -> Path | None:
-    """The artefact's demos file: the path it recorded, else the env's default file (a shipped
-    run's recorded path is another machine's) if its sha256 is the one recorded."""
-    from bcirl_cli.runs.collect import default_demos
-    from bcirl_cli.util import sha256_file
-
-    if meta.demos and Path(meta.demos).is_file():
-        return Path(meta.demos)
-    fallback = default_demos(meta.env)
-    if meta.demos_sha256 and fallback.is_file() and sha256_file(fallback) == meta.demos_sha256:
-        return fallback
-    return None
-
-
-def _demo_paths(meta: ArtefactMeta) -> list[np.ndarray]:
-    """The demos' state sequences (T+1, 2), if the artefact's demos file is found and reads."""
-    path = _demo_file(meta)
-    if path is None:
-        return []
-    from bcirl_cli.demos.hdf5 import read_demos
-
-    try:
-        ds = read_demos(path, env=meta.env)
-    except BcirlError:
-        return []
-    return [np.concatenate([ep.observations.numpy(), ep.next_observations[-1:].numpy()]) for ep in ds.episodes]
-
-
-def _arena(ax: Any, meta: ArtefactMeta, *, starts: bool = True) -> None:
-    cls = env_class(meta.env)
-    if meta.env == "pointmass-obstacle":
-        ax.add_patch(
-            Polygon(
-                obstacle_corners(), closed=True, facecolor="0.15", edgecolor="white", lw=1.0, zorder=4, label="obstacle"
-            )
-        )
-    if starts:
-        for dist, style in (("train", "-"), ("test", "--")):
-            angles = getattr(cls, "start_angles", {}).get(dist, ())
-            noise = getattr(cls, "start_noise", {}).get(dist, 0.0)
-            for k, deg in enumerate(angles):
-                th = np.linspace(math.radians(deg) - noise, math.radians(deg) + noise, 20)
-                ax.plot(
-                    np.cos(th),
-                    np.sin(th),
-                    style,
-                    color="red" if dist == "train" else "orange",
-                    lw=4,
-                    zorder=5,
-                    label=f"{dist} starts" if k == 0 else None,
-                )
-    ax.plot([0], [0], marker="*", ms=14, color="gold", mec="black", zorder=6, ls="", label="goal")
-    ax.set_xlim(-ARENA, ARENA)
-    ax.set_ylim(-ARENA, ARENA)
-    ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-
-
-def _heatmap(
-    ax: Any,
-    fig: Figure,
-    registry: Registry,
-    meta: ArtefactMeta,
-    *,
-    alpha: float = 1.0,
-    cmap: str = "viridis",
-    colorbar: bool = True,
-) -> None:
-    _, values = reward_grid(registry, meta.id)
-    im = ax.imshow(
-        values,
-        origin="lower",
-        extent=(-ARENA, ARENA, -ARENA, ARENA),
-        cmap=cmap,
-        alpha=alpha,
-        interpolation="bilinear",
-        zorder=0,
-    )
-    if colorbar:
-        fig.colorbar(im, ax=ax, fraction=0.046, pad=0.04, label="learned reward r(s')")
-
-
 def reward_figure(registry: Registry, reward_id: str, out_dir: Path) -> list[Path]:
     meta = registry.get(reward_id)
     if meta.kind != "reward":
         raise BcirlError(f"{reward_id} is a {meta.kind}, not a reward", field="reward")
-    _require_pointmass(meta, "reward")
+    require_pointmass(meta, "reward")
     fig = Figure(figsize=(5.6, 5))
     ax = fig.add_subplot()
-    _heatmap(ax, fig, registry, meta)
-    for k, path in enumerate(_demo_paths(meta)):
+    heatmap(ax, fig, registry, meta)
+    for k, path in enumerate(demo_paths(meta)):
         ax.plot(
             path[:, 0],
             path[:, 1],
@@ -182,39 +64,10 @@ def reward_figure(registry: Registry, reward_id: str, out_dir: Path) -> list[Pat
             zorder=3,
             label="demos" if k == 0 else None,
         )
-    _arena(ax, meta)
+    draw_arena(ax, meta)
     ax.set_title(f"{meta.id}: {meta.method} reward on {meta.env} (seed {meta.seed})")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.8)
-    return _save(fig, out_dir, f"reward-{meta.id}")
-
-
-def policy_rollouts(agent: Any, env_id: str, dist: str, *, episodes: int, seed: int) -> np.ndarray:
-    """Deterministic rollouts: positions (episodes, T+1, 2)."""
-    env = make_env(env_id, num_envs=episodes, dist=dist, seed=seed)
-    obs = env.reset_torch(seed)
-    states = [obs]
-    while True:
-        step = env.step_torch(agent.act(obs, deterministic=True))
-        obs = step.obs
-        states.append(obs)
-        if step.done:
-            break
-    return torch.stack(states, dim=1).numpy()
-
-
-def _draw_rollouts(ax: Any, paths: np.ndarray, cmap: str) -> None:
-    T = paths.shape[1] - 1
-    t = np.linspace(0.0, 0.75, T)  # 0 = darkest (first step); stop short of white
-    for p in paths:
-        segs = np.stack([p[:-1], p[1:]], axis=1)
-        ax.add_collection(LineCollection(segs, colors=[_cmap(cmap)(x) for x in t], lw=1.5, zorder=3))
-        ax.plot(p[0, 0], p[0, 1], "o", color=_cmap(cmap)(0.0), ms=3, zorder=3)
-
-
-def _cmap(name: str) -> Callable[[float], Any]:
-    from matplotlib import colormaps
-
-    return colormaps[name]
+    return save_figure(fig, out_dir, f"reward-{meta.id}")
 
 
 def rollouts_figure(
@@ -232,7 +85,7 @@ def rollouts_figure(
         t = registry.get(transfer_id)
         if t.kind != "transfer":
             raise BcirlError(f"{transfer_id} is a {t.kind}, not a transfer run", field="transfer")
-        _require_pointmass(t, "rollouts")
+        require_pointmass(t, "rollouts")
         agent = load_policy(registry, transfer_id)
         panels = [(t.info.get("dist") or t.config.get("dist") or "train", f"{t.id} ({t.info.get('mode', '?')} mode)")]
         meta, background = t, (registry.get(t.parent) if t.parent else None)
@@ -243,7 +96,7 @@ def rollouts_figure(
         meta = registry.get(reward_id)
         if meta.kind != "reward":
             raise BcirlError(f"{reward_id} is a {meta.kind}, not a reward", field="reward")
-        _require_pointmass(meta, "rollouts")
+        require_pointmass(meta, "rollouts")
         agent = load_policy(registry, reward_id)
         panels = [(d, f"{meta.id}'s policy") for d in env_class(meta.env).distributions]
         background, stem = meta, f"rollouts-{meta.id}"
@@ -251,16 +104,16 @@ def rollouts_figure(
     for i, (dist, what) in enumerate(panels):
         ax = fig.add_subplot(1, len(panels), i + 1)
         if background is not None and background.kind == "reward":
-            _heatmap(ax, fig, registry, background, alpha=0.45, cmap="Greys", colorbar=False)
+            heatmap(ax, fig, registry, background, alpha=0.45, cmap="Greys", colorbar=False)
         paths = policy_rollouts(agent, meta.env, dist, episodes=episodes, seed=seed)
-        _draw_rollouts(ax, paths, "Blues_r")
-        _arena(ax, meta, starts=False)
+        draw_rollouts(ax, paths, "Blues_r")
+        draw_arena(ax, meta, starts=False)
         final = np.linalg.norm(paths[:, -1], axis=1).mean()
         ax.set_title(f"{what} on {dist}: final distance {final:.3f}", fontsize=9)
-    return _save(fig, out_dir, stem)
+    return save_figure(fig, out_dir, stem)
 
 
-def _mean_band(curves: list[list[dict[str, Any]]], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+def mean_band(curves: list[list[dict[str, Any]]], key: str) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Curves interpolated onto the first one's steps: (steps, mean, se)."""
     series = []
     for c in curves:
@@ -278,7 +131,7 @@ def _mean_band(curves: list[list[dict[str, Any]]], key: str) -> tuple[np.ndarray
 def _plot_group(
     ax: Any, curves: list[list[dict[str, Any]]], key: str, label: str, *, style: str = "-o", colour: str | None = None
 ) -> bool:
-    band = _mean_band(curves, key)
+    band = mean_band(curves, key)
     if band is None:
         return False
     steps, mean, se = band
@@ -357,7 +210,7 @@ def curves_figure(
         if ax.get_legend_handles_labels()[0]:  # below the axes: inside, it covered the curves
             ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.suptitle(f"{meta.env}: mean over seeds, band = ±1 s.e.", fontsize=11)
-    return _save(fig, out_dir, f"curves-{transfer_id or reward_id}")
+    return save_figure(fig, out_dir, f"curves-{transfer_id or reward_id}")
 
 
 def frames_figure(
@@ -404,7 +257,7 @@ def frames_figure(
     fig.suptitle(
         f"{source} on {meta.env} ({dist}), final distance {float(step.info['distance'][0]):.3f} m", fontsize=10
     )
-    return _save(fig, out_dir, f"frames-{source}")
+    return save_figure(fig, out_dir, f"frames-{source}")
 
 
 def make_figure(

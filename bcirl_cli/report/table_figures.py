@@ -24,7 +24,16 @@ from matplotlib.figure import Figure
 from bcirl_cli.envs import env_class
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.report import figures as F
+from bcirl_cli.report.arena import (
+    POINTMASS_ENVS,
+    colormap,
+    demo_paths,
+    draw_arena,
+    draw_rollouts,
+    heatmap,
+    policy_rollouts,
+)
+from bcirl_cli.report.figures import mean_band, save_figure
 from bcirl_cli.report.names import TABLE_FIGURES
 from bcirl_cli.report.tables import PaperTable, build_table
 from bcirl_cli.runs.studies import table_def
@@ -72,7 +81,7 @@ def column_runs(registry: Registry, t: PaperTable) -> list[ColumnRuns]:
 
 def _table(registry: Registry, table: str) -> tuple[PaperTable, list[ColumnRuns]]:
     t = build_table(registry, table)
-    if t.env not in F.POINTMASS_ENVS:
+    if t.env not in POINTMASS_ENVS:
         raise BcirlError(
             f"table {table!r} is on {t.env!r}: its reward and rollouts figures need the 2-D point-mass "
             f"arena (use --figure table)",
@@ -126,8 +135,8 @@ def reward_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 
             ax.set_title(col.label, fontsize=9)
             continue
         meta = registry.get(col.rewards[s])
-        F._heatmap(ax, fig, registry, meta)
-        for k, path in enumerate(F._demo_paths(meta)):
+        heatmap(ax, fig, registry, meta)
+        for k, path in enumerate(demo_paths(meta)):
             ax.plot(
                 path[:, 0],
                 path[:, 1],
@@ -139,12 +148,12 @@ def reward_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 
                 zorder=3,
                 label="demos" if k == 0 else None,
             )
-        F._arena(ax, meta)
+        draw_arena(ax, meta)
         ax.set_title(f"{col.label}\n{meta.id}", fontsize=9)
     _legend_below(fig, axes, 5)
     fig.suptitle(f"{t.title}: learned reward r(s') of each method, seed {seed} (colour scale per panel)", fontsize=11)
     fig.tight_layout()
-    return F._save(fig, out_dir, f"reward-{table}")
+    return save_figure(fig, out_dir, f"reward-{table}")
 
 
 def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 0, episodes: int = 24) -> list[Path]:
@@ -155,7 +164,7 @@ def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int =
     for ax, col in zip(axes, cols):
         s = _seed_of(col, seed)
         if s is not None:
-            F._heatmap(ax, fig, registry, registry.get(col.rewards[s]), alpha=0.45, cmap="Greys", colorbar=False)
+            heatmap(ax, fig, registry, registry.get(col.rewards[s]), alpha=0.45, cmap="Greys", colorbar=False)
         parts = []
         for dist, cmap in DIST_CMAP.items():
             tid = col.transfers.get(dist, {}).get(seed)
@@ -163,11 +172,11 @@ def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int =
                 parts.append(f"{dist}: no run")
                 continue
             meta = registry.get(tid)
-            paths = F.policy_rollouts(load_policy(registry, tid), meta.env, dist, episodes=episodes, seed=seed)
-            F._draw_rollouts(ax, paths, cmap)
-            ax.plot([], [], color=F._cmap(cmap)(0.3), lw=2, label=f"new policy, {dist} starts")
+            paths = policy_rollouts(load_policy(registry, tid), meta.env, dist, episodes=episodes, seed=seed)
+            draw_rollouts(ax, paths, cmap)
+            ax.plot([], [], color=colormap(cmap)(0.3), lw=2, label=f"new policy, {dist} starts")
             parts.append(f"{dist} {col.values[dist][seed]:.3f}")
-        F._arena(ax, _any_meta(registry, col), starts=False)
+        draw_arena(ax, _any_meta(registry, col), starts=False)
         ax.set_title(f"{col.label}\nfinal distance: {', '.join(parts)}", fontsize=8.5)
     _legend_below(fig, axes, 3)
     fig.suptitle(
@@ -177,7 +186,7 @@ def rollout_panels(registry: Registry, table: str, out_dir: Path, *, seed: int =
         fontsize=10,
     )
     fig.tight_layout()
-    return F._save(fig, out_dir, f"rollouts-{table}")
+    return save_figure(fig, out_dir, f"rollouts-{table}")
 
 
 def _any_meta(registry: Registry, col: ColumnRuns):
@@ -204,7 +213,7 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
                 seeds.append("-")
                 continue
             curves = [m.curve for m in metas if any(p.get("distance") is not None for p in m.curve)]
-            band = F._mean_band(curves, "distance")
+            band = mean_band(curves, "distance")
             seeds.append(str(len(curves)))
             if band is None:
                 continue
@@ -227,7 +236,7 @@ def curve_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
         f"{t.title}: learning curves, mean over seeds (per panel), band = ±1 s.e. (lower is better)", fontsize=11
     )
     fig.tight_layout()
-    return F._save(fig, out_dir, f"curves-{table}")
+    return save_figure(fig, out_dir, f"curves-{table}")
 
 
 def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
@@ -271,7 +280,7 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
                 if any(pt.get(k) is not None for pt in m.curve)
             ]
             counts.append(len(curves))
-            band = F._mean_band(curves, k)
+            band = mean_band(curves, k)
             if band is None:
                 continue
             steps, mean, se = band
@@ -289,7 +298,7 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
         ax.grid(alpha=0.3)
         if not ax.lines:
             ax.text(0.5, 0.5, "no curves recorded", transform=ax.transAxes, ha="center")
-    if key == "distance" and t.env in F.POINTMASS_ENVS + ("trifinger",):
+    if key == "distance" and t.env in POINTMASS_ENVS + ("trifinger",):
         axes[0].set_yscale("log")
     axes[0].set_ylabel(metric)
     _legend_below(fig, axes, 2)
@@ -298,7 +307,7 @@ def probe_panels(registry: Registry, table: str, out_dir: Path) -> list[Path]:
         fontsize=11,
     )
     fig.tight_layout()
-    return F._save(fig, out_dir, f"probes-{table}")
+    return save_figure(fig, out_dir, f"probes-{table}")
 
 
 def table_figure(name: str, *, registry: Registry, table: str, out_dir: Path) -> list[Path]:

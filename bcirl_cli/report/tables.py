@@ -9,20 +9,14 @@
 A cell is the mean +- standard error over seeds, where each seed contributes one value (that
 run's mean over its evaluation episodes); when a seed has several runs the most recent one
 counts. A cell without runs stays empty ("no runs"), never zero. The assembled numbers
-(:class:`PaperTable`) are rendered to every format from the same values.
+(:class:`PaperTable`, ``report/table_cells.py``) are rendered to every format from the same values
+(``report/table_text.py``); this module builds them.
 """
 
 from __future__ import annotations
 
-import csv
-import io
 import json
-import math
-from dataclasses import dataclass, field
 from typing import Any, Iterable
-
-from rich.console import Console
-from rich.table import Table
 
 from bcirl_cli.config import OBSERVING_KEYS, config_changes
 from bcirl_cli.errors import BcirlError
@@ -30,14 +24,13 @@ from bcirl_cli.methods import METHODS
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.artefacts import ArtefactMeta, config_hash
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.report.table_cells import METHOD_LABELS, ROWS, Cell, PaperTable
+from bcirl_cli.report.table_text import FORMATS, cell_text, render, rich_table
 from bcirl_cli.runs.studies import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, table_def, variant_config
 from bcirl_cli.runs.variants import describe, identify
 
-FORMATS = ("rich", "markdown", "latex", "csv", "json")
-#: the point-mass tables' rows, and the transfer distribution of each evaluation row
-ROWS = tuple(r.label for r in TABLE_DEFS["pointmass"].rows)
+#: the transfer distribution of each evaluation row of the point-mass tables
 ROW_DIST = {r.label: r.dist for r in TABLE_DEFS["pointmass"].rows if not r.learning}
-METHOD_LABELS = {name: spec.label for name, spec in METHODS.items()}
 #: table name -> env the table is about
 TABLES = {name: t.env for name, t in TABLE_DEFS.items()}
 #: PAPER[table][row][column] = the paper's value (None where the paper says NA)
@@ -46,86 +39,6 @@ PAPER: dict[str, dict[str, dict[str, float | None]]] = {
     for name, t in TABLE_DEFS.items()
 }
 _NOT_GIVEN = object()
-
-
-@dataclass
-class Cell:
-    """One (row, column) entry: a value per seed and their mean and standard error."""
-
-    row: str
-    method: str  # the column's key (the method's name in the point-mass tables)
-    values: list[float] = field(default_factory=list)  # one per seed, in seed order
-    seeds: list[int | None] = field(default_factory=list)
-    ids: list[str] = field(default_factory=list)  # the artefact each value comes from
-    paper: float | None = None
-    na: bool = False  # the method has no value for this row by design (exact MaxEnt's Train)
-    paper_given: bool = True  # False: the paper reports no value for this cell
-
-    @property
-    def n(self) -> int:
-        return len(self.values)
-
-    @property
-    def mean(self) -> float | None:
-        return sum(self.values) / self.n if self.values else None
-
-    @property
-    def se(self) -> float | None:
-        """Standard error of the mean over seeds (sample std / sqrt(n)); None below 2 seeds."""
-        if self.n < 2:
-            return None
-        m = self.mean
-        assert m is not None
-        var = sum((v - m) ** 2 for v in self.values) / (self.n - 1)
-        return math.sqrt(var / self.n)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "row": self.row,
-            "method": self.method,
-            "mean": self.mean,
-            "se": self.se,
-            "n": self.n,
-            "na": self.na,
-            "paper": self.paper,
-            "paper_given": self.paper_given,
-            "values": self.values,
-            "seeds": self.seeds,
-            "ids": self.ids,
-        }
-
-
-@dataclass
-class PaperTable:
-    table: str
-    env: str
-    methods: list[str]  # the column keys, in order
-    cells: dict[tuple[str, str], Cell]
-    rows: tuple[str, ...] = ROWS
-    metric: str = "final distance to the goal (Euclidean norm; lower is better)"
-    notes: list[str] = field(default_factory=list)
-    labels: dict[str, str] = field(default_factory=dict)  # column key -> header
-    title: str = ""
-    digits: int = 3
-    paper_digits: int = 2
-
-    def cell(self, row: str, method: str) -> Cell:
-        return self.cells[(row, method)]
-
-    def label(self, key: str) -> str:
-        return self.labels.get(key) or METHOD_LABELS.get(key, key)
-
-    def as_dict(self) -> dict[str, Any]:
-        return {
-            "table": self.table,
-            "env": self.env,
-            "metric": self.metric,
-            "rows": list(self.rows),
-            "methods": self.methods,
-            "labels": {m: self.label(m) for m in self.methods},
-            "notes": self.notes,
-            "cells": [self.cells[(r, m)].as_dict() for r in self.rows for m in self.methods],
-        }
 
 
 # -- assembly ------------------------------------------------------------------------------------
@@ -314,127 +227,6 @@ def build_table(
         digits=tdef.digits,
         paper_digits=tdef.paper_digits,
     )
-
-
-# -- rendering -----------------------------------------------------------------------------------
-def _f(x: float | None, digits: int) -> str:
-    return "-" if x is None else f"{x:.{digits}f}"
-
-
-def _paper(c: Cell, digits: int = 2) -> str:
-    """The paper's value; ``NA`` where the paper says so, ``not given`` where it has none."""
-    if not c.paper_given:
-        return "not given"
-    return "NA" if c.paper is None else f"{c.paper:.{digits}f}"
-
-
-def cell_text(c: Cell, *, pm: str = "±", digits: int = 3) -> str:
-    """``mean ± se`` (just the mean for one seed), ``NA`` or ``no runs``."""
-    if c.na:
-        return "NA"
-    if c.n == 0:
-        return "no runs"
-    return _f(c.mean, digits) + ("" if c.se is None else f" {pm} {_f(c.se, digits)}")
-
-
-def _title(t: PaperTable) -> str:
-    return f"{t.title or t.table}: {t.metric}; mean ± s.e. over seeds, with the paper's value"
-
-
-def rich_table(t: PaperTable) -> Table:
-    table = Table(title=_title(t), show_lines=True)
-    table.add_column("")
-    for m in t.methods:
-        table.add_column(t.label(m), justify="right")
-    for row in t.rows:
-        cells = []
-        for m in t.methods:
-            c = t.cell(row, m)
-            text = cell_text(c, digits=t.digits)
-            text = text if c.n == 0 else f"{text}  n={c.n}"
-            cells.append(f"{text}\n[dim]paper {_paper(c, t.paper_digits)}[/dim]")
-        table.add_row(row, *cells)
-    if t.notes:
-        table.caption = "; ".join(t.notes)
-    return table
-
-
-def _markdown(t: PaperTable) -> str:
-    lines = [
-        f"**{_title(t)}**",
-        "",
-        "| | " + " | ".join(t.label(m) for m in t.methods) + " |",
-        "|---|" + "---|" * len(t.methods),
-    ]
-    for row in t.rows:
-        cells = []
-        for m in t.methods:
-            c = t.cell(row, m)
-            extra = f"n={c.n}; " if c.n else ""
-            cells.append(f"{cell_text(c, digits=t.digits)} ({extra}paper {_paper(c, t.paper_digits)})")
-        lines.append(f"| {row} | " + " | ".join(cells) + " |")
-    lines += [""] + [f"- {n}" for n in t.notes]
-    return "\n".join(lines).rstrip() + "\n"
-
-
-def _latex(t: PaperTable) -> str:
-    lines = [
-        f"% {_title(t)}",
-        "\\begin{tabular}{l" + "c" * len(t.methods) + "}",
-        "\\toprule",
-        " & " + " & ".join(t.label(m) for m in t.methods) + " \\\\",
-        "\\midrule",
-    ]
-    for row in t.rows:
-        cells = []
-        for m in t.methods:
-            c = t.cell(row, m)
-            ours = cell_text(c) if c.n == 0 else f"${cell_text(c, pm=chr(92) + 'pm', digits=t.digits)}$"
-            n = f" $n{{=}}{c.n}$" if c.n else ""
-            cells.append(f"{ours}{n} ({_paper(c, t.paper_digits)})")
-        lines.append(f"{row} & " + " & ".join(cells) + " \\\\")
-    lines += ["\\bottomrule", "\\end{tabular}"] + [f"% {n}" for n in t.notes]
-    return "\n".join(lines) + "\n"
-
-
-def _csv(t: PaperTable) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["table", "row", "method", "mean", "se", "n", "paper", "seeds", "ids"])
-    for row in t.rows:
-        for m in t.methods:
-            c = t.cell(row, m)
-            w.writerow(
-                [
-                    t.table,
-                    row,
-                    m,
-                    "" if c.mean is None else repr(c.mean),
-                    "" if c.se is None else repr(c.se),
-                    c.n,
-                    "" if c.paper is None else repr(c.paper),
-                    " ".join(str(s) for s in c.seeds),
-                    " ".join(c.ids),
-                ]
-            )
-    return buf.getvalue()
-
-
-def render(t: PaperTable, fmt: str = "markdown", *, width: int = 160) -> str:
-    """The table as text in ``fmt`` (rich: the rich table rendered without colour)."""
-    if fmt == "rich":
-        console = Console(file=io.StringIO(), width=width, color_system=None, highlight=False)
-        console.print(rich_table(t))
-        return console.file.getvalue()  # type: ignore[attr-defined]
-    if fmt == "markdown":
-        return _markdown(t)
-    if fmt == "latex":
-        return _latex(t)
-    if fmt == "csv":
-        return _csv(t)
-    if fmt == "json":
-        return json.dumps(t.as_dict(), indent=2) + "\n"
-    raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
 
 
 __all__ = [

@@ -15,8 +15,9 @@ from dataclasses import dataclass
 import torch
 
 from bcirl_cli.config import PPOConfig
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.optim import AdamState
-from bcirl_cli.rl.ppo import Agent, learning_rate
+from bcirl_cli.rl.ppo import learning_rate
 from bcirl_cli.rl.seeds import Seeds
 
 

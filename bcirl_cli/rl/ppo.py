@@ -6,15 +6,15 @@ parameters remain a function of the reward parameters that produced the advantag
 
 The critic is never part of that graph: its targets are detached (as in the paper's method), so
 it is updated with plain Adam steps in the same minibatch loop.
+
+The agent (policy and critic, log-likelihoods) is ``rl/agent.py``; evaluation is ``rl/evaluation.py``.
 """
 
 from __future__ import annotations
 
 import contextvars
-import io
-import math
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import partial
 from typing import Callable
 
@@ -22,122 +22,12 @@ import torch
 
 from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
-from bcirl_cli.rl.nets import Actor, Critic, Functional, Params
-from bcirl_cli.rl.optim import AdamState, adam_step, clip_grad_norm
+from bcirl_cli.rl.agent import LOG_SQRT_2PI, Agent, gaussian_logprob
+from bcirl_cli.rl.nets import Functional, Params
+from bcirl_cli.rl.optim import adam_step, clip_grad_norm
 from bcirl_cli.rl.stack import Generator, per_seed, randn, randperm, seed_major, take
 
 RewardFn = Callable[[torch.Tensor], torch.Tensor]  # next_obs (..., obs_dim) -> reward (...)
-_LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
-
-
-@dataclass
-class Agent:
-    """Actor and critic modules (the architecture) with their current parameters and optimisers."""
-
-    actor: Functional  # Actor used as f(params, obs) -> (mean, log_std)
-    critic: Functional  # Critic used as f(params, obs) -> value
-    actor_params: Params
-    critic_params: Params
-    actor_opt: AdamState
-    critic_opt: AdamState
-
-    @staticmethod
-    def create(*, obs_dim: int, act_dim: int, cfg: PPOConfig, seed: int) -> "Agent":
-        torch.manual_seed(seed)
-        actor = Functional(
-            Actor(
-                obs_dim=obs_dim,
-                act_dim=act_dim,
-                hidden=cfg.hidden,
-                init_log_std=cfg.init_log_std,
-                squash_mean=cfg.squash_mean,
-            )
-        )
-        critic = Functional(Critic(obs_dim=obs_dim, hidden=cfg.hidden, out_gain=cfg.critic_init_gain))
-        ap, cp = actor.init_params(), critic.init_params()
-        return Agent(actor, critic, ap, cp, AdamState.zeros_like(ap), AdamState.zeros_like(cp))
-
-    @staticmethod
-    def stack(agents: "list[Agent]") -> "Agent":
-        """Several seeds' agents as one, with a leading seed axis (a stack of one is that agent)."""
-        if len(agents) == 1:
-            return agents[0]
-        cat = lambda xs: torch.stack([x.detach() for x in xs]).requires_grad_(True)  # noqa: E731
-        opt = lambda xs: AdamState(xs[0].step, torch.stack([x.m for x in xs]), torch.stack([x.v for x in xs]))  # noqa: E731
-        first = agents[0]
-        return Agent(
-            first.actor,
-            first.critic,
-            cat([a.actor_params for a in agents]),
-            cat([a.critic_params for a in agents]),
-            opt([a.actor_opt for a in agents]),
-            opt([a.critic_opt for a in agents]),
-        )
-
-    def member(self, i: int) -> "Agent":
-        """Seed ``i`` of a stacked agent, as its own agent."""
-        one = lambda x: x[i].detach().clone().requires_grad_(True)  # noqa: E731
-        opt = lambda s: AdamState(s.step, s.m[i].detach().clone(), s.v[i].detach().clone())  # noqa: E731
-        return Agent(
-            self.actor,
-            self.critic,
-            one(self.actor_params),
-            one(self.critic_params),
-            opt(self.actor_opt),
-            opt(self.critic_opt),
-        )
-
-    def detach_(self) -> None:
-        """Cut the graph to earlier updates (BC-IRL warm-starts the next iteration from here)."""
-        self.actor_params = self.actor_params.detach().requires_grad_(True)
-        self.actor_opt = self.actor_opt.detach()
-
-    def act(self, obs: torch.Tensor, *, deterministic: bool = True, generator=None) -> torch.Tensor:
-        with torch.no_grad():
-            mean, log_std = self.actor(self.actor_params, obs)
-            if deterministic:
-                return mean.clamp(-1.0, 1.0)
-            noise = torch.randn(mean.shape, generator=generator)
-            return mean + log_std.exp() * noise
-
-    def state_dict(self) -> dict[str, dict[str, torch.Tensor]]:
-        return {"actor": self.actor.state_dict(self.actor_params), "critic": self.critic.state_dict(self.critic_params)}
-
-    def load_state(self, state: dict[str, dict[str, torch.Tensor]]) -> None:
-        """Parameters from ``state_dict()``'s form (KeyError/RuntimeError if the architecture differs)."""
-        self.actor_params = self.actor.layout.flatten(state["actor"]).requires_grad_(True)
-        self.critic_params = self.critic.layout.flatten(state["critic"]).requires_grad_(True)
-
-    def to_bytes(self) -> bytes:
-        """``state_dict()`` as a torch.save payload (the ``policy.pt`` of an artefact)."""
-        buf = io.BytesIO()
-        torch.save(self.state_dict(), buf)
-        return buf.getvalue()
-
-
-def gaussian_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-    z = (action - mean) / log_std.exp()
-    return (-0.5 * z * z - log_std - _LOG_SQRT_2PI).sum(-1)
-
-
-def executed_logprob(mean: torch.Tensor, log_std: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-    """Log-likelihood of the action the env executes, clip(a, -1, 1), under the Gaussian policy.
-
-    Every command past a bound executes as the bound, so a component at +-1 has probability mass
-    P(a >= 1) (resp. P(a <= -1)); inside the box it is the Gaussian density. This is the density
-    of the trajectory itself (a state sequence), and the one that matters for demos: their actions
-    are executed ones, often at the bound, and a policy whose mean PPO pushed past the bound in
-    the demo's direction reproduces them exactly, while its raw density at +-1 would call them
-    nearly impossible (GCL's Z_hat, AIRL's logit). And as an entropy bonus, E[-log p] of it stays
-    bounded as the std grows (the mass piles onto the two bounds), where the raw density's grows
-    like log std.
-    """
-    a = action.clamp(-1.0, 1.0)
-    std = log_std.exp()
-    inside = -0.5 * ((a - mean) / std) ** 2 - log_std - 0.5 * math.log(2 * math.pi)
-    high = torch.special.log_ndtr((mean - 1.0) / std)
-    low = torch.special.log_ndtr((-1.0 - mean) / std)
-    return torch.where(a >= 1.0, high, torch.where(a <= -1.0, low, inside)).sum(-1)
 
 
 @dataclass
@@ -254,7 +144,7 @@ def actor_loss(
     logratio = gaussian_logprob(mean, log_std, actions) - old_logprobs
     ratio = logratio.exp()
     surrogate = torch.min(ratio * advantages, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * advantages)
-    entropy = (log_std + 0.5 + _LOG_SQRT_2PI).sum(-1).mean(-1)
+    entropy = (log_std + 0.5 + LOG_SQRT_2PI).sum(-1).mean(-1)
     loss = -surrogate.mean(-1) - cfg.ent_coef * entropy  # a stack's losses are per seed, (S,)
     with torch.no_grad():
         clipfrac = ((ratio - 1).abs() > cfg.clip).float().mean(-1)
@@ -386,39 +276,3 @@ def _critic_steps(
 def learning_rate(base: float, *, decay: bool, update: int, total_updates: int) -> float:
     """Linear decay to 0 over the run (CleanRL's anneal_lr)."""
     return base * (1.0 - update / total_updates) if decay else base
-
-
-@dataclass
-class Evaluation:
-    mean: float
-    stderr: float
-    success_rate: float
-    distances: torch.Tensor = field(repr=False)
-
-
-def evaluate(env: BatchedEnv, agent: Agent, *, seed: int) -> Evaluation:
-    """Deterministic episodes (clipped mean action), one per env copy; the task metric per episode."""
-    return evaluate_controller(env, lambda obs: agent.act(obs, deterministic=True), seed=seed)
-
-
-def evaluate_controller(env: BatchedEnv, act: Callable[[torch.Tensor], torch.Tensor], *, seed: int) -> Evaluation:
-    """One episode per env copy of ``act(obs) -> action`` (which may read ``env.t``, e.g. a planner).
-
-    On a stack of envs (``rl.stack.EnvStack``), ``seed`` is one per env and the result is one
-    ``Evaluation`` per seed."""
-    obs = env.reset_torch(seed)
-    while True:
-        step = env.step_torch(act(obs))
-        obs = step.obs
-        if step.done:
-            break
-    d = step.info["distance"]
-    if d.dim() == 2:
-        return [_evaluation(row, env.success_threshold) for row in d]  # type: ignore[return-value]
-    return _evaluation(d, env.success_threshold)
-
-
-def _evaluation(d: torch.Tensor, threshold: float) -> Evaluation:
-    n = d.numel()
-    se = float(d.std() / math.sqrt(n)) if n > 1 else 0.0
-    return Evaluation(float(d.mean()), se, float((d < threshold).float().mean()), d)

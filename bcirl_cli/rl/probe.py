@@ -20,7 +20,7 @@ from torch import nn
 
 from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs.base import BatchedEnv
-from bcirl_cli.rl.ppo import Evaluation, evaluate
+from bcirl_cli.rl.evaluation import Evaluation, evaluate
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.train import train_ppo
 

@@ -56,7 +56,7 @@ def _adam_state(state: dict[str, Any]) -> AdamState:
 
 def _capture(obj: Any) -> Any:
     """The state of one part, as plain tensors and containers."""
-    from bcirl_cli.rl.ppo import Agent  # train.py's train_ppo uses this module
+    from bcirl_cli.rl.agent import Agent  # train.py's train_ppo uses this module
 
     if isinstance(obj, Agent):
         return {
@@ -94,7 +94,7 @@ def _capture(obj: Any) -> Any:
 
 def _restore(obj: Any, state: Any) -> None:
     """Load ``state`` into ``obj`` in place (tensors keep their identity: optimisers hold them)."""
-    from bcirl_cli.rl.ppo import Agent
+    from bcirl_cli.rl.agent import Agent
 
     if isinstance(obj, Agent):
         with torch.no_grad():

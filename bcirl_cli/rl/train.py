@@ -13,8 +13,10 @@ import torch
 
 from bcirl_cli.config import PPOConfig, outer_iterations
 from bcirl_cli.envs.base import BatchedEnv
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.evaluation import Evaluation, evaluate
 from bcirl_cli.rl.loop import Progress, run_loop
-from bcirl_cli.rl.ppo import Agent, Batch, Evaluation, RewardFn, evaluate, learning_rate, ppo_update, rollout
+from bcirl_cli.rl.ppo import Batch, RewardFn, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.stack import generators, per_seed, stack_envs

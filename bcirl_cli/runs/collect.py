@@ -16,8 +16,8 @@ from bcirl_cli.demos.layout import DemoSet, Episode
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.loop import Progress
-from bcirl_cli.rl.ppo import Agent
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.train import train_ppo
 from bcirl_cli.runs.checks import check_backend, check_seed

@@ -102,7 +102,7 @@ class LearnJob:
 
 @dataclass(frozen=True)
 class TransferJob:
-    """A transfer of a registered reward (or its policy), as ``transfer.prepare_transfer`` takes it."""
+    """A transfer of a registered reward (or its policy), as ``transfer_plan.prepare_transfer`` takes it."""
 
     reward_id: str
     dist: str
@@ -114,7 +114,7 @@ class TransferJob:
     demos_path: None = None
 
     def plan(self, registry: Registry) -> Any:
-        from bcirl_cli.runs.transfer import prepare_transfer
+        from bcirl_cli.runs.transfer_plan import prepare_transfer
 
         return prepare_transfer(
             registry=registry,

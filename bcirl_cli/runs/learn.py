@@ -259,7 +259,7 @@ def reward_probe(plan: LearnPlan) -> Any:
     if plan.method.produces != "reward" or cfg.probe_every is None:  # a policy (BC) has no reward to probe
         return None
     from bcirl_cli.rl.probe import Probe
-    from bcirl_cli.runs.transfer import method_ppo, train_config
+    from bcirl_cli.runs.transfer_plan import method_ppo, train_config
 
     ppo = method_ppo(plan.method.name, cfg.model_dump(mode="json")) or train_config(plan.env_id).ppo
     return Probe(every=cfg.probe_every, steps=cfg.probe_steps, episodes=cfg.probe_episodes, ppo=ppo, seed=plan.seed)

@@ -117,7 +117,7 @@ def test_fetch_expert_preset_fits_the_budget():
 
 @pytest.mark.slow
 def test_fetch_expert_ppo_reaches_95_percent_train_success_within_1m_steps():
-    from bcirl_cli.rl.ppo import evaluate
+    from bcirl_cli.rl.evaluation import evaluate
     from bcirl_cli.rl.train import train_ppo
 
     cfg = PRESETS["fetch"]["expert"]

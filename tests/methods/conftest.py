@@ -11,7 +11,8 @@ import torch
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.presets import preset
-from bcirl_cli.rl.ppo import Agent, Rollout, rollout
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.ppo import Rollout, rollout
 from bcirl_cli.runs.learn import load_demos
 
 DEMOS = Path(__file__).resolve().parents[2] / "demos" / "pointmass.h5"

@@ -8,7 +8,7 @@ import torch
 from bcirl_cli.methods.airl import AIRLObjective
 from bcirl_cli.methods.gail import GAILObjective
 from bcirl_cli.presets import preset
-from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.agent import Agent
 
 
 @pytest.mark.parametrize("name", ["airl", "gail"])

@@ -12,7 +12,7 @@ from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bc import learn_bc
 from bcirl_cli.methods.bcirl import bc_loss
 from bcirl_cli.presets import preset
-from bcirl_cli.rl.ppo import Agent
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.runs.learn import load_demos
 

@@ -8,8 +8,9 @@ import torch
 from bcirl_cli.config import PPOConfig
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import bc_loss, differentiable_inner_update
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent, Rollout, rollout
+from bcirl_cli.rl.ppo import Rollout, rollout
 
 
 def _double(ro: Rollout) -> Rollout:

@@ -14,7 +14,8 @@ import torch
 
 from bcirl_cli.envs import make_env
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.rl.ppo import Agent, evaluate
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.evaluation import evaluate
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.runs import collect, learn
 

@@ -63,7 +63,8 @@ def test_fetch_bcirl_improves_on_the_policy_it_started_from():
     """A short Fetch BC-IRL run (the preset, 205k env steps = 50 reward steps) ends with a policy
     that reaches more training goals than the freshly initialised one it started from (which
     barely moves: its mean action is ~0, so it succeeds only where HOME is already near the goal)."""
-    from bcirl_cli.rl.ppo import Agent, evaluate
+    from bcirl_cli.rl.agent import Agent
+    from bcirl_cli.rl.evaluation import evaluate
 
     torch.set_num_threads(1)
     cfg = preset("fetch", "bcirl").model_copy(update={"total_steps": 205_000})

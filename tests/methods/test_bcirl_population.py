@@ -15,8 +15,8 @@ from bcirl_cli.cli import app
 from bcirl_cli.config import PPOConfig
 from bcirl_cli.registry.checkpoints import RunCheckpoints
 from bcirl_cli.registry.core import Registry
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.population import Restarts, counted_per_member, fresh_agent, restart
-from bcirl_cli.rl.ppo import Agent
 from bcirl_cli.rl.seeds import Seeds
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -10,7 +10,8 @@ import torch
 from bcirl_cli.envs import make_env
 from bcirl_cli.methods.bcirl import bc_loss, learn_bcirl
 from bcirl_cli.presets import preset
-from bcirl_cli.rl.ppo import Agent, evaluate
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.evaluation import evaluate
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.runs.learn import load_demos
 

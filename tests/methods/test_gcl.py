@@ -13,7 +13,8 @@ from bcirl_cli.envs import make_env
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.gcl import DemoDensity, GCLObjective, demo_trajectories, learn_gcl, trajectory_logq
 from bcirl_cli.presets import preset
-from bcirl_cli.rl.ppo import Agent, Rollout, executed_logprob
+from bcirl_cli.rl.agent import Agent, executed_logprob
+from bcirl_cli.rl.ppo import Rollout
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.runs.learn import load_demos
 

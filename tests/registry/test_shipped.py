@@ -16,7 +16,7 @@ from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.registry.shipped import SHIPPED, open_layered, shipped_roots
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.runs.transfer import transfer_config
+from bcirl_cli.runs.transfer_plan import transfer_config
 
 
 def _tree_hash(root: Path) -> dict[str, str]:

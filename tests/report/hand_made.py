@@ -8,7 +8,7 @@ from bcirl_cli.envs import env_class
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.runs.transfer import transfer_config
+from bcirl_cli.runs.transfer_plan import transfer_config
 
 #: one PPO update of each env's transfer preset (the budget only enters the config hash here)
 STEPS = {"pointmass": 1280, "fetch": 4100, "trifinger": 40}

@@ -18,10 +18,11 @@ from bcirl_cli.envs.pointmass import OBSTACLE_CENTRE, OBSTACLE_SIZE, inside_obst
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.report.figures import make_figure, obstacle_corners, reward_grid
+from bcirl_cli.report.arena import obstacle_corners, reward_grid
+from bcirl_cli.report.figures import make_figure
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent
-from bcirl_cli.runs.transfer import transfer_config
+from bcirl_cli.runs.transfer_plan import transfer_config
 
 
 def bump_reward() -> RewardNet:

@@ -20,11 +20,11 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.registry.shipped import open_layered
-from bcirl_cli.report.figures import _demo_file
+from bcirl_cli.report.arena import demo_file
 from bcirl_cli.report.table_figures import column_runs, table_figure
 from bcirl_cli.report.tables import build_table
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent
 from bcirl_cli.runs.variants import variant_config
 
 CURVE = [{"step": 1280 * k, "distance": 1.0 / k} for k in range(1, 6)]
@@ -107,11 +107,11 @@ def test_the_demos_are_found_beside_a_shipped_run(root, tmp_path, monkeypatch):
         meta = reg.get("r1")
     gone = meta.model_copy(update={"demos": str(tmp_path / "elsewhere" / "pm.h5")})
     monkeypatch.chdir(tmp_path)
-    assert _demo_file(gone) is None
+    assert demo_file(gone) is None
     (tmp_path / "demos").mkdir()
     shutil.copy(meta.demos, tmp_path / "demos" / "pointmass.h5")
-    assert _demo_file(gone) == Path("demos") / "pointmass.h5"
-    assert _demo_file(gone.model_copy(update={"demos_sha256": "0" * 64})) is None, "another file's sha256"
+    assert demo_file(gone) == Path("demos") / "pointmass.h5"
+    assert demo_file(gone.model_copy(update={"demos_sha256": "0" * 64})) is None, "another file's sha256"
 
 
 def test_rollouts_of_a_shipped_transfer_read_its_policy_through_the_layer(root, tmp_path, monkeypatch):

@@ -18,7 +18,7 @@ from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.tables import FORMATS, PAPER, build_table, render
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.runs.transfer import transfer_config
+from bcirl_cli.runs.transfer_plan import transfer_config
 
 TRAIN = {0: 0.02, 1: 0.04, 2: 0.06}  # bcirl train_distance per seed
 EVAL_TRAIN = {0: 0.03, 1: 0.05, 2: 0.07}

@@ -17,10 +17,12 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.registry.policy_store import load_policy
+from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.evaluation import evaluate
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.ppo import Agent, evaluate
 from bcirl_cli.rl.seeds import Seeds
-from bcirl_cli.runs.transfer import find_transfer, method_ppo, transfer_config
+from bcirl_cli.runs.transfer import find_transfer
+from bcirl_cli.runs.transfer_plan import method_ppo, transfer_config
 
 UPDATE = 1280  # env steps of one point-mass PPO update (256 envs x 5 steps)
 
