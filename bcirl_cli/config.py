@@ -337,7 +337,8 @@ def with_overrides(cfg: _Config, items: Sequence[str]) -> _Config:
         parts = key.strip().split(".")
         if not sep or not all(parts):
             raise BcirlError(f"{item!r}: expected KEY=VALUE, e.g. ppo.lr=3e-4", field="overrides")
-        node, model = data, type(cfg)
+        node: dict[str, Any] = data
+        model: type[BaseModel] = type(cfg)
         for depth, part in enumerate(parts):
             fields = model.model_fields
             if part not in fields:

@@ -4,6 +4,7 @@ behind them. Registered on the main app by ``bcirl_cli.cli.app``, whose consoles
 from __future__ import annotations
 
 import sys
+from contextlib import AbstractContextManager
 from pathlib import Path
 from typing import Any, Optional
 
@@ -199,7 +200,8 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
                 task, total=max(ev.steps_total, 1), completed=ev.steps_done, info=info, description=ev.run.label
             )
 
-        display, events = progress, on_event
+        display: AbstractContextManager[Any] = progress  # a bar, or a board of runs side by side
+        events = on_event
         if runner.name == "ray":  # runs side by side: a row each, not one bar
             from bcirl_cli.cli.sweep import RunBoard
 

@@ -3,7 +3,13 @@ and which exceptions are Click's usage errors (``app.main`` prints each as one l
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from bcirl_cli.errors import BcirlError
+
+if TYPE_CHECKING:
+    import click
+    from typer._click.exceptions import ClickException as VendoredClickException
 
 #: library field -> the option that sets it, for error messages
 FLAGS = {
@@ -50,11 +56,11 @@ def worded(e: BcirlError) -> str:
     return f"{FLAGS.get(field, field)}: {e.message}"
 
 
-def click_exceptions() -> tuple[type[Exception], ...]:
+def click_exceptions() -> tuple[type[click.ClickException] | type[VendoredClickException], ...]:
     """Click's exception base, both the standalone package's and the copy newer Typer vendors."""
     import click
 
-    classes: list[type[Exception]] = [click.ClickException]
+    classes: list[type[click.ClickException] | type[VendoredClickException]] = [click.ClickException]
     try:
         from typer._click.exceptions import ClickException as Vendored
     except ImportError:

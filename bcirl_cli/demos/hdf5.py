@@ -163,7 +163,7 @@ def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: i
                 got = "a scalar" if length is None else f"{length} steps"
                 raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has {got}, expected {horizon} "
                                  "(inconsistent lengths: every episode lasts exactly the env's horizon)")
-            want = (length,) if dim is None else (length, obs_dim if dim == "obs_dim" else act_dim)
+            want: tuple[int | None, ...] = (length,) if dim is None else (length, obs_dim if dim == "obs_dim" else act_dim)
             if len(ds.shape) == 2 and dim is not None and ds.shape[0] == length and ds.shape != want:
                 noun = "observation" if dim == "obs_dim" else "action"
                 raise BcirlError(f"{where} is malformed: episode {name} {ds_name} have {noun} size {ds.shape[1]}, "
@@ -191,7 +191,7 @@ def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: i
                                      f"values beyond +-{MAX_ABS_VALUE:g} are not plausible for any task here")
                 data = data.astype(np.float32)
             arrays[ds_name] = data
-        episodes.append(Episode(**arrays))
+        episodes.append(Episode.of(**arrays))
     return tuple(episodes)
 
 

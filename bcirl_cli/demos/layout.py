@@ -12,7 +12,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Final, Literal
 
 import numpy as np
 import torch
@@ -20,8 +20,8 @@ from pydantic import BaseModel, ConfigDict, Field
 
 from bcirl_cli.util import package_version, utc_now
 
-FORMAT = "bcirl-demos"
-FORMAT_VERSION = 1
+FORMAT: Final = "bcirl-demos"
+FORMAT_VERSION: Final = 1
 ACTION_HANDLING = "clipped-to-action-space"
 ACTION_LOW, ACTION_HIGH = -1.0, 1.0
 #: bounds checked before any dataset is read, so a file's size claims cannot exhaust memory
@@ -87,6 +87,12 @@ class Episode:
 
     def __len__(self) -> int:
         return int(self.observations.shape[0])
+
+    @classmethod
+    def of(cls, **arrays: Any) -> Episode:
+        """An episode from numpy arrays or tensors, one per dataset of the layout (a reader's)."""
+        return cls(**{name: _as_tensor(arrays[name], torch.bool if kind == "bool" else torch.float32)
+                      for name, (kind, _) in EPISODE_DATASETS.items()})
 
 
 @dataclass(frozen=True)

@@ -118,6 +118,7 @@ def _dataset_env(ds: Any) -> str | None:
 def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[str, Any]]:
     """A DemoSet holding dataset ``did`` (checked), and a report of the conversion."""
     from bcirl_cli.envs import env_class
+    from bcirl_cli.envs.gym_env import GymEnv
 
     ds = load_local(did)
     where = f"minari:{did}"
@@ -126,9 +127,9 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
     if env is None:
         raise BcirlError(f"{where}: the dataset names no env; give one (gym:ID)", field="env")
     cls = env_class(env)
-    if recorded is not None and hasattr(cls, "make_id") and recorded.split("[")[0] != f"{GYM_PREFIX}{cls.make_id}":
+    if recorded is not None and issubclass(cls, GymEnv) and recorded.split("[")[0] != f"{GYM_PREFIX}{cls.make_id}":
         raise BcirlError(f"{where} was recorded on {recorded}, not {env}", field="env")
-    low, high = getattr(cls, "action_low", None), getattr(cls, "action_high", None)
+    box = cls if issubclass(cls, GymEnv) else None  # a gym env acts in its own box; a task here in [-1, 1]
     episodes: list[Episode] = []
     returns, worst, rounding = [], 0.0, 0.0
     for i, ep in enumerate(ds.iterate_episodes()):
@@ -149,19 +150,20 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
         term, trunc = np.asarray(ep.terminations, bool), np.asarray(ep.truncations, bool)
         if (term[:-1] | trunc[:-1]).any():
             raise BcirlError(f"{name}: it terminates or is truncated before its last step")
-        if low is not None:
+        if box is not None:
+            low, high = box.action_low, box.action_high
             if ((act < low) | (act > high)).any():
                 raise BcirlError(f"{name}: actions outside the env's action box [{low.tolist()}, {high.tolist()}] "
                                  f"(found {act.min():.4g} .. {act.max():.4g})")
-            norm = np.clip(cls.from_env_action(act), -1.0, 1.0).astype(np.float32)
-            back = cls.to_env_action(norm).astype(np.float32)  # what an export writes back
+            norm = np.clip(box.from_env_action(act), -1.0, 1.0).astype(np.float32)
+            back = box.to_env_action(norm).astype(np.float32)  # what an export writes back
             worst = max(worst, float(np.abs(back - act.astype(np.float32)).max(initial=0.0)))
         else:
             norm = act.astype(np.float32)
         for x in (obs, act, np.asarray(ep.rewards)):  # the layout stores float32
             rounding = max(rounding, float(np.abs(x.astype(np.float32).astype(np.float64) - x).max(initial=0.0)))
-        episodes.append(Episode(observations=obs[:-1], actions=norm, next_observations=obs[1:],
-                                rewards=np.asarray(ep.rewards), terminals=term, policy_means=norm))
+        episodes.append(Episode.of(observations=obs[:-1], actions=norm, next_observations=obs[1:],
+                                   rewards=np.asarray(ep.rewards), terminals=term, policy_means=norm))
         returns.append(float(np.sum(ep.rewards)))
     if not episodes:
         raise BcirlError(f"{where}: the dataset holds no episodes")
@@ -187,6 +189,7 @@ def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> 
     from minari.storage import get_dataset_path
 
     from bcirl_cli.envs import env_class
+    from bcirl_cli.envs.gym_env import GymEnv
 
     if (Path(get_dataset_path(did)) / "data").exists():
         raise BcirlError(f"{did}: a local Minari dataset of that id exists already; choose another id", field="id")
@@ -203,7 +206,8 @@ def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> 
         trunc[-1] = not term[-1]
         buffers.append(EpisodeBuffer(id=i, observations=obs, actions=act, rewards=ep.rewards.numpy().tolist(),
                                      terminations=term.tolist(), truncations=trunc.tolist()))
-    if hasattr(cls, "make_id"):
+    env: gym.Env | str  # a gym env made from its id, or a built-in task's gymnasium registration
+    if issubclass(cls, GymEnv):
         env = gym.make(cls.make_id, **cls.base_kwargs)
         spaces: dict[str, Any] = {}
     else:  # a built-in task: its gymnasium registration and its [-1, 1] box

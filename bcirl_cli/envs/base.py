@@ -52,7 +52,9 @@ class BatchedEnv(gym.vector.VectorEnv):
     #: episodes may end before the horizon (termination), so demo lengths vary; ``ended_at`` and
     #: ``terminated`` then say where each copy's did
     variable_length: ClassVar[bool] = False
-    metadata: ClassVar[dict[str, Any]] = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
+    ended_at: torch.Tensor  # (N,) steps at which each copy's episode ended; only where variable_length
+    terminated: torch.Tensor  # (N,) bool: ended by the env, not its time limit; only where variable_length
+    metadata: dict[str, Any] = {"autoreset_mode": gym.vector.AutoresetMode.NEXT_STEP}
 
     def __init__(self, *, num_envs: int, dist: str = "train", seed: int | None = None, backend: str = "torch") -> None:
         if dist not in self.distributions:
@@ -125,8 +127,7 @@ class BatchedEnv(gym.vector.VectorEnv):
         return self.observe(self.state)
 
     def step_torch(self, action: torch.Tensor) -> StepResult:
-        self._check_step(action)
-        self.state = self.dynamics(self.state, action.clamp(-1.0, 1.0))
+        self.state = self.dynamics(self._check_step(action), action.clamp(-1.0, 1.0))
         obs = self.observe(self.state)
         dist = self.distance(obs)
         return StepResult(obs=obs, reward=-dist, done=self._advance(), info={"distance": dist})
@@ -143,9 +144,8 @@ class BatchedEnv(gym.vector.VectorEnv):
         """``step_torch`` of every env in ``envs`` (all ``rowwise``, of one class) with actions
         (S, N, act_dim), as one call: results are (S, N, ...)."""
         first = envs[0]
-        for env, a in zip(envs, action):
-            env._check_step(a)
-        state = first.dynamics(torch.cat([e.state for e in envs]), action.reshape(-1, first.act_dim).clamp(-1.0, 1.0))
+        states = [env._check_step(a) for env, a in zip(envs, action)]
+        state = first.dynamics(torch.cat(states), action.reshape(-1, first.act_dim).clamp(-1.0, 1.0))
         obs = first.observe(state)
         dist = first.distance(obs)
         done = False
@@ -157,11 +157,13 @@ class BatchedEnv(gym.vector.VectorEnv):
             obs=obs.view(*lead, -1), reward=-dist.view(lead), done=done, info={"distance": dist.view(lead)}
         )
 
-    def _check_step(self, action: torch.Tensor) -> None:
+    def _check_step(self, action: torch.Tensor) -> torch.Tensor:
+        """The state an action of this shape steps from (an error before a reset)."""
         if self.state is None or self._needs_reset:
             raise RuntimeError("step_torch called before reset_torch (or after the episode ended)")
         if action.shape != (self.num_envs, self.act_dim):
             raise ValueError(f"action shape {tuple(action.shape)} != {(self.num_envs, self.act_dim)}")
+        return self.state
 
     def _advance(self) -> bool:
         self.t += 1

@@ -45,13 +45,16 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
-from typing import ClassVar
+from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 import torch
 
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.envs.kinematics import Chain, asset_path, parse_chain
+
+if TYPE_CHECKING:  # pybullet loads only when a scene is made
+    from bcirl_cli.envs.bullet import BulletRobots
 
 URDF = asset_path("fetch", "fetch_arm.urdf")
 ARM_JOINTS = (
@@ -128,7 +131,7 @@ class FetchReachEnv(BatchedEnv):
         self.level = self.level_of[dist]
         self.exclude_train = dist.startswith("region-")
         self.bullet = None
-        self._viewer = None  # a one-copy pybullet scene for render_rgb on the torch backend
+        self._viewer: BulletRobots | None = None  # a one-copy pybullet scene for render_rgb on the torch backend
         if backend == "pybullet":
             from bcirl_cli.envs.bullet import BulletRobots
 

@@ -309,7 +309,9 @@ class GymEnv(BatchedEnv):
             raise ValueError(f"action shape {tuple(action.shape)} != {(self.num_envs, self.act_dim)}")
         native = self.to_env_action(action.detach().clamp(-1.0, 1.0).double().numpy())
         space = self.envs.single_action_space
-        obs, rew, term, _trunc, _ = self.envs.step(native.astype(space.dtype).reshape((self.num_envs, *space.shape)))
+        obs, rew, term, _trunc, _ = self.envs.step(
+            native.astype(space.dtype).reshape((self.num_envs, *(space.shape or ())))
+        )
         alive = self.alive
         reward = torch.as_tensor(np.asarray(rew, dtype=np.float32)) * alive
         self.state = torch.where(alive[:, None], self._obs(obs), self.state)  # ended copies stay put
@@ -338,7 +340,7 @@ class GymEnv(BatchedEnv):
         envs = getattr(self, "envs", None)
         if envs is not None:
             envs.close()
-            self.envs = None
+            del self.envs
 
 
 __all__ = [

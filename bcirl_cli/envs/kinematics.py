@@ -47,6 +47,15 @@ def _floats(text: str | None, default: tuple[float, ...]) -> tuple[float, ...]:
     return default if text is None else tuple(float(v) for v in text.split())
 
 
+def _link(joint: ET.Element, tag: str) -> str:
+    """The link a URDF joint's ``<parent>`` or ``<child>`` names."""
+    el = joint.find(tag)
+    link = None if el is None else el.get("link")
+    if link is None:
+        raise ValueError(f"URDF joint {joint.get('name')!r} names no {tag} link")
+    return link
+
+
 def parse_joints(urdf_path: str | Path) -> dict[str, JointSpec]:
     """All joints of a URDF, keyed by the name of their child link."""
     root = ET.parse(urdf_path).getroot()
@@ -65,8 +74,8 @@ def parse_joints(urdf_path: str | Path) -> dict[str, JointSpec]:
         spec = JointSpec(
             name=j.get("name", ""),
             type=jtype,
-            parent=j.find("parent").get("link"),  # type: ignore[union-attr]
-            child=j.find("child").get("link"),  # type: ignore[union-attr]
+            parent=_link(j, "parent"),
+            child=_link(j, "child"),
             xyz=_floats(None if origin is None else origin.get("xyz"), (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
             rpy=_floats(None if origin is None else origin.get("rpy"), (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
             axis=_floats(None if axis is None else axis.get("xyz"), (1.0, 0.0, 0.0)),  # type: ignore[arg-type]

@@ -28,12 +28,16 @@ the joint limits (never active at these widths).
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.envs.kinematics import Chain, asset_path, parse_chain
+
+if TYPE_CHECKING:  # pybullet loads only when a scene is made
+    from bcirl_cli.envs.bullet import BulletRobots
 
 URDF = asset_path("trifinger", "trifingerpro.urdf")
 FINGERS = (0, 120, 240)
@@ -103,7 +107,7 @@ class TriFingerReachEnv(BatchedEnv):
         self.lower = torch.tensor(LOWER * 3)
         self.upper = torch.tensor(UPPER * 3)
         self.bullet = None
-        self._viewer = None
+        self._viewer: BulletRobots | None = None
         if backend == "pybullet":
             from bcirl_cli.envs.bullet import BulletRobots
 

@@ -27,7 +27,16 @@ from bcirl_cli.rl.ppo import Batch, Rollout, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.probe import BoundProbe, Probe, StackProbe
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
-from bcirl_cli.rl.stack import Generator, generators, per_seed, randperm, stack_envs, stack_rewards
+from bcirl_cli.rl.stack import (
+    EnvStack,
+    Generator,
+    RewardStack,
+    generators,
+    per_seed,
+    randperm,
+    stack_envs,
+    stack_rewards,
+)
 
 
 def bc_loss(
@@ -58,11 +67,11 @@ def action_loss(predicted: torch.Tensor, actions: torch.Tensor, *, clip_aware: b
 
 def differentiable_inner_update(
     agent: Agent,
-    reward: RewardNet,
+    reward: RewardNet | RewardStack,
     ro: Rollout,
     cfg: PPOConfig,
     *,
-    lr: float,
+    lr: float | torch.Tensor,
     generator: Generator,
     update_critic: bool = True,
 ) -> dict[str, float | list[float]]:
@@ -146,7 +155,10 @@ def learn_bcirl_seeds(
     psi = list(reward.parameters())
     gen = generators([s.updates for s in learners])
     env, eval_env = stack_envs(learner_envs), stack_envs(eval_envs)
-    env.reset_torch(learners[0].train_env if len(learners) == 1 else [s.train_env for s in learners])
+    if isinstance(env, EnvStack):
+        env.reset_torch([s.train_env for s in learners])
+    else:
+        env.reset_torch(learners[0].train_env)
     lead = (lambda x: x) if size == 1 else (lambda x: x[0])  # the registered learner's row of a population's stat
 
     iterations = cfg.outer_iterations

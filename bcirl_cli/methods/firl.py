@@ -16,6 +16,7 @@ import torch
 import torch.nn.functional as F
 
 from bcirl_cli.config import FIRLConfig
+from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import StateRewardObjective, bce_step, irl_learner, sample_demos, sample_transitions
 from bcirl_cli.rl.agent import Agent
@@ -65,4 +66,8 @@ class FIRLObjective(StateRewardObjective):
         return {"loss": self.step(self.reward_loss(ro)), **stats}
 
 
-learn_firl = irl_learner(lambda env, demos, cfg: FIRLObjective(obs_dim=env.obs_dim, cfg=cfg))
+def _make(env: BatchedEnv, demos: Demos, cfg: FIRLConfig) -> FIRLObjective:
+    return FIRLObjective(obs_dim=env.obs_dim, cfg=cfg)
+
+
+learn_firl = irl_learner(_make)

@@ -12,6 +12,7 @@ from __future__ import annotations
 import torch
 
 from bcirl_cli.config import GAILConfig
+from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.methods.base import Demos
 from bcirl_cli.methods.irl_loop import StateRewardObjective, bce_step, irl_learner, sample_demos, sample_transitions
 from bcirl_cli.rl.agent import Agent
@@ -35,4 +36,8 @@ class GAILObjective(StateRewardObjective):
         return bce_step(self.opt, e_logit, p_logit)
 
 
-learn_gail = irl_learner(lambda env, demos, cfg: GAILObjective(obs_dim=env.obs_dim, cfg=cfg))
+def _make(env: BatchedEnv, demos: Demos, cfg: GAILConfig) -> GAILObjective:
+    return GAILObjective(obs_dim=env.obs_dim, cfg=cfg)
+
+
+learn_gail = irl_learner(_make)

@@ -35,7 +35,12 @@ def _per_trajectory(
 
 def trajectory_logq(agent: Agent, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
     """sum_t log pi(executed a_t | s_t) for (B, T, ...) trajectories (no graph)."""
-    return _per_trajectory(lambda o, a: executed_logprob(*agent.actor(agent.actor_params, o), a), obs, actions)
+
+    def logq(o: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        mean, log_std = agent.actor(agent.actor_params, o)
+        return executed_logprob(mean, log_std, a)
+
+    return _per_trajectory(logq, obs, actions)
 
 
 class DemoDensity(nn.Module):

@@ -8,7 +8,7 @@ methods differ only in the two calls into their ``Objective``.
 
 from __future__ import annotations
 
-from typing import Callable, Protocol
+from typing import Callable, Protocol, TypeVar
 
 import torch
 import torch.nn.functional as F
@@ -86,7 +86,11 @@ def bce_step(opt: torch.optim.Optimizer, expert_logit: torch.Tensor, policy_logi
     return {"loss": float(loss.detach()), "disc_acc": float(acc)}
 
 
-def irl_learner(make_objective: Callable[[BatchedEnv, Demos, IRLConfig], Objective]) -> Callable[..., MethodResult]:
+#: a method's own config (AIRLConfig, ...), which its objective's factory takes
+Cfg = TypeVar("Cfg", bound=IRLConfig)
+
+
+def irl_learner(make_objective: Callable[[BatchedEnv, Demos, Cfg], Objective]) -> Callable[..., MethodResult]:
     """A method's learn function from its objective's factory (which checks env and demos)."""
 
     def learn(
@@ -94,7 +98,7 @@ def irl_learner(make_objective: Callable[[BatchedEnv, Demos, IRLConfig], Objecti
         env: BatchedEnv,
         eval_env: BatchedEnv,
         demos: Demos,
-        cfg: IRLConfig,
+        cfg: Cfg,
         seeds: Seeds,
         progress: Progress | None = None,
         checkpoint: Checkpoint | None = None,
@@ -136,11 +140,11 @@ def learn_with_objective(
     env.reset_torch(seeds.train_env)
     iterations = cfg.outer_iterations
 
-    def iteration(it: int) -> dict[str, float]:
+    def iteration(it: int) -> dict[str, float | list[float]]:
         ro = rollout(env, agent, generator=gen)
-        stats: dict[str, float] = {}
+        stats: dict[str, float | list[float]] = {}
         for _ in range(cfg.reward_updates):
-            stats = objective.update(ro, agent, demos, generator=gen)
+            stats = {**objective.update(ro, agent, demos, generator=gen)}  # the last update's
         with torch.no_grad():
             rewards = objective.policy_reward(ro, agent)
         batch = Batch.from_rollout(ro, rewards, ppo)

@@ -109,10 +109,12 @@ def _step(
 ) -> tuple[float, float]:
     """One Adam step on the negative log-likelihood log Z - mean r(s'); returns (loss, log Z)."""
     log_z, dlog_z = log_partition(reward, grid, log_area, grad=True)
+    assert dlog_z is not None  # asked for (grad=True)
     opt.zero_grad(set_to_none=True)
     demo_reward = reward(demo_states).mean()
     (-demo_reward).backward()
     for p, g in zip(reward.parameters(), dlog_z):
+        assert p.grad is not None  # set by the backward pass above
         p.grad += g
     opt.step()
     return float(log_z - demo_reward.detach()), float(log_z)
@@ -166,7 +168,9 @@ def learn_maxent(
         # gradient let the offset drift (by tens over a run). Pin it: the returned reward is the
         # log-density itself (log Z = 0), so exported rewards are comparable across runs.
         log_z, _ = log_partition(reward, grid, log_area)
-        reward.net[-1].bias -= log_z
+        out = reward.net[-1]
+        assert isinstance(out, torch.nn.Linear)  # the reward's output layer
+        out.bias.sub_(log_z)
         loss = log_partition(reward, grid, log_area)[0] - reward(states).mean()  # on every demo state
     metrics: dict[str, float | None] = {
         "train_distance": None,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 from bcirl_cli.config import AIRLConfig, BCConfig, BCIRLConfig, GAILConfig, PPOConfig, TrainConfig, _Config
 
 # 1 hidden layer of 128 tanh units for policy and reward (paper appendix). Policy batch 4096 in
@@ -18,7 +20,7 @@ EXPERT_PPO = PPO.model_copy(update={"lr": 1e-3, "init_log_std": -1.0})
 # - reward_inputs "fetch-relative": [joints, goal - ee], so what is learnt carries to new goals;
 # - reward_init_gain 0.01 / reward_feature_gain 4 (as on point mass): a flat start, and units
 #   that can peak at the goal.
-REWARD_SHAPE = dict(reward_inputs="fetch-relative", reward_init_gain=0.01, reward_feature_gain=4.0)
+REWARD_SHAPE: dict[str, Any] = dict(reward_inputs="fetch-relative", reward_init_gain=0.01, reward_feature_gain=4.0)
 # BC-IRL keeps the paper's lr, batch and budget, and adds: no reward-lr decay (the paper does not
 # say it decays, and 1M steps are only 243 reward steps); initial log-std -1, as for the expert.
 BCIRL_PPO = PPO.model_copy(update={"init_log_std": -1.0})

@@ -9,6 +9,8 @@ point-mass split). Budgets: 1M env steps for the expert, reward learning and eac
 
 from __future__ import annotations
 
+from typing import Any
+
 from bcirl_cli import config as C
 from bcirl_cli.errors import BcirlError
 
@@ -44,7 +46,7 @@ def gym_preset(env_id: str, method: str) -> C._Config:
     ppo = gym_ppo(horizon)
     # a reward that starts near zero (output layer x 0.01), as on every built-in task: PPO does not
     # first climb a random landscape; BC-IRL's policy mean is tanh-squashed as there
-    adv = dict(
+    adv: dict[str, Any] = dict(
         total_steps=STEPS, reward_lr=3e-4, reward_batch=256, reward_init_gain=0.01, eval_every=10, eval_episodes=20
     )
     presets: dict[str, C._Config] = {

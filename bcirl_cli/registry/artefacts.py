@@ -62,6 +62,14 @@ def parse_id(artefact_id: str) -> tuple[str, int] | None:
     return (KIND_OF_PREFIX[m.group(1)], int(m.group(2))) if m else None
 
 
+def id_number(artefact_id: str) -> int:
+    """``"r12" -> 12``, for an id already known to be one (ValueError if it is not)."""
+    parsed = parse_id(artefact_id)
+    if parsed is None:
+        raise ValueError(f"not an artefact id: {artefact_id!r}")
+    return parsed[1]
+
+
 def canonical_json(obj: Any) -> str:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), allow_nan=False)
 
@@ -233,7 +241,8 @@ class ArtefactMeta(BaseModel):
     @classmethod
     def _iso(cls, v: str) -> str:
         t = datetime.fromisoformat(v)
-        if t.utcoffset() is None or t.utcoffset().total_seconds() != 0:
+        offset = t.utcoffset()
+        if offset is None or offset.total_seconds() != 0:
             raise ValueError(f"created_at must be an ISO time in UTC, got {v!r}")
         return v
 

@@ -50,6 +50,7 @@ from bcirl_cli.registry.artefacts import (
     first_error,
     fsync,
     git_revision,
+    id_number,
     json_data,
     package_version,
     parse_id,
@@ -249,7 +250,7 @@ class Registry(Reading, Upkeep):
 
         fields = meta.model_dump(exclude={"format", "id", "created_at", "files"})
         return self._store(
-            meta.kind, fields, write, num=parse_id(meta.id)[1] if keep_id else None, created_at=meta.created_at
+            meta.kind, fields, write, num=id_number(meta.id) if keep_id else None, created_at=meta.created_at
         )
 
     def _store(

@@ -19,7 +19,15 @@ import sqlite_utils
 from pydantic import ValidationError
 
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.artefacts import INDEX_COLUMNS, META_FILE, ArtefactMeta, first_error, parse_id, sha256_file
+from bcirl_cli.registry.artefacts import (
+    INDEX_COLUMNS,
+    META_FILE,
+    ArtefactMeta,
+    first_error,
+    id_number,
+    parse_id,
+    sha256_file,
+)
 
 DB_FILE = "registry.db"
 
@@ -72,7 +80,7 @@ def index_row(meta: ArtefactMeta, meta_sha: str) -> dict[str, Any]:
     return {
         "id": meta.id,
         "kind": meta.kind,
-        "num": parse_id(meta.id)[1],
+        "num": id_number(meta.id),
         "env": meta.env,
         "method": meta.method,
         "seed": meta.seed,
@@ -86,10 +94,11 @@ def index_row(meta: ArtefactMeta, meta_sha: str) -> dict[str, Any]:
 
 
 def create_tables(db: sqlite_utils.Database) -> None:
-    db["artefacts"].create(INDEX_COLUMNS, pk="id", if_not_exists=True)
-    db["counters"].create({"kind": str, "last": int}, pk="kind", if_not_exists=True)
-    db["artefacts"].create_index(["parent"], if_not_exists=True)
-    db["artefacts"].create_index(["kind", "env", "method"], if_not_exists=True)
+    artefacts, counters = db.table("artefacts"), db.table("counters")
+    artefacts.create(INDEX_COLUMNS, pk="id", if_not_exists=True)
+    counters.create({"kind": str, "last": int}, pk="kind", if_not_exists=True)
+    artefacts.create_index(["parent"], if_not_exists=True)
+    artefacts.create_index(["kind", "env", "method"], if_not_exists=True)
 
 
 def owner_alive(folder: Path) -> bool:

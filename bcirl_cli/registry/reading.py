@@ -4,6 +4,7 @@ seed; lineage; and a reward rebuilt from its files."""
 
 from __future__ import annotations
 
+import builtins  # a class here has a method named list: its annotations name the type so
 import logging
 from collections.abc import Mapping
 from pathlib import Path
@@ -134,24 +135,24 @@ class Reading:
         config: BaseModel | Mapping[str, Any] | None = None,
         config_hash: str | None = None,
         seed: int | None = None,
-    ) -> list[ArtefactMeta]:
+    ) -> builtins.list[ArtefactMeta]:
         """Artefacts of ``kind`` with the given env / method / config (or its hash) / seed."""
         if config is not None:
             config_hash = _config_hash(config if isinstance(config, BaseModel) else dict(config))
         return self.scan(kind, env, method, config_hash=config_hash, seed=seed)[0]
 
     @sqlite_errors
-    def unindexed(self) -> list[str]:
+    def unindexed(self) -> builtins.list[str]:
         """Ids of artefact folders the index has no row for (``verify`` says what each one is)."""
         return [p.name for p in artefact_folders(self.root) if self._row(p.name) is None]
 
     @sqlite_errors
-    def children(self, artefact_id: str) -> list[str]:
+    def children(self, artefact_id: str) -> builtins.list[str]:
         rows = self.db["artefacts"].rows_where("parent = ?", [artefact_id], order_by="kind, num", select="id")
         return [r["id"] for r in rows]
 
     @sqlite_errors
-    def lineage(self, artefact_id: str) -> list[str]:
+    def lineage(self, artefact_id: str) -> builtins.list[str]:
         """``[id, parent, grandparent, ...]``; stops at a parent that is no longer registered."""
         chain, cur = [artefact_id], self._require_row(artefact_id)
         while cur["parent"] and cur["parent"] not in chain:

@@ -70,12 +70,14 @@ def reindex(root: Path) -> ReindexOutcome:
             if meta is None:
                 out.problems.append(Problem(severity="error", id=aid, message=f"not indexed: {why}"))
                 continue
-            db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
-            kind, num = parse_id(aid)  # type: ignore[misc]
+            db.table("artefacts").insert(index_row(meta, sha256_file(folder / META_FILE)))
+            parsed = parse_id(aid)
+            assert parsed is not None  # artefact_folders yields id-named folders only
+            kind, num = parsed
             counters[kind] = max(counters.get(kind, 0), num)
             out.indexed.append(aid)
         for kind, last in counters.items():
-            db["counters"].upsert({"kind": kind, "last": last}, pk="kind")
+            db.table("counters").upsert({"kind": kind, "last": last}, pk="kind")
         db.execute("COMMIT")
         db.close()
         with open(new_path, "rb") as f:

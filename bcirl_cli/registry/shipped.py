@@ -14,10 +14,11 @@ One layer per registry folder under ``rewards/study/`` (``rewards/study/reach`` 
 
 from __future__ import annotations
 
+import builtins  # a class here has a method named list: its annotations name the type so
 import os
 import sqlite3
 from pathlib import Path
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 import sqlite_utils
 
@@ -66,7 +67,13 @@ def _local(artefact_id: str) -> tuple[str | None, str]:
     return (layer, local) if sep else (None, artefact_id)
 
 
-class LayeredRegistry:
+if TYPE_CHECKING:  # it reads as a Registry: every method not defined here is the user's (__getattr__)
+    _ReadsAsRegistry = Registry
+else:
+    _ReadsAsRegistry = object
+
+
+class LayeredRegistry(_ReadsAsRegistry):
     """The user's registry (writes, and everything not listed here) over read-only layers."""
 
     def __init__(self, user: Registry | None, layers: dict[str, ReadOnlyRegistry]) -> None:
@@ -154,7 +161,7 @@ class LayeredRegistry:
     def list(self, *args: Any, **kwargs: Any) -> list[ArtefactMeta]:
         return self._all("list", *args, **kwargs)
 
-    def children(self, artefact_id: str) -> list[str]:
+    def children(self, artefact_id: str) -> builtins.list[str]:
         """Those derived from it: in its own layer, and in the user's registry (a user's transfer
         of a shipped reward names the shipped id as its parent)."""
         hit = self._layer(artefact_id)
@@ -171,7 +178,7 @@ class LayeredRegistry:
         hit = self._layer(artefact_id)
         return self._need_user().export(artefact_id, dest) if hit is None else hit[0].export(hit[1], dest)
 
-    def lineage(self, artefact_id: str) -> list[str]:
+    def lineage(self, artefact_id: str) -> builtins.list[str]:
         hit = self._layer(artefact_id)
         if hit is not None:
             name = _local(artefact_id)[0]

@@ -11,12 +11,13 @@ import logging
 import os
 import shutil
 import uuid
+from contextlib import AbstractContextManager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.faults import fault_point
-from bcirl_cli.registry.artefacts import META_FILE, REWARD_PT2, Problem, parse_id, sha256_file
+from bcirl_cli.registry.artefacts import META_FILE, REWARD_PT2, ArtefactMeta, Problem, id_number, parse_id, sha256_file
 from bcirl_cli.registry.index import artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
 
 log = logging.getLogger("bcirl.registry")
@@ -27,6 +28,15 @@ class Upkeep:
 
     root: Path
     db: Any
+
+    if TYPE_CHECKING:  # what it uses of Registry (core.py) and its Reading mixin, for the type checker
+
+        def _transaction(self) -> AbstractContextManager[None]: ...
+        def _row(self, artefact_id: str) -> dict[str, Any] | None: ...
+        def _require_row(self, artefact_id: str) -> dict[str, Any]: ...
+        def get(self, artefact_id: str) -> ArtefactMeta: ...
+        def path(self, artefact_id: str, name: str, *, verify: bool = True) -> Path: ...
+        def children(self, artefact_id: str) -> list[str]: ...
 
     def _adopt_orphans(self) -> tuple[list[str], list[Problem]]:
         """Inside a write transaction: index every complete, verified artefact folder without a row
@@ -51,7 +61,7 @@ class Upkeep:
                     )
                 )
                 continue
-            num = parse_id(aid)[1]
+            num = id_number(aid)
             self.db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
             last = list(self.db["counters"].rows_where("kind = ?", [meta.kind]))
             self.db["counters"].upsert({"kind": meta.kind, "last": max(num, last[0]["last"] if last else 0)}, pk="kind")
@@ -187,7 +197,7 @@ class Upkeep:
                         )
                     )
                     continue
-                meta, why = check_folder(self.root, entry.name)
+                adoptable, why = check_folder(self.root, entry.name)
                 problems.append(
                     Problem(
                         severity="warning",
@@ -195,7 +205,7 @@ class Upkeep:
                         message=(
                             "complete artefact without an index row (an interrupted registration); "
                             "`rewards verify --clean` adopts it"
-                            if meta is not None
+                            if adoptable is not None
                             else f"folder without an index row that is not a complete artefact ({why}); "
                             "`rewards verify --clean` deletes it"
                         ),

@@ -155,7 +155,7 @@ def draw_rollouts(ax: Any, paths: np.ndarray, cmap: str) -> None:
     t = np.linspace(0.0, 0.75, T)  # 0 = darkest (first step); stop short of white
     for p in paths:
         segs = np.stack([p[:-1], p[1:]], axis=1)
-        ax.add_collection(LineCollection(segs, colors=[colormap(cmap)(x) for x in t], lw=1.5, zorder=3))
+        ax.add_collection(LineCollection(list(segs), colors=[colormap(cmap)(x) for x in t], lw=1.5, zorder=3))
         ax.plot(p[0, 0], p[0, 1], "o", color=colormap(cmap)(0.0), ms=3, zorder=3)
 
 

@@ -171,12 +171,12 @@ def curves_figure(
         ]
     groups: dict[tuple[str, str, str], list[list[dict[str, Any]]]] = {}
     for t in transfers:
-        key = (
+        group = (
             str(t.config.get("mode", t.info.get("mode"))),
             str(t.config.get("dist", t.info.get("dist"))),
             t.config_hash,
         )
-        groups.setdefault(key, []).append(t.curve)
+        groups.setdefault(group, []).append(t.curve)
     metric = env_class(meta.env).metric_name
     key = "success" if metric == "success rate" else "distance"
     fig = Figure(figsize=(11, 4.2))
@@ -236,15 +236,18 @@ def frames_figure(
     agent = load_policy(registry, source)
     dist = meta.info.get("dist") or dist
     env = make_env(meta.env, num_envs=1, dist=dist, seed=seed, backend="pybullet")
+    render = getattr(env, "render_rgb", None)  # the reach tasks' pybullet camera
+    if render is None:
+        raise BcirlError(f"frames: env {meta.env!r} has no pybullet camera (reach tasks only)", field="figure")
     obs = env.reset_torch(seed)
     shots = {0, *np.linspace(0, env.horizon, count).round().astype(int).tolist()}
-    frames: list[tuple[int, np.ndarray]] = [(0, env.render_rgb())]
+    frames: list[tuple[int, np.ndarray]] = [(0, render())]
     t = 0
     while True:
         step = env.step_torch(agent.act(obs, deterministic=True))
         obs, t = step.obs, t + 1
         if t in shots:
-            frames.append((t, env.render_rgb()))
+            frames.append((t, render()))
         if step.done:
             break
     env.close()

@@ -43,14 +43,16 @@ def plan_gym_table(env: str, transfer_kwargs: Iterable[str]) -> str:
     """Check and register the table ``reproduce --env`` fills: every distribution is made once here,
     so a kwarg the env rejects fails before any run."""
     from bcirl_cli.envs import env_class
-    from bcirl_cli.envs.gym_env import is_gym_name, kwargs_label, parse_kwargs
+    from bcirl_cli.envs.gym_env import GymEnv, is_gym_name, kwargs_label, parse_kwargs
     from bcirl_cli.errors import BcirlError
 
     if not is_gym_name(env):
         raise BcirlError(f"is for gym:ID envs, not {env!r}; the paper's tasks use --table", field="env")
     dists = [kwargs_label(parse_kwargs([k], field="transfer_kwargs")) for k in transfer_kwargs]
+    cls = env_class(env)
+    assert issubclass(cls, GymEnv)  # a gym:ID name (checked above)
     for d in dists:
-        env_class(env).check_dist(d)
+        cls.check_dist(d)
     return register_gym_table(env, dists)
 
 

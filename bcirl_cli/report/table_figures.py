@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 
 from bcirl_cli.envs import env_class
@@ -104,7 +105,7 @@ def _grid(n: int, *, width: float = PANEL, height: float = PANEL) -> tuple[Figur
 
 def _legend_below(fig: Figure, axes: list, ncol: int) -> None:
     """One legend for the figure, below the panels, so it covers no data."""
-    seen: dict[str, object] = {}
+    seen: dict[str, Artist] = {}
     for ax in axes:
         for h, lab in zip(*ax.get_legend_handles_labels()):
             seen.setdefault(lab, h)

@@ -95,7 +95,7 @@ def _learning_runs(registry: Registry, env: str) -> list[ArtefactMeta]:
     return sorted(registry.find("reward", env=env) + registry.find("policy", env=env), key=lambda m: m.created_at)
 
 
-def _transfer_key(t: ArtefactMeta) -> tuple[str | None, str, str, str]:
+def _transfer_key(t: ArtefactMeta) -> tuple[str | None, Any, Any, Any]:  # (parent, dist, mode, eval backend)
     cfg = t.config
     mode = cfg.get("mode", t.info.get("mode"))
     return t.parent, cfg.get("dist", t.info.get("dist")), mode, cfg.get("eval_backend", "torch")
@@ -133,7 +133,7 @@ def build_table(
         names = order_methods(methods) if methods is not None else (order_methods(found) or list(tdef.default_methods))
         cols = tdef.method_columns(names)
 
-    by_key: dict[tuple[str | None, str, str, str], list[ArtefactMeta]] = {}
+    by_key: dict[tuple[str | None, Any, Any, Any], list[ArtefactMeta]] = {}
     for t in transfers:
         if t.parent is not None:
             by_key.setdefault(_transfer_key(t), []).append(t)
@@ -159,7 +159,7 @@ def build_table(
                 f"{label}: {dropped} older reward run(s) of a seed already "
                 f"counted were left out (per seed: the latest run of the preset, else the latest run)"
             )
-        budgets = sorted({r.config.get("total_steps") for r in kept if r.config.get("total_steps")})
+        budgets = sorted({r.config["total_steps"] for r in kept if r.config.get("total_steps")})
         if len({r.config_hash for r in kept}) > 1 and not tdef.variants:
             notes.append(
                 f"{label}: runs with different configs are mixed "

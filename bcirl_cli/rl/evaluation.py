@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable, Sequence, overload
 
 import torch
 
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.agent import Agent
+from bcirl_cli.rl.stack import Envs, EnvStack
 
 
 @dataclass
@@ -22,12 +23,27 @@ class Evaluation:
     distances: torch.Tensor = field(repr=False)
 
 
-def evaluate(env: BatchedEnv, agent: Agent, *, seed: int) -> Evaluation:
+@overload
+def evaluate(env: BatchedEnv, agent: Agent, *, seed: int) -> Evaluation: ...
+@overload
+def evaluate(env: EnvStack, agent: Agent, *, seed: Sequence[int]) -> list[Evaluation]: ...
+
+
+def evaluate(env: Envs, agent: Agent, *, seed: Any) -> Evaluation | list[Evaluation]:
     """Deterministic episodes (clipped mean action), one per env copy; the task metric per episode."""
     return evaluate_controller(env, lambda obs: agent.act(obs, deterministic=True), seed=seed)
 
 
-def evaluate_controller(env: BatchedEnv, act: Callable[[torch.Tensor], torch.Tensor], *, seed: int) -> Evaluation:
+Act = Callable[[torch.Tensor], torch.Tensor]
+
+
+@overload
+def evaluate_controller(env: BatchedEnv, act: Act, *, seed: int) -> Evaluation: ...
+@overload
+def evaluate_controller(env: EnvStack, act: Act, *, seed: Sequence[int]) -> list[Evaluation]: ...
+
+
+def evaluate_controller(env: Envs, act: Act, *, seed: Any) -> Evaluation | list[Evaluation]:
     """One episode per env copy of ``act(obs) -> action`` (which may read ``env.t``, e.g. a planner).
 
     On a stack of envs (``rl.stack.EnvStack``), ``seed`` is one per env and the result is one
@@ -40,7 +56,7 @@ def evaluate_controller(env: BatchedEnv, act: Callable[[torch.Tensor], torch.Ten
             break
     d = step.info["distance"]
     if d.dim() == 2:
-        return [_evaluation(row, env.success_threshold) for row in d]  # type: ignore[return-value]
+        return [_evaluation(row, env.success_threshold) for row in d]
     return _evaluation(d, env.success_threshold)
 
 

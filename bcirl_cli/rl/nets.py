@@ -122,7 +122,8 @@ def _batched_is_bitwise(seeds: int, rows: int, in_dim: int, out_dim: int, dtype:
             xs, ws, bs = (t.clone().requires_grad_(True) for t in (x, w, b))
             y = fn(torch.tanh(xs), ws, bs)
             grads = torch.autograd.grad(y, (xs, ws, bs), g, create_graph=True)  # BC-IRL's meta-gradient
-            second = torch.autograd.grad(sum((d * d).sum() for d in grads), (xs, ws))  # differentiates twice
+            squares = sum(((d * d).sum() for d in grads), torch.zeros((), dtype=dtype))
+            second = torch.autograd.grad(squares, (xs, ws))  # differentiates twice
             outs.append((y.detach(), *(d.detach() for d in grads), *second))
     return all(torch.equal(a, c) for a, c in zip(*outs))
 
@@ -207,18 +208,19 @@ class RewardNet(nn.Module):
         # re-tilts the plane and the policy swings between walls; with fan-in init the units
         # bend inside the arena and the reward can grow a peak at the goal.
         sizes = (spec.obs_dim if self.inputs is None else self.inputs.out_dim, *spec.hidden, 1)
+        linears = [nn.Linear(a, b) for a, b in zip(sizes[:-1], sizes[1:])]  # made (and drawn) in this order
         layers: list[nn.Module] = []
-        for a, b in zip(sizes[:-1], sizes[1:]):
-            layers += [nn.Linear(a, b), nn.Tanh()]
+        for linear in linears:
+            layers += [linear, nn.Tanh()]
         self.net = nn.Sequential(*layers[:-1])
         # ``in_gain`` scales the first layer: with fan-in init on a 2-D input each unit bends over
         # ~1.4 / |w| >= 2 units of state, so the reward can only grow a peak as broad as the arena
         # (and a reward lr of 1e-4 moves w by < 0.5 in a whole run). ``out_gain`` scales the last.
         with torch.no_grad():
-            self.net[0].weight.mul_(in_gain)
-            self.net[0].bias.mul_(in_gain)
-            self.net[-1].weight.mul_(out_gain)
-            self.net[-1].bias.mul_(out_gain)
+            linears[0].weight.mul_(in_gain)
+            linears[0].bias.mul_(in_gain)
+            linears[-1].weight.mul_(out_gain)
+            linears[-1].bias.mul_(out_gain)
 
     def forward(self, next_obs: torch.Tensor) -> torch.Tensor:
         x = next_obs if self.inputs is None else self.inputs(next_obs)

@@ -21,11 +21,10 @@ from typing import Callable
 import torch
 
 from bcirl_cli.config import PPOConfig
-from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.rl.agent import LOG_SQRT_2PI, Agent, gaussian_logprob
 from bcirl_cli.rl.nets import Functional, Params
 from bcirl_cli.rl.optim import adam_step, clip_grad_norm
-from bcirl_cli.rl.stack import Generator, per_seed, randn, randperm, seed_major, take
+from bcirl_cli.rl.stack import Envs, Generator, per_seed, randn, randperm, seed_major, take
 
 RewardFn = Callable[[torch.Tensor], torch.Tensor]  # next_obs (..., obs_dim) -> reward (...)
 
@@ -49,7 +48,7 @@ class Rollout:
         return self.final_distance.dim() == 2
 
 
-def rollout(env: BatchedEnv, agent: Agent, *, generator: Generator) -> Rollout:
+def rollout(env: Envs, agent: Agent, *, generator: Generator) -> Rollout:
     """Run the stochastic policy for one fixed-horizon episode of every env."""
     obs = env.reset_torch()
     buf: dict[str, list[torch.Tensor]] = {k: [] for k in ("obs", "act", "next", "rew")}
@@ -197,7 +196,8 @@ def ppo_update(
         for start in range(0, B, mb_size):
             mb = [x.narrow(perm.dim() - 1, start, mb_size) for x in shuffled]
             with torch.enable_grad():  # also works when called under no_grad (finite differences)
-                loss, stats = actor_loss(agent.actor, agent.actor_params, *mb, cfg)
+                obs, actions, old_logprobs, advantages = mb
+                loss, stats = actor_loss(agent.actor, agent.actor_params, obs, actions, old_logprobs, advantages, cfg)
                 (grad,) = torch.autograd.grad(loss.sum(), agent.actor_params, create_graph=differentiable)
             agent.actor_params, agent.actor_opt = adam_step(
                 agent.actor_params,

@@ -133,9 +133,9 @@ def snapshot(parts: dict[str, Any], iteration: int, counters: dict[str, Any]) ->
 
 def resume(checkpoint: Checkpoint | None, parts: dict[str, Any], **counters: Any) -> tuple[Any, ...]:
     """Load the checkpoint's snapshot (if any) into ``parts``; returns (first iteration, *counters)."""
-    state = None if checkpoint is None else checkpoint.state
-    if state is None:
+    if checkpoint is None or checkpoint.state is None:
         return (0, *counters.values())
+    state = checkpoint.state
     if state.get("format") != FORMAT or set(state["parts"]) != set(parts) or set(state["counters"]) != set(counters):
         raise ValueError("the checkpoint does not hold this loop's state (another method or version)")
     for name, obj in parts.items():

@@ -123,7 +123,11 @@ class EnvStack:
             e.close()
 
 
-def stack_envs(envs: Sequence[BatchedEnv]) -> BatchedEnv | EnvStack:
+#: one env, or several seeds' envs stepped as one
+Envs = BatchedEnv | EnvStack
+
+
+def stack_envs(envs: Sequence[BatchedEnv]) -> Envs:
     return envs[0] if len(envs) == 1 else EnvStack(envs)
 
 

@@ -19,7 +19,7 @@ from bcirl_cli.rl.loop import Progress, run_loop
 from bcirl_cli.rl.ppo import Batch, RewardFn, learning_rate, ppo_update, rollout
 from bcirl_cli.rl.resume import Checkpoint
 from bcirl_cli.rl.seeds import Seeds
-from bcirl_cli.rl.stack import generators, per_seed, stack_envs
+from bcirl_cli.rl.stack import EnvStack, generators, per_seed, stack_envs
 
 
 @dataclass
@@ -83,25 +83,29 @@ def train_ppo_seeds(
         raise ValueError("one env, eval env, reward (and starting agent, if any) per seed")
     if (None in reward_fns) and any(f is not None for f in reward_fns):
         raise ValueError("a stack trains all seeds on learned rewards or all on the env's own")
-    for env in envs:
-        if cfg.num_steps != env.horizon or cfg.num_envs != env.num_envs:
+    for one in envs:
+        if cfg.num_steps != one.horizon or cfg.num_envs != one.num_envs:
             raise ValueError(
                 f"config wants {cfg.num_envs} envs x {cfg.num_steps} steps; env has "
-                f"{env.num_envs} x horizon {env.horizon}"
+                f"{one.num_envs} x horizon {one.horizon}"
             )
     gen = generators([s.updates for s in seeds])
     env, eval_env = stack_envs(envs), stack_envs(eval_envs)
-    env.reset_torch(seeds[0].train_env if n == 1 else [s.train_env for s in seeds])
+    if isinstance(env, EnvStack):
+        env.reset_torch([s.train_env for s in seeds])
+    else:
+        env.reset_torch(seeds[0].train_env)
     if agents is None:
         agents = [
             Agent.create(obs_dim=envs[0].obs_dim, act_dim=envs[0].act_dim, cfg=cfg, seed=s.policy_init) for s in seeds
         ]
     agent = Agent.stack(list(agents))
     fns = list(reward_fns)
+    learned = [f for f in fns if f is not None]  # all of them, or none (checked above)
     reward_fn = (
         fns[0]
         if n == 1 or fns[0] is None
-        else (lambda next_obs: torch.stack([f(next_obs[:, i]) for i, f in enumerate(fns)], dim=1))
+        else (lambda next_obs: torch.stack([f(next_obs[:, i]) for i, f in enumerate(learned)], dim=1))
     )  # (T, S, N)
     total_updates = outer_iterations(total_steps, cfg.batch_size)
 

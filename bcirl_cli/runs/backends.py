@@ -80,7 +80,7 @@ class SerialBackend:
         key = stack_key(job, registry)
         if key is None:
             return []
-        mates, seeds = [], {job.seed}  # type: ignore[attr-defined]
+        mates, seeds = [], {job.seed}
         for t in later:
             if t.key in done or any(a not in done for a in t.after):
                 continue

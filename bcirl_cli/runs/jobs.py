@@ -25,7 +25,11 @@ from bcirl_cli.rl.loop import Progress
 
 class Job(Protocol):
     #: a file the run reads, by the path its lineage records (a worker gets a copy); None: none
-    demos_path: Path | None
+    @property
+    def demos_path(self) -> Path | None: ...
+
+    @property
+    def seed(self) -> int: ...
 
     def registered(self, registry: Registry) -> ArtefactMeta | None: ...
 
@@ -161,6 +165,11 @@ class Step:
     steps: int  # env steps the run takes (for progress)
     make: Callable[[Mapping[Hashable, str]], Job]
     after: tuple[Hashable, ...] = ()
+
+
+def ready(job: Job) -> Callable[[Mapping[Hashable, str]], Job]:
+    """``Step.make`` of a job that needs no earlier run's id."""
+    return lambda _ids: job
 
 
 @dataclass

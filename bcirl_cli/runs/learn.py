@@ -230,6 +230,7 @@ def learn_rewards(
     pairs = [_learning_envs(p, s) for p, s in zip(plans, seeds)]
     start = time.perf_counter()
     probe = reward_probe(first)  # each seed's probe takes its own seed (rl.probe.Probe.on_stack)
+    assert spec.learn_seeds is not None  # spec.stacks(...) said so
     results = spec.learn_seeds(
         envs=[e for e, _ in pairs],
         eval_envs=[v for _, v in pairs],

@@ -8,6 +8,7 @@ Workers report progress to a small actor that the driver polls while it waits fo
 
 from __future__ import annotations
 
+import logging
 import os
 import shutil
 import tempfile
@@ -89,7 +90,7 @@ class RayBackend:
                 num_cpus=None if self.address else self.num_cpus or os.cpu_count(),
                 include_dashboard=False,
                 log_to_driver=False,
-                logging_level="ERROR",
+                logging_level=logging.ERROR,
             )
         except (ConnectionError, RuntimeError, ValueError) as e:
             where = f"cluster at {self.address}" if self.address else "a local Ray"
@@ -127,7 +128,8 @@ def _check_reachable(address: str, timeout: float = 5.0) -> None:
 def _schedule(steps: Sequence[Step], *, registry: Registry, emit: Emit) -> dict[Hashable, Finished]:
     """Submit each step once those it needs are registered; register results as they come."""
     task = ray.remote(num_cpus=1, max_retries=0)(run_in_worker)
-    board = ray.remote(num_cpus=0)(ProgressBoard).remote()
+    # an actor handle (Any: ray's stubs type the handle's methods as the class's plain functions)
+    board: Any = ray.remote(num_cpus=0)(ProgressBoard).remote()
     by_index = dict(enumerate(steps))
     done: dict[Hashable, Finished] = {}
     failed: dict[Hashable, str] = {}

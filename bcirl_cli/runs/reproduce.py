@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable
+from typing import Any, Callable, Hashable, Iterable, Mapping
 
 from bcirl_cli.config import TrainConfig, outer_iterations
 from bcirl_cli.errors import BcirlError
@@ -26,7 +26,7 @@ from bcirl_cli.methods import METHODS
 from bcirl_cli.presets import PRESETS, preset
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.runs.backends import SerialBackend
-from bcirl_cli.runs.jobs import LearnJob, RunEvent, Step, TransferJob
+from bcirl_cli.runs.jobs import LearnJob, RunEvent, Step, TransferJob, ready
 from bcirl_cli.runs.studies import table_def, variant_config
 from bcirl_cli.util import is_gym
 
@@ -136,11 +136,11 @@ def reproduce(
         known = set(tdef.methods)
         default = tdef.methods
     else:  # a column per method: every reward-learning method with a preset for the env
-        presets = PRESETS.get(env, {})
+        presets: set[str] = set(PRESETS.get(env, {}))
         if is_gym(env):  # a user's gymnasium env: every method that runs on it has a generic preset
             from bcirl_cli.envs import env_class
 
-            presets = {m: None for m, s in METHODS.items() if s.unsupported(env, env_class(env).obs_dim) is None}
+            presets = {m for m, s in METHODS.items() if s.unsupported(env, env_class(env).obs_dim) is None}
         known = {m for m in presets if m in METHODS and METHODS[m].produces == "reward"}
         default = list(tdef.default_methods)
     methods = list(dict.fromkeys(methods)) if methods is not None else default
@@ -234,16 +234,16 @@ def reproduce(
                 demos_path=demos_path,
                 demos_sha256=demo_sha or "",
             )
-            steps.append(Step(index, run.label, run.steps, make=lambda _ids, job=job: job))
+            steps.append(Step(index, run.label, run.steps, make=ready(job)))
             continue
-        after = (reward_step[run.learner],)
+        after: tuple[int, ...] = (reward_step[run.learner],)
         twin = (run.learner, run.dist, run.mode)
         if run.eval_backend == "torch":
             trained_step[twin] = index
         elif twin in trained_step:
             after += (trained_step[twin],)
 
-        def make(ids: dict, run: Run = run, parent: int = after[0]) -> TransferJob:
+        def make(ids: Mapping[Hashable, str], run: Run = run, parent: int = after[0]) -> TransferJob:
             return TransferJob(
                 reward_id=ids[parent],
                 dist=run.dist or "",
@@ -256,10 +256,12 @@ def reproduce(
 
         steps.append(Step(index, run.label, run.steps, make=make, after=after))
 
-    finished_steps, current = 0, {}  # env steps of the finished runs; of each running one
+    finished_steps = 0  # env steps of the finished runs; of each running one:
+    current: dict[Hashable, int] = {}
 
     def on_run(ev: RunEvent) -> None:
         nonlocal finished_steps
+        assert isinstance(ev.key, int)  # a step's key is its index in the plan
         run = plan[ev.key][0]
         if ev.event in ("done", "failed"):
             finished_steps += run.steps if ev.event == "done" else 0

@@ -18,7 +18,7 @@ from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.artefacts import config_hash
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.runs.backends import SerialBackend
-from bcirl_cli.runs.jobs import Emit, Finished, LearnJob, Step
+from bcirl_cli.runs.jobs import Emit, Finished, LearnJob, Step, ready
 
 
 @dataclass(frozen=True)
@@ -100,7 +100,7 @@ def plan_sweep(
     if not seeds:
         raise BcirlError("give at least one seed", field="seeds")
     checks.check_backend(env_id, backend, field="env_backend")
-    request = dict(env_id=env_id, method=method, steps=steps, backend=backend)
+    request: dict[str, Any] = dict(env_id=env_id, method=method, steps=steps, backend=backend)
     learn.prepare_learn(**request, overrides=overrides, check_demos=False)  # --set, --steps, ... alone first
     for key, values in axes:  # then each grid value alone, so an error names --grid
         for v in values:
@@ -150,6 +150,6 @@ def _as_grid(prepare: Any) -> Any:
 
 def sweep(plan: SweepPlan, *, registry: Registry, backend: Any = None, emit: Emit | None = None) -> SweepOutcome:
     """Run (or reuse) every point of ``plan`` on ``backend`` (default: serial, in this process)."""
-    steps = [Step(i, p.label, p.steps, make=lambda _ids, job=p.job: job) for i, p in enumerate(plan.points)]
+    steps = [Step(i, p.label, p.steps, make=ready(p.job)) for i, p in enumerate(plan.points)]
     done = (backend or SerialBackend()).run(steps, registry=registry, emit=emit)
     return SweepOutcome(plan=plan, runs=[done[i] for i in range(len(plan.points))])

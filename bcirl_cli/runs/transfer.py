@@ -211,11 +211,11 @@ def transfer_seeds(
     assert first.cfg is not None
     curves: list[list[dict[str, Any]]] = [[] for _ in runs]
     pairs = [_train_envs(p, r.seeds) for (p, _), r in zip(runs, starts)]
-    agents = None
-    if first.mode == "policy+reward":
-        agents = [r.agent for r in starts]
-        for curve, r, (_, curve_env) in zip(curves, starts, pairs):
-            ev0 = evaluate(curve_env, r.agent, seed=r.seeds.curve_eval)
+    agents: list[Agent] | None = None
+    if first.mode == "policy+reward":  # each fine-tunes its reward's policy
+        agents = [_loaded(r.agent) for r in starts]
+        for curve, r, agent, (_, curve_env) in zip(curves, starts, agents, pairs):
+            ev0 = evaluate(curve_env, agent, seed=r.seeds.curve_eval)
             curve.append({"step": 0, "distance": ev0.mean, "success": ev0.success_rate})
     start = time.perf_counter()
     results = train_ppo_seeds(
@@ -271,13 +271,23 @@ def stackable(runs: Sequence[tuple[TransferPlan, int]], registry: Registry) -> b
         return False
     if first.mode == "policy+reward":  # the starting policies must share one architecture
         ppos = {
-            json.dumps(method_ppo(p.parent.method, p.parent.config).model_dump(mode="json"), sort_keys=True)
+            json.dumps(_dump(method_ppo(p.parent.method, p.parent.config)), sort_keys=True)
             for p, _ in runs
             if p.parent is not None
         }
         if len(ppos) != 1:
             return False
     return all(trained_twin(p, registry, s) is None for p, s in runs)
+
+
+def _loaded(agent: Agent | None) -> Agent:
+    if agent is None:
+        raise ValueError("policy+reward starts from the reward's policy, and none was loaded")
+    return agent
+
+
+def _dump(ppo: PPOConfig | None) -> dict[str, Any] | None:
+    return None if ppo is None else ppo.model_dump(mode="json")
 
 
 def trained_twin(plan: TransferPlan, registry: Registry, seed: int) -> ArtefactMeta | None:
