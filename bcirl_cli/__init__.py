@@ -52,7 +52,7 @@ class _RegisterWhenGymnasiumLoads(importlib.abc.MetaPathFinder):
                 exec_module(module)
                 register_gym_ids()
 
-            spec.loader.exec_module = exec_then_register  # type: ignore[method-assign]
+            spec.loader.exec_module = exec_then_register
         return spec
 
 

@@ -61,7 +61,7 @@ class _Learner(_Config):
     def checkpoint_interval(self) -> int:
         """Outer iterations between checkpoints: ``checkpoint_every`` where a config has it, else at
         every curve point."""
-        return getattr(self, "checkpoint_every", None) or self.eval_every  # type: ignore[attr-defined]
+        return getattr(self, "checkpoint_every", None) or self.eval_every  # type: ignore[attr-defined]  # every config that checkpoints has it
 
 
 class _Probed(_Learner):

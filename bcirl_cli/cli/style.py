@@ -8,8 +8,8 @@ from typer.core import TyperCommand, TyperGroup
 class _BareHelp:
     """typer shows its own --help as ``--help <bool>``; a flag reads better bare, like ours."""
 
-    def get_help_option(self, ctx):  # type: ignore[no-untyped-def]
-        option = super().get_help_option(ctx)  # type: ignore[misc]
+    def get_help_option(self, ctx):
+        option = super().get_help_option(ctx)
         if option is not None:
             option.metavar = ""
         return option

@@ -108,9 +108,7 @@ def _read_attrs(f: Any, where: str) -> DemoAttrs:
         raise BcirlError(f"{where} is not a bcirl demos file: format is {fmt!r}, expected {FORMAT!r}")
     version = raw.get("format_version")
     if type(version) is not int or version != FORMAT_VERSION:  # 1.0 or True is not version 1
-        raise BcirlError(
-            f"{where}: unsupported format_version {version!r} (this bcirl reads version {FORMAT_VERSION})"
-        )
+        raise BcirlError(f"{where}: unsupported format_version {version!r} (this bcirl reads version {FORMAT_VERSION})")
     missing = [name for name in _REQUIRED_ATTRS if name not in raw]
     if missing:
         raise BcirlError(f"{where} is malformed: missing attribute(s) {', '.join(missing)}")
@@ -144,9 +142,7 @@ def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: i
     expected = [episode_name(i) for i in range(len(names))]
     if names != expected:
         odd = next(n for n, e in zip(names, expected) if n != e)
-        raise BcirlError(
-            f"{where} is malformed: episode groups must be named 000000, 000001, ...; found {odd!r}"
-        )
+        raise BcirlError(f"{where} is malformed: episode groups must be named 000000, 000001, ...; found {odd!r}")
     episodes = []
     for name in names:
         g = group[name]
@@ -161,19 +157,27 @@ def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: i
             length = ds.shape[0] if len(ds.shape) >= 1 else None
             if horizon is not None and length != horizon:
                 got = "a scalar" if length is None else f"{length} steps"
-                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has {got}, expected {horizon} "
-                                 "(inconsistent lengths: every episode lasts exactly the env's horizon)")
-            want: tuple[int | None, ...] = (length,) if dim is None else (length, obs_dim if dim == "obs_dim" else act_dim)
+                raise BcirlError(
+                    f"{where} is malformed: episode {name} {ds_name} has {got}, expected {horizon} "
+                    "(inconsistent lengths: every episode lasts exactly the env's horizon)"
+                )
+            want: tuple[int | None, ...] = (
+                (length,) if dim is None else (length, obs_dim if dim == "obs_dim" else act_dim)
+            )
             if len(ds.shape) == 2 and dim is not None and ds.shape[0] == length and ds.shape != want:
                 noun = "observation" if dim == "obs_dim" else "action"
-                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} have {noun} size {ds.shape[1]}, "
-                                 f"expected {want[1]}")
+                raise BcirlError(
+                    f"{where} is malformed: episode {name} {ds_name} have {noun} size {ds.shape[1]}, expected {want[1]}"
+                )
             if ds.shape != want or length is None or not 1 <= length <= 1_000_000:
-                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has shape {ds.shape}, "
-                                 f"expected {want}")
+                raise BcirlError(
+                    f"{where} is malformed: episode {name} {ds_name} has shape {ds.shape}, expected {want}"
+                )
             if kind == "float" and (ds.dtype.kind != "f" or ds.dtype.itemsize > 8):
-                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has type {ds.dtype}, "
-                                 "expected float32 (the layout's float type)")
+                raise BcirlError(
+                    f"{where} is malformed: episode {name} {ds_name} has type {ds.dtype}, "
+                    "expected float32 (the layout's float type)"
+                )
             data = np.asarray(ds[()])
             if kind == "bool":
                 if data.dtype.kind not in "biu" or (data.dtype.kind != "b" and not np.isin(data, (0, 1)).all()):
@@ -187,8 +191,10 @@ def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: i
                 with np.errstate(all="ignore"):
                     big = np.isfinite(data) & (np.abs(data) > MAX_ABS_VALUE)
                 if big.any():
-                    raise BcirlError(f"{where} is malformed: episode {name} {ds_name} holds {data[big].flat[0]:.3g}; "
-                                     f"values beyond +-{MAX_ABS_VALUE:g} are not plausible for any task here")
+                    raise BcirlError(
+                        f"{where} is malformed: episode {name} {ds_name} holds {data[big].flat[0]:.3g}; "
+                        f"values beyond +-{MAX_ABS_VALUE:g} are not plausible for any task here"
+                    )
                 data = data.astype(np.float32)
             arrays[ds_name] = data
         episodes.append(Episode.of(**arrays))
@@ -224,13 +230,19 @@ def read_demos(path: Path, *, env: str | None = None) -> DemoSet:
                 raise BcirlError(f"{where} holds demos for env {attrs.env_id!r}, not {expected.env_id!r}")
             cls = expected or ENVS.get(attrs.env_id)  # the layout's bounds come from the env
             if cls is not None:
-                for what, have, want in (("observations", attrs.obs_dim, cls.obs_dim), ("actions", attrs.act_dim, cls.act_dim)):
+                for what, have, want in (
+                    ("observations", attrs.obs_dim, cls.obs_dim),
+                    ("actions", attrs.act_dim, cls.act_dim),
+                ):
                     if have != want:
                         raise BcirlError(f"{where}: {what} have size {have}, expected {want} for env {cls.env_id!r}")
-            episodes = _read_episodes(f, where, obs_dim=cls.obs_dim if cls else attrs.obs_dim,
-                                      act_dim=cls.act_dim if cls else attrs.act_dim,
-                                      horizon=cls.horizon if cls and not cls.variable_length
-                                      else None)
+            episodes = _read_episodes(
+                f,
+                where,
+                obs_dim=cls.obs_dim if cls else attrs.obs_dim,
+                act_dim=cls.act_dim if cls else attrs.act_dim,
+                horizon=cls.horizon if cls and not cls.variable_length else None,
+            )
     except BcirlError:
         raise
     except (OSError, KeyError, ValueError, TypeError) as exc:

@@ -91,8 +91,12 @@ class Episode:
     @classmethod
     def of(cls, **arrays: Any) -> Episode:
         """An episode from numpy arrays or tensors, one per dataset of the layout (a reader's)."""
-        return cls(**{name: _as_tensor(arrays[name], torch.bool if kind == "bool" else torch.float32)
-                      for name, (kind, _) in EPISODE_DATASETS.items()})
+        return cls(
+            **{
+                name: _as_tensor(arrays[name], torch.bool if kind == "bool" else torch.float32)
+                for name, (kind, _) in EPISODE_DATASETS.items()
+            }
+        )
 
 
 @dataclass(frozen=True)
@@ -159,9 +163,7 @@ def episode_name(i: int) -> str:
     return f"{i:06d}"
 
 
-def find_problem(
-    episodes: tuple[Episode, ...], attrs: DemoAttrs, obs_dim: int, act_dim: int
-) -> str | None:
+def find_problem(episodes: tuple[Episode, ...], attrs: DemoAttrs, obs_dim: int, act_dim: int) -> str | None:
     """First thing wrong with a demo set, as a short phrase, or None."""
     if not episodes:
         return "it holds no episodes"

@@ -79,8 +79,10 @@ def _same(a: DemoSet, b: DemoSet) -> bool:
     import torch
 
     return len(a.episodes) == len(b.episodes) and all(
-        torch.equal(getattr(x, f), getattr(y, f)) for x, y in zip(a.episodes, b.episodes)
-        for f in ("observations", "actions", "next_observations", "rewards", "terminals", "policy_means"))
+        torch.equal(getattr(x, f), getattr(y, f))
+        for x, y in zip(a.episodes, b.episodes)
+        for f in ("observations", "actions", "next_observations", "rewards", "terminals", "policy_means")
+    )
 
 
 def load_local(did: str):
@@ -90,8 +92,11 @@ def load_local(did: str):
 
     where = get_dataset_path(did)
     if not (Path(where) / "data").exists():
-        raise BcirlError(f"minari:{did}: no such dataset installed locally (looked in {where.parent}); "
-                         "bcirl reads only local datasets: `minari download` it or set MINARI_DATASETS_PATH", field="demos")
+        raise BcirlError(
+            f"minari:{did}: no such dataset installed locally (looked in {where.parent}); "
+            "bcirl reads only local datasets: `minari download` it or set MINARI_DATASETS_PATH",
+            field="demos",
+        )
     try:
         return minari.load_dataset(did, download=False)
     except Exception as e:  # noqa: BLE001 - a damaged dataset folder
@@ -142,8 +147,10 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
         obs = obs.reshape(obs.shape[0], -1)
         act = act.reshape(act.shape[0], -1)
         if obs.shape != (t + 1, cls.obs_dim) or act.shape != (t, cls.act_dim):
-            raise BcirlError(f"{name}: observations {obs.shape} / actions {act.shape}, expected "
-                             f"({t + 1}, {cls.obs_dim}) / ({t}, {cls.act_dim}) for env {cls.env_id}")
+            raise BcirlError(
+                f"{name}: observations {obs.shape} / actions {act.shape}, expected "
+                f"({t + 1}, {cls.obs_dim}) / ({t}, {cls.act_dim}) for env {cls.env_id}"
+            )
         for what, x in (("observations", obs), ("actions", act), ("rewards", np.asarray(ep.rewards))):
             if not np.isfinite(x).all():
                 raise BcirlError(f"{name}: {what} contain {'NaN' if np.isnan(x).any() else 'inf'}")
@@ -153,8 +160,10 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
         if box is not None:
             low, high = box.action_low, box.action_high
             if ((act < low) | (act > high)).any():
-                raise BcirlError(f"{name}: actions outside the env's action box [{low.tolist()}, {high.tolist()}] "
-                                 f"(found {act.min():.4g} .. {act.max():.4g})")
+                raise BcirlError(
+                    f"{name}: actions outside the env's action box [{low.tolist()}, {high.tolist()}] "
+                    f"(found {act.min():.4g} .. {act.max():.4g})"
+                )
             norm = np.clip(box.from_env_action(act), -1.0, 1.0).astype(np.float32)
             back = box.to_env_action(norm).astype(np.float32)  # what an export writes back
             worst = max(worst, float(np.abs(back - act.astype(np.float32)).max(initial=0.0)))
@@ -162,22 +171,45 @@ def import_minari(did: str, *, env: str | None = None) -> tuple[DemoSet, dict[st
             norm = act.astype(np.float32)
         for x in (obs, act, np.asarray(ep.rewards)):  # the layout stores float32
             rounding = max(rounding, float(np.abs(x.astype(np.float32).astype(np.float64) - x).max(initial=0.0)))
-        episodes.append(Episode.of(observations=obs[:-1], actions=norm, next_observations=obs[1:],
-                                   rewards=np.asarray(ep.rewards), terminals=term, policy_means=norm))
+        episodes.append(
+            Episode.of(
+                observations=obs[:-1],
+                actions=norm,
+                next_observations=obs[1:],
+                rewards=np.asarray(ep.rewards),
+                terminals=term,
+                policy_means=norm,
+            )
+        )
         returns.append(float(np.sum(ep.rewards)))
     if not episodes:
         raise BcirlError(f"{where}: the dataset holds no episodes")
-    info = {"source": "minari", "dataset_id": did, "recorded_env": recorded,
-            "minari_version": str(getattr(ds.spec, "minari_version", "")),
-            "algorithm_name": getattr(ds.spec, "algorithm_name", None)}
+    info = {
+        "source": "minari",
+        "dataset_id": did,
+        "recorded_env": recorded,
+        "minari_version": str(getattr(ds.spec, "minari_version", "")),
+        "algorithm_name": getattr(ds.spec, "algorithm_name", None),
+    }
     try:
-        demo_set = DemoSet.build(episodes, env_id=cls.env_id, dist="train", seed=0,
-                                 expert_metric=float(np.mean(returns)), expert_metric_name="episode return",
-                                 expert=info)
+        demo_set = DemoSet.build(
+            episodes,
+            env_id=cls.env_id,
+            dist="train",
+            seed=0,
+            expert_metric=float(np.mean(returns)),
+            expert_metric_name="episode return",
+            expert=info,
+        )
     except ValueError as e:
         raise BcirlError(f"{where}: {e}") from None
-    return demo_set, {"episodes": len(episodes), "env": cls.env_id, "mean_return": float(np.mean(returns)),
-                      "action_roundtrip_max_error": worst, "float32_rounding_max_error": rounding}
+    return demo_set, {
+        "episodes": len(episodes),
+        "env": cls.env_id,
+        "mean_return": float(np.mean(returns)),
+        "action_roundtrip_max_error": worst,
+        "float32_rounding_max_error": rounding,
+    }
 
 
 def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> Any:
@@ -204,16 +236,26 @@ def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> 
         term = ep.terminals.numpy().astype(bool)
         trunc = np.zeros_like(term)
         trunc[-1] = not term[-1]
-        buffers.append(EpisodeBuffer(id=i, observations=obs, actions=act, rewards=ep.rewards.numpy().tolist(),
-                                     terminations=term.tolist(), truncations=trunc.tolist()))
+        buffers.append(
+            EpisodeBuffer(
+                id=i,
+                observations=obs,
+                actions=act,
+                rewards=ep.rewards.numpy().tolist(),
+                terminations=term.tolist(),
+                truncations=trunc.tolist(),
+            )
+        )
     env: gym.Env | str  # a gym env made from its id, or a built-in task's gymnasium registration
     if issubclass(cls, GymEnv):
         env = gym.make(cls.make_id, **cls.base_kwargs)
         spaces: dict[str, Any] = {}
     else:  # a built-in task: its gymnasium registration and its [-1, 1] box
         env = cls.gym_id
-        spaces = {"observation_space": gym.spaces.Box(-np.inf, np.inf, (cls.obs_dim,), np.float32),
-                  "action_space": gym.spaces.Box(-1.0, 1.0, (cls.act_dim,), np.float32)}
+        spaces = {
+            "observation_space": gym.spaces.Box(-np.inf, np.inf, (cls.obs_dim,), np.float32),
+            "action_space": gym.spaces.Box(-1.0, 1.0, (cls.act_dim,), np.float32),
+        }
     import warnings
 
     algorithm = (demo_set.attrs.expert or {}).get("algorithm_name") or "bcirl expert"
@@ -221,8 +263,15 @@ def export_minari(demo_set: DemoSet, did: str, *, author: str | None = None) -> 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)  # minari's advice on permalinks and emails
-            return minari.create_dataset_from_buffers(did, buffers, env=env, algorithm_name=algorithm,
-                                                      author=author or "bcirl", description=description,
-                                                      jpeg_encoding=False, **spaces)
+            return minari.create_dataset_from_buffers(
+                did,
+                buffers,
+                env=env,
+                algorithm_name=algorithm,
+                author=author or "bcirl",
+                description=description,
+                jpeg_encoding=False,
+                **spaces,
+            )
     except ValueError as e:
         raise BcirlError(f"{did}: minari refused it: {e}", field="id") from None

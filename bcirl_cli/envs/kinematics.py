@@ -43,8 +43,11 @@ class JointSpec:
     effort: float
 
 
-def _floats(text: str | None, default: tuple[float, ...]) -> tuple[float, ...]:
-    return default if text is None else tuple(float(v) for v in text.split())
+def _floats(text: str | None, default: tuple[float, float, float]) -> tuple[float, float, float]:
+    if text is None:
+        return default
+    x, y, z = (float(v) for v in text.split())  # a URDF vector: three numbers
+    return x, y, z
 
 
 def _link(joint: ET.Element, tag: str) -> str:
@@ -76,9 +79,9 @@ def parse_joints(urdf_path: str | Path) -> dict[str, JointSpec]:
             type=jtype,
             parent=_link(j, "parent"),
             child=_link(j, "child"),
-            xyz=_floats(None if origin is None else origin.get("xyz"), (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
-            rpy=_floats(None if origin is None else origin.get("rpy"), (0.0, 0.0, 0.0)),  # type: ignore[arg-type]
-            axis=_floats(None if axis is None else axis.get("xyz"), (1.0, 0.0, 0.0)),  # type: ignore[arg-type]
+            xyz=_floats(None if origin is None else origin.get("xyz"), (0.0, 0.0, 0.0)),
+            rpy=_floats(None if origin is None else origin.get("rpy"), (0.0, 0.0, 0.0)),
+            axis=_floats(None if axis is None else axis.get("xyz"), (1.0, 0.0, 0.0)),
             lower=lower,
             upper=upper,
             velocity=velocity,
@@ -148,7 +151,7 @@ class Chain:
 
     def frames(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """Joint origins (N, dof, 3), world joint axes (N, dof, 3), tip position (N, 3), tip rotation (N, 3, 3)."""
-        return self._frames(q, tip_only=False)  # type: ignore[return-value]
+        return self._frames(q, tip_only=False)
 
     def _frames(self, q: torch.Tensor, *, tip_only: bool):
         if q.ndim != 2 or q.shape[1] != self.dof:

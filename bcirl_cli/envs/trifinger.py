@@ -57,11 +57,12 @@ DT = 0.1  # s per env step (pybullet backend)
 
 @lru_cache(maxsize=1)
 def finger_chains() -> tuple[Chain, Chain, Chain]:
-    chains = tuple(parse_chain(URDF, "base_link", tip) for tip in TIPS)
+    first, second, third = (parse_chain(URDF, "base_link", tip) for tip in TIPS)
+    chains = (first, second, third)
     for f, chain in enumerate(chains):
         assert tuple(chain.joint_names) == JOINTS[3 * f : 3 * f + 3], chain.joint_names
         assert torch.allclose(chain.lower, torch.tensor(LOWER)) and torch.allclose(chain.upper, torch.tensor(UPPER))
-    return chains  # type: ignore[return-value]
+    return chains
 
 
 def fingertips(q: torch.Tensor) -> torch.Tensor:

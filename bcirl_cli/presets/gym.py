@@ -31,7 +31,7 @@ def gym_ppo(horizon: int, **kw: object) -> C.PPOConfig:
         ent_coef=0.0,
         hidden=(128, 128),
     )
-    return C.PPOConfig(**{**base, **kw})  # type: ignore[arg-type]
+    return C.PPOConfig(**{**base, **kw})
 
 
 def gym_preset(env_id: str, method: str) -> C._Config:

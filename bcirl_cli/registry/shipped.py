@@ -59,7 +59,7 @@ class ReadOnlyRegistry(Registry):
     def _read_only(self, *_: Any, **__: Any) -> Any:
         raise BcirlError(f"registry {self.root} is the shipped one and read-only; your runs go to --registry DIR")
 
-    register = remove = preflight = _read_only  # type: ignore[assignment]
+    register = remove = preflight = _read_only
 
 
 def _local(artefact_id: str) -> tuple[str | None, str]:

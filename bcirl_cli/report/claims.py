@@ -267,7 +267,8 @@ def render_claims(verdicts: list[Verdict], fmt: str = "markdown") -> str:
             t.add_column(h)
         for r in rows:
             t.add_row(*r)
-        console = Console(file=io.StringIO(), width=200, color_system=None, highlight=False)
+        buf = io.StringIO()
+        console = Console(file=buf, width=200, color_system=None, highlight=False)
         console.print(t)
-        return console.file.getvalue()  # type: ignore[attr-defined]
+        return buf.getvalue()
     raise BcirlError(f"unknown format {fmt!r}; choose one of rich, markdown, latex, csv, json", field="format")

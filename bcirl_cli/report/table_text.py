@@ -122,9 +122,10 @@ def _csv(t: PaperTable) -> str:
 def render(t: PaperTable, fmt: str = "markdown", *, width: int = 160) -> str:
     """The table as text in ``fmt`` (rich: the rich table rendered without colour)."""
     if fmt == "rich":
-        console = Console(file=io.StringIO(), width=width, color_system=None, highlight=False)
+        buf = io.StringIO()
+        console = Console(file=buf, width=width, color_system=None, highlight=False)
         console.print(rich_table(t))
-        return console.file.getvalue()  # type: ignore[attr-defined]
+        return buf.getvalue()
     if fmt == "markdown":
         return _markdown(t)
     if fmt == "latex":

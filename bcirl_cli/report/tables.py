@@ -38,7 +38,6 @@ PAPER: dict[str, dict[str, dict[str, float | None]]] = {
     name: {r.label: {c: v for (row, c), v in t.paper.items() if row == r.label} for r in t.rows}
     for name, t in TABLE_DEFS.items()
 }
-_NOT_GIVEN = object()
 
 
 # -- assembly ------------------------------------------------------------------------------------
@@ -182,12 +181,12 @@ def build_table(
                     )[0]
                     study_budgets.update((r.config.get("total_steps"), want.get("total_steps")) for r in runs_here)
                 from_learning = row.learning and not col.train_by_transfer
-                paper = tdef.paper.get((row.label, col.key), _NOT_GIVEN)
+                given = (row.label, col.key) in tdef.paper
                 cell = Cell(
                     row=row.label,
                     method=col.key,
-                    paper=None if paper is _NOT_GIVEN else paper,  # type: ignore[arg-type]
-                    paper_given=paper is not _NOT_GIVEN,
+                    paper=tdef.paper[(row.label, col.key)] if given else None,
+                    paper_given=given,
                     na=from_learning and method in METHODS and not METHODS[method].has_train_row,
                 )
                 for r in runs_here:
@@ -199,8 +198,9 @@ def build_table(
                             continue
                         source = max(runs, key=lambda m: _num(m.id))
                         value = source.metrics.get(tdef.transfer_metric)
-                        if source.metrics.get("episodes"):
-                            episodes.add(int(source.metrics["episodes"]))  # type: ignore[arg-type]
+                        n_episodes = source.metrics.get("episodes")
+                        if n_episodes:
+                            episodes.add(int(n_episodes))
                     if value is None:
                         continue
                     cell.values.append(float(value))

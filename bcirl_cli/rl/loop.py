@@ -81,7 +81,7 @@ def run_loop(
         return values if stacked else values[0]
 
     def evaluations(name: str) -> list[Any]:
-        ev = evaluate(stream(name))  # type: ignore[misc]
+        ev = evaluate(stream(name))  # type: ignore[misc]  # called only when evaluate is given
         return list(ev) if stacked else [ev]
 
     def member_stat(stats: dict[str, Any], key: str, i: int) -> float:

@@ -33,8 +33,9 @@ def train_expert(
     backend: str = "torch",
 ) -> tuple[Agent, dict[str, Any]]:
     """PPO on the env's hand-engineered dense reward; cached by (env, backend, seed, config) when asked."""
-    cfg = cfg or preset(env_id, "expert")  # type: ignore[assignment]
-    assert isinstance(cfg, TrainConfig)
+    expert = cfg or preset(env_id, "expert")
+    assert isinstance(expert, TrainConfig)
+    cfg = expert
     from bcirl_cli.registry.artefacts import config_hash
 
     tag = env_id if backend == "torch" else f"{env_id}-{backend}"  # torch keys unchanged

@@ -148,7 +148,7 @@ def prepare_learn(
         cfg = cfg.model_copy(update={"total_steps": steps})
     demos_path = Path(demos_path) if demos_path is not None else default_demos(env_id)
     if not check_demos:  # the caller makes the demos next (from a Minari dataset) and plans again
-        return None  # type: ignore[return-value]
+        return None  # type: ignore[return-value]  # a check-only call: its caller plans again
     demo_set, demos = load_demos(demos_path, env_id, num_demos=cfg.num_demos)
     return LearnPlan(
         env_id=env_id,

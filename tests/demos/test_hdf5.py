@@ -11,15 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from bcirl_cli.demos.hdf5 import (
-    ACTION_HANDLING,
-    DemoAttrs,
-    DemoSet,
-    Episode,
-    read_demos,
-    sha256_file,
-    write_demos,
-)
+from bcirl_cli.demos.hdf5 import ACTION_HANDLING, DemoAttrs, DemoSet, Episode, read_demos, sha256_file, write_demos
 from bcirl_cli.envs import make_env
 from bcirl_cli.errors import BcirlError
 
@@ -37,9 +29,7 @@ def expert_demos(num_episodes: int = 4, seed: int = 0) -> DemoSet:
         action = mean.clamp(-1.0, 1.0)
         res = env.step_torch(action)
         done = res.done
-        rows.append(
-            {"obs": obs, "act": action, "next": res.obs, "rew": res.reward, "mean": mean, "done": res.done}
-        )
+        rows.append({"obs": obs, "act": action, "next": res.obs, "rew": res.reward, "mean": mean, "done": res.done})
         obs = res.obs
     episodes = []
     for i in range(num_episodes):
@@ -243,7 +233,9 @@ def test_missing_episodes_group(demo_file: Path) -> None:
     assert_rejected(demo_file, "no 'episodes' group")
 
 
-@pytest.mark.parametrize("dataset", ["observations", "actions", "next_observations", "rewards", "terminals", "policy_means"])
+@pytest.mark.parametrize(
+    "dataset", ["observations", "actions", "next_observations", "rewards", "terminals", "policy_means"]
+)
 def test_missing_episode_dataset(demo_file: Path, dataset: str) -> None:
     with h5py.File(demo_file, "r+") as f:
         del f[f"episodes/000001/{dataset}"]
@@ -359,9 +351,7 @@ def test_unknown_env_name(demo_file: Path) -> None:
 
 def test_zero_episodes(tmp_path: Path) -> None:
     path = tmp_path / "zero.h5"
-    attrs = DemoAttrs(
-        env_id="pointmass", dist="train", seed=0, expert_metric=0.0, num_episodes=0, obs_dim=2, act_dim=2
-    )
+    attrs = DemoAttrs(env_id="pointmass", dist="train", seed=0, expert_metric=0.0, num_episodes=0, obs_dim=2, act_dim=2)
     with h5py.File(path, "w") as f:
         for key, value in attrs.model_dump(exclude={"expert"}).items():
             f.attrs[key] = value

@@ -10,10 +10,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from cli_helpers import cli, one_line
+from gym_helpers import pendulum_expert
 
 from bcirl_cli.demos.hdf5 import read_demos
-from gym_helpers import pendulum_expert
-from cli_helpers import cli, one_line
 
 minari = pytest.importorskip("minari")
 
@@ -41,8 +41,17 @@ def _collect(did: str, episodes: int = 3):
             for k, v in zip(("obs", "act", "rew", "term", "trunc"), (obs, u, r, term, trunc)):
                 cols[k].append(v)
             done = term or trunc
-        buffers.append(EpisodeBuffer(id=ep, seed=ep, observations=np.stack(cols["obs"]), actions=np.stack(cols["act"]),
-                                     rewards=cols["rew"], terminations=cols["term"], truncations=cols["trunc"]))
+        buffers.append(
+            EpisodeBuffer(
+                id=ep,
+                seed=ep,
+                observations=np.stack(cols["obs"]),
+                actions=np.stack(cols["act"]),
+                rewards=cols["rew"],
+                terminations=cols["term"],
+                truncations=cols["trunc"],
+            )
+        )
     with warnings.catch_warnings():  # minari asks for an author, a permalink, ...
         warnings.simplefilter("ignore")
         return minari.create_dataset_from_buffers(did, buffers, env=env, algorithm_name="energy pump + PD")
@@ -56,8 +65,14 @@ def _buffers(did: str, *, actions_scale: float = 1.0, nan: bool = False):
     if nan:
         obs[2, 1] = np.nan
     act = np.full((5, 1), 1.5 * actions_scale, np.float32)
-    buf = EpisodeBuffer(id=0, observations=obs, actions=act, rewards=[-1.0] * 5, terminations=[False] * 5,
-                        truncations=[False] * 4 + [True])
+    buf = EpisodeBuffer(
+        id=0,
+        observations=obs,
+        actions=act,
+        rewards=[-1.0] * 5,
+        terminations=[False] * 5,
+        truncations=[False] * 4 + [True],
+    )
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return minari.create_dataset_from_buffers(did, [buf], env=gym.make("Pendulum-v1"))
@@ -95,8 +110,21 @@ def test_import_export_round_trip(tmp_path: Path, capsys) -> None:
 
     # and the dataset feeds a learning run directly (converted once into the registry's demos/)
     reg = tmp_path / "reg"
-    code, stdout, err = cli(capsys, "--registry", str(reg), "learn-reward", "--env", "gym:Pendulum-v1", "--demos",
-                            "minari:test/pendulum-v0", "--method", "bc", "--set", "iterations=5", "--json")
+    code, stdout, err = cli(
+        capsys,
+        "--registry",
+        str(reg),
+        "learn-reward",
+        "--env",
+        "gym:Pendulum-v1",
+        "--demos",
+        "minari:test/pendulum-v0",
+        "--method",
+        "bc",
+        "--set",
+        "iterations=5",
+        "--json",
+    )
     assert code == 0, err
     from bcirl_cli.registry.core import Registry
 

@@ -18,11 +18,26 @@ def test_pointmass_demos_layout_and_outcome():
     ds = read_demos(path, env="pointmass")
     assert ds.attrs.num_episodes == 4 and ds.num_transitions == 20
     with h5py.File(path, "r") as f:
-        for key in ("format", "format_version", "env_id", "dist", "seed", "expert_metric", "package_version",
-                    "created_at", "action_handling"):
+        for key in (
+            "format",
+            "format_version",
+            "env_id",
+            "dist",
+            "seed",
+            "expert_metric",
+            "package_version",
+            "created_at",
+            "action_handling",
+        ):
             assert key in f.attrs
-        assert set(f["episodes/000000"]) == {"observations", "actions", "next_observations", "rewards",
-                                               "terminals", "policy_means"}
+        assert set(f["episodes/000000"]) == {
+            "observations",
+            "actions",
+            "next_observations",
+            "rewards",
+            "terminals",
+            "policy_means",
+        }
     starts = torch.stack([ep.observations[0] for ep in ds.episodes])
     angles = sorted(math.degrees(math.atan2(float(y), float(x))) % 360 for x, y in starts)
     for got, want in zip(angles, (45, 135, 225, 315)):
