@@ -28,12 +28,16 @@ the joint limits (never active at these widths).
 from __future__ import annotations
 
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
 from bcirl_cli.envs.base import BatchedEnv
 from bcirl_cli.envs.kinematics import Chain, asset_path, parse_chain
+
+if TYPE_CHECKING:  # pybullet loads only when a scene is made
+    from bcirl_cli.envs.bullet import BulletRobots
 
 URDF = asset_path("trifinger", "trifingerpro.urdf")
 FINGERS = (0, 120, 240)
@@ -53,11 +57,12 @@ DT = 0.1  # s per env step (pybullet backend)
 
 @lru_cache(maxsize=1)
 def finger_chains() -> tuple[Chain, Chain, Chain]:
-    chains = tuple(parse_chain(URDF, "base_link", tip) for tip in TIPS)
+    first, second, third = (parse_chain(URDF, "base_link", tip) for tip in TIPS)
+    chains = (first, second, third)
     for f, chain in enumerate(chains):
         assert tuple(chain.joint_names) == JOINTS[3 * f : 3 * f + 3], chain.joint_names
         assert torch.allclose(chain.lower, torch.tensor(LOWER)) and torch.allclose(chain.upper, torch.tensor(UPPER))
-    return chains  # type: ignore[return-value]
+    return chains
 
 
 def fingertips(q: torch.Tensor) -> torch.Tensor:
@@ -103,7 +108,7 @@ class TriFingerReachEnv(BatchedEnv):
         self.lower = torch.tensor(LOWER * 3)
         self.upper = torch.tensor(UPPER * 3)
         self.bullet = None
-        self._viewer = None
+        self._viewer: BulletRobots | None = None
         if backend == "pybullet":
             from bcirl_cli.envs.bullet import BulletRobots
 

@@ -56,7 +56,7 @@ def _adam_state(state: dict[str, Any]) -> AdamState:
 
 def _capture(obj: Any) -> Any:
     """The state of one part, as plain tensors and containers."""
-    from bcirl_cli.rl.ppo import Agent  # train.py's train_ppo uses this module
+    from bcirl_cli.rl.agent import Agent  # train.py's train_ppo uses this module
 
     if isinstance(obj, Agent):
         return {
@@ -94,7 +94,7 @@ def _capture(obj: Any) -> Any:
 
 def _restore(obj: Any, state: Any) -> None:
     """Load ``state`` into ``obj`` in place (tensors keep their identity: optimisers hold them)."""
-    from bcirl_cli.rl.ppo import Agent
+    from bcirl_cli.rl.agent import Agent
 
     if isinstance(obj, Agent):
         with torch.no_grad():
@@ -133,9 +133,9 @@ def snapshot(parts: dict[str, Any], iteration: int, counters: dict[str, Any]) ->
 
 def resume(checkpoint: Checkpoint | None, parts: dict[str, Any], **counters: Any) -> tuple[Any, ...]:
     """Load the checkpoint's snapshot (if any) into ``parts``; returns (first iteration, *counters)."""
-    state = None if checkpoint is None else checkpoint.state
-    if state is None:
+    if checkpoint is None or checkpoint.state is None:
         return (0, *counters.values())
+    state = checkpoint.state
     if state.get("format") != FORMAT or set(state["parts"]) != set(parts) or set(state["counters"]) != set(counters):
         raise ValueError("the checkpoint does not hold this loop's state (another method or version)")
     for name, obj in parts.items():

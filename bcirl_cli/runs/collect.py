@@ -16,8 +16,8 @@ from bcirl_cli.demos.layout import DemoSet, Episode
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
+from bcirl_cli.rl.agent import Agent
 from bcirl_cli.rl.loop import Progress
-from bcirl_cli.rl.ppo import Agent
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.train import train_ppo
 from bcirl_cli.runs.checks import check_backend, check_seed
@@ -33,8 +33,9 @@ def train_expert(
     backend: str = "torch",
 ) -> tuple[Agent, dict[str, Any]]:
     """PPO on the env's hand-engineered dense reward; cached by (env, backend, seed, config) when asked."""
-    cfg = cfg or preset(env_id, "expert")  # type: ignore[assignment]
-    assert isinstance(cfg, TrainConfig)
+    expert = cfg or preset(env_id, "expert")
+    assert isinstance(expert, TrainConfig)
+    cfg = expert
     from bcirl_cli.registry.artefacts import config_hash
 
     tag = env_id if backend == "torch" else f"{env_id}-{backend}"  # torch keys unchanged

@@ -25,7 +25,11 @@ from bcirl_cli.rl.loop import Progress
 
 class Job(Protocol):
     #: a file the run reads, by the path its lineage records (a worker gets a copy); None: none
-    demos_path: Path | None
+    @property
+    def demos_path(self) -> Path | None: ...
+
+    @property
+    def seed(self) -> int: ...
 
     def registered(self, registry: Registry) -> ArtefactMeta | None: ...
 
@@ -102,7 +106,7 @@ class LearnJob:
 
 @dataclass(frozen=True)
 class TransferJob:
-    """A transfer of a registered reward (or its policy), as ``transfer.prepare_transfer`` takes it."""
+    """A transfer of a registered reward (or its policy), as ``transfer_plan.prepare_transfer`` takes it."""
 
     reward_id: str
     dist: str
@@ -114,7 +118,7 @@ class TransferJob:
     demos_path: None = None
 
     def plan(self, registry: Registry) -> Any:
-        from bcirl_cli.runs.transfer import prepare_transfer
+        from bcirl_cli.runs.transfer_plan import prepare_transfer
 
         return prepare_transfer(
             registry=registry,
@@ -161,6 +165,11 @@ class Step:
     steps: int  # env steps the run takes (for progress)
     make: Callable[[Mapping[Hashable, str]], Job]
     after: tuple[Hashable, ...] = ()
+
+
+def ready(job: Job) -> Callable[[Mapping[Hashable, str]], Job]:
+    """``Step.make`` of a job that needs no earlier run's id."""
+    return lambda _ids: job
 
 
 @dataclass

@@ -148,7 +148,7 @@ def prepare_learn(
         cfg = cfg.model_copy(update={"total_steps": steps})
     demos_path = Path(demos_path) if demos_path is not None else default_demos(env_id)
     if not check_demos:  # the caller makes the demos next (from a Minari dataset) and plans again
-        return None  # type: ignore[return-value]
+        return None  # type: ignore[return-value]  # a check-only call: its caller plans again
     demo_set, demos = load_demos(demos_path, env_id, num_demos=cfg.num_demos)
     return LearnPlan(
         env_id=env_id,
@@ -230,6 +230,7 @@ def learn_rewards(
     pairs = [_learning_envs(p, s) for p, s in zip(plans, seeds)]
     start = time.perf_counter()
     probe = reward_probe(first)  # each seed's probe takes its own seed (rl.probe.Probe.on_stack)
+    assert spec.learn_seeds is not None  # spec.stacks(...) said so
     results = spec.learn_seeds(
         envs=[e for e, _ in pairs],
         eval_envs=[v for _, v in pairs],
@@ -259,7 +260,7 @@ def reward_probe(plan: LearnPlan) -> Any:
     if plan.method.produces != "reward" or cfg.probe_every is None:  # a policy (BC) has no reward to probe
         return None
     from bcirl_cli.rl.probe import Probe
-    from bcirl_cli.runs.transfer import method_ppo, train_config
+    from bcirl_cli.runs.transfer_plan import method_ppo, train_config
 
     ppo = method_ppo(plan.method.name, cfg.model_dump(mode="json")) or train_config(plan.env_id).ppo
     return Probe(every=cfg.probe_every, steps=cfg.probe_steps, episodes=cfg.probe_episodes, ppo=ppo, seed=plan.seed)
