@@ -176,19 +176,17 @@ def learn_reward_cmd(
         registry.preflight()  # a damaged or read-only index fails here, not after the training
         if note is not None:
             err.print(note, highlight=False, soft_wrap=True)
-        if not resume:
-            left = learn.pending_checkpoint(registry, plan)
-            if left is not None:
-                err.print(
-                    f"note: a killed run of this same run left a checkpoint at iteration {left}; "
-                    "add --resume to continue it",
-                    highlight=False,
-                    soft_wrap=True,
-                )
-        with interrupted(resume_hint=True), progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
-            outcome = learn.learn_reward(
-                plan, registry=registry, resume=resume, progress=lambda it, n, s, st: bar(it + 1, shown(st), s)
-            )
+        from bcirl_cli.cli.interrupt import Pace, learn_start_note, learn_words
+
+        if (start_note := learn_start_note(registry, plan, resume=resume)) is not None:
+            err.print(start_note, highlight=False, soft_wrap=True)
+        pace = Pace()
+        with (
+            interrupted(resume_hint=True, words=lambda: learn_words(registry, plan, pace)),
+            progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar,
+        ):
+            progress = pace.feeding(lambda it, n, s, st: bar(it + 1, shown(st), s))
+            outcome = learn.learn_reward(plan, registry=registry, resume=resume, progress=progress)
     if resume:
         err.print(
             "resumed from iteration {}".format(outcome.resumed_from)

@@ -9,7 +9,7 @@ import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Optional
+from typing import Any, Callable, Iterator, Optional
 
 import typer
 from rich.console import Console
@@ -95,18 +95,27 @@ def final_eval_words(plan: Any) -> str:
 
 
 @contextmanager
-def interrupted(*, resume_hint: bool) -> Iterator[None]:
-    """Ctrl-C: say what was kept (nothing half-registered; a resumable checkpoint if one was taken)."""
+def interrupted(*, resume_hint: bool, words: Callable[[], str] | None = None) -> Iterator[None]:
+    """Ctrl-C or SIGTERM: say what was kept (nothing half-registered; a resumable checkpoint if one
+    was taken). ``words()``: the command's own account of it (``cli.interrupt``), read then."""
+    from bcirl_cli.cli.interrupt import Terminated, sigterm_as_interrupt
+
     try:
-        yield
-    except KeyboardInterrupt:
-        how = (
-            "the last checkpoint is kept: rerun the same command with --resume to continue"
-            if resume_hint
-            else "rerun the same command to start it again"
-        )
-        err.print(f"interrupted: nothing was registered; {how}", highlight=False, soft_wrap=True)
-        raise typer.Exit(130) from None
+        with sigterm_as_interrupt():
+            yield
+    except KeyboardInterrupt as e:
+        verb = "terminated" if isinstance(e, Terminated) else "interrupted"
+        if words is not None:
+            text = f"{verb} {words()}"
+        else:
+            how = (
+                "the last checkpoint is kept: rerun the same command with --resume to continue"
+                if resume_hint
+                else "rerun the same command to start it again"
+            )
+            text = f"{verb}: nothing was registered; {how}"
+        err.print(text, highlight=False, soft_wrap=True)
+        raise typer.Exit(143 if isinstance(e, Terminated) else 130) from None
 
 
 def metrics_table(title: str, rows: dict[str, Any]) -> Table:

@@ -79,11 +79,15 @@ class RunCheckpoints:
     @staticmethod
     def pending(base: Path, key: str) -> int | None:
         """The iteration of the furthest snapshot a killed run of ``key`` left, if any."""
+        found = RunCheckpoints.furthest(base, key)
+        return None if found is None else found[0]
+
+    @staticmethod
+    def furthest(base: Path, key: str) -> tuple[int, Path] | None:
+        """(iteration, file) of the snapshot a ``resume`` of ``key`` would continue, if any."""
         parent = base / key
-        if not parent.is_dir():
-            return None
-        runs = RunCheckpoints._dead_runs(parent, key)
-        return int(runs[0][1]["iteration"]) if runs else None
+        runs = RunCheckpoints._dead_runs(parent, key) if parent.is_dir() else []
+        return (int(runs[0][1]["iteration"]), runs[0][0] / LATEST) if runs else None
 
     def checkpoint(self, every: int, state: Snapshot | None) -> Checkpoint:
         return Checkpoint(every=every, sink=self.write, state=state)

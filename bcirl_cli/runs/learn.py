@@ -321,6 +321,13 @@ def _register(
 
 def pending_checkpoint(registry: Registry, plan: LearnPlan) -> int | None:
     """The iteration a killed run of exactly this plan left a checkpoint at (for a --resume hint)."""
+    found = checkpoint_on_disk(registry, plan)
+    return None if found is None else found[0]
+
+
+def checkpoint_on_disk(registry: Registry, plan: LearnPlan) -> tuple[int, Path] | None:
+    """(iteration, file) of the checkpoint a resume of this plan would continue: what an
+    interrupted run tells its user is on disk."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
-    return RunCheckpoints.pending(registry.root / "checkpoints", plan.key)
+    return RunCheckpoints.furthest(registry.root / "checkpoints", plan.key)

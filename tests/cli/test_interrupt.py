@@ -1,0 +1,93 @@
+"""Ctrl-C (SIGINT) and kill (SIGTERM) of a real ``bcirl learn-reward`` process: the message says
+what is on disk and the command it prints continues the run to the bytes of an uninterrupted one."""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from run_helpers import run_learn
+
+from bcirl_cli.registry.core import Registry
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = ROOT / "demos" / "pointmass.h5"
+TINY = ["ppo.num_envs=16", "eval_episodes=4"]
+STEPS = 120 * 80  # 120 outer iterations of 16 envs x 5 steps
+
+
+def _args(*settings: str) -> list[str]:
+    sets = [x for kv in (*TINY, *settings) for x in ("--set", kv)]
+    return ["learn-reward", "--env", "pointmass", "--steps", str(STEPS), "--seed", "4", "--demos", str(SHIPPED), *sets]
+
+
+def _start(registry: Path, args: list[str]) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        env={**os.environ, "COLUMNS": "200"},
+    )
+
+
+def _wait_for(pattern: str, root: Path, proc: subprocess.Popen, timeout: float = 300) -> None:
+    end = time.monotonic() + timeout
+    while not list(root.glob(pattern)):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < end, f"no {pattern} under {root}"
+        time.sleep(0.05)
+
+
+def _command(stderr: str) -> list[str]:
+    """The command the message says to run, as this interpreter runs the package."""
+    line = re.search(r"run:\n  (bcirl .*)$", stderr, re.M)
+    assert line, stderr
+    words = shlex.split(line.group(1))
+    return [sys.executable, "-m", "bcirl_cli.cli", *words[1:]]
+
+
+def test_sigint_says_which_checkpoint_and_its_command_resumes_to_the_same_bytes(tmp_path: Path) -> None:
+    with Registry(tmp_path / "a") as reg:  # the uninterrupted run
+        settings = TINY + ["checkpoint_every=10"]
+        run_learn(reg, env_id="pointmass", method="bcirl", steps=STEPS, overrides=settings, demos_path=SHIPPED, seed=4)
+    registry = tmp_path / "b"
+    proc = _start(registry, _args("checkpoint_every=10"))
+    _wait_for("checkpoints/*/*/latest.pt", registry, proc)
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    said = re.search(r"interrupted at iteration (\d+) of 120, .* the checkpoint of iteration (\d+) is on disk", stderr)
+    assert said, stderr
+    done, saved = int(said.group(1)), int(said.group(2))
+    assert saved % 10 == 0 and 10 <= saved <= done
+    command = _command(stderr)
+    assert command[-1] == "--resume" and "--steps" in command
+
+    again = subprocess.run(command, capture_output=True, text=True, cwd=ROOT, timeout=600)
+    assert again.returncode == 0, again.stderr
+    assert f"resuming from the checkpoint of iteration {saved}" in again.stderr
+    assert f"resumed from iteration {saved}" in again.stderr
+    a, b = (tmp_path / d / "r1" / "reward.safetensors" for d in "ab")
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_sigterm_before_a_checkpoint_says_there_is_none_and_when_the_first_comes(tmp_path: Path) -> None:
+    registry = tmp_path / "r"
+    proc = _start(registry, _args("checkpoint_every=1000"))
+    _wait_for("checkpoints/*/*/lock", registry, proc)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 143, stderr
+    assert "terminated " in stderr and "nothing was registered, and no checkpoint is on disk" in stderr, stderr
+    assert "checkpoints come every 1,000 iterations" in stderr
+    command = _command(stderr)
+    assert command[3:] == ["--registry", str(registry), *_args("checkpoint_every=1000")]  # the same, to start again
