@@ -30,9 +30,12 @@ class _Config(BaseModel):
         return data
 
 
+#: settings that change neither what a run learns nor its curve (when its state is saved): left out
+#: of every hash, so a checkpoint of one resumes under another
+UNSEEN_KEYS = ("checkpoint_seconds",)
 #: settings that only observe a run (what is measured, never what is learnt): a run's identity
 #: (``registry.artefacts.config_hash``) leaves them out, and so does a variant's (``runs.variants``)
-OBSERVING_KEYS = ("probe_every", "probe_steps", "probe_episodes")
+OBSERVING_KEYS = ("probe_every", "probe_steps", "probe_episodes", *UNSEEN_KEYS)
 _PROBE_DEFAULTS: dict[str, Any] = {"probe_every": None, "probe_steps": 100_000, "probe_episodes": 100}
 
 
@@ -40,11 +43,14 @@ class _Learner(_Config):
     """What the pipeline asks of every learning method's config: the demos it learns from, how many
     env copies it rolls out and evaluates on, and how often it is checkpointed."""
 
-    _LATER: ClassVar[dict[str, Any]] = {"num_demos": None}
+    _LATER: ClassVar[dict[str, Any]] = {"num_demos": None, "checkpoint_seconds": 60.0}
 
     # Learn from the first N episodes of the demo file only (None: all of them); the appendix
     # study of the number of demos (`report --table reach-demos`). Checked against the file.
     num_demos: int | None = Field(None, ge=1, strict=True)
+    # A checkpoint also at the first iteration end this long after the last one (None: by
+    # iterations only), so a kill loses about this much work at most; it never changes the bytes.
+    checkpoint_seconds: float | None = Field(60.0, ge=0, description="seconds between checkpoints (at most)")
 
     @property
     def rollout_envs(self) -> int:

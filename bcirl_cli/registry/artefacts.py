@@ -71,13 +71,14 @@ def config_hash(config: BaseModel | dict[str, Any], *, observing: bool = False) 
 
     A run's identity leaves out the settings that only observe it (``config.OBSERVING_KEYS``, the
     reward probe): runs that differ in them learn the same bytes, so either is found and reused as
-    the other. ``observing=True`` hashes them too (a checkpoint resumes only the same curve).
+    the other. ``observing=True`` hashes them too (a checkpoint resumes only the same curve), all
+    but when checkpoints are taken (``config.UNSEEN_KEYS``).
     """
-    from bcirl_cli.config import OBSERVING_KEYS
+    from bcirl_cli.config import OBSERVING_KEYS, UNSEEN_KEYS
 
     data = config.model_dump(mode="json") if isinstance(config, BaseModel) else config
-    if not observing:
-        data = {k: v for k, v in data.items() if k not in OBSERVING_KEYS}
+    left_out = UNSEEN_KEYS if observing else OBSERVING_KEYS
+    data = {k: v for k, v in data.items() if k not in left_out}
     return hashlib.sha256(canonical_json(data).encode()).hexdigest()
 
 

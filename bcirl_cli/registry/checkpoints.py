@@ -6,7 +6,9 @@
 ``key`` names what determines the result (env, backend, method, seed, config hash, demos hash), so
 only a run that would compute the same thing may continue a checkpoint. A run takes a new folder,
 or with ``resume`` the folder of a dead run with the same key (its lock is free) and its last
-snapshot. The folder is deleted once the result is registered: checkpoints are not artefacts.
+snapshot. The folder is deleted once the result is registered: checkpoints are not artefacts. A
+run that ends otherwise removes its lock, and its folder too when it holds no snapshot; a
+SIGKILLed run's snapshot-less folder goes at the next run of its key.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
+import time
 import uuid
 from pathlib import Path
 
@@ -25,6 +28,10 @@ from bcirl_cli.rl.resume import Checkpoint, Snapshot
 
 LATEST = "latest.pt"
 LOCK = "lock"
+#: a checkpoint at least this often (``rl.resume.Checkpoint.seconds``) where a run sets none
+SECONDS = 60.0
+#: a folder without a snapshot whose lock is free is a dead run's once it is this old
+_STALE_SECONDS = 10.0
 
 
 class RunCheckpoints:
@@ -36,13 +43,37 @@ class RunCheckpoints:
 
     @staticmethod
     def _lock(folder: Path) -> int | None:
-        fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
+        """Our lock on ``folder``, or None when a live run holds it. A run removes its lock file as
+        it ends, so a lock taken on a file that was removed meanwhile is no lock: try again."""
+        for _ in range(3):
+            fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except BlockingIOError:
+                os.close(fd)
+                return None
+            try:
+                if os.stat(folder / LOCK).st_ino == os.fstat(fd).st_ino:
+                    return fd
+            except FileNotFoundError:
+                pass
             os.close(fd)
-            return None
-        return fd
+        return None
+
+    @classmethod
+    def _sweep(cls, parent: Path) -> None:
+        """Remove the folders of dead runs that left no snapshot (a SIGKILL before the first)."""
+        for folder in parent.iterdir():
+            try:  # a young folder may be a starting run's, between its mkdir and its lock
+                if (folder / LATEST).exists() or time.time() - folder.stat().st_mtime < _STALE_SECONDS:
+                    continue
+            except OSError:
+                continue
+            fd = cls._lock(folder)
+            if fd is not None:
+                (folder / LOCK).unlink(missing_ok=True)
+                shutil.rmtree(folder, ignore_errors=True)
+                os.close(fd)
 
     @classmethod
     def open(cls, base: Path, key: str, *, resume: bool) -> tuple["RunCheckpoints", Snapshot | None]:
@@ -50,6 +81,7 @@ class RunCheckpoints:
         parent = base / key
         try:
             parent.mkdir(parents=True, exist_ok=True)
+            cls._sweep(parent)
             if resume:
                 for folder, state in cls._dead_runs(parent, key):
                     fd = cls._lock(folder)
@@ -89,8 +121,8 @@ class RunCheckpoints:
         runs = RunCheckpoints._dead_runs(parent, key) if parent.is_dir() else []
         return (int(runs[0][1]["iteration"]), runs[0][0] / LATEST) if runs else None
 
-    def checkpoint(self, every: int, state: Snapshot | None) -> Checkpoint:
-        return Checkpoint(every=every, sink=self.write, state=state)
+    def checkpoint(self, every: int, state: Snapshot | None, *, seconds: float | None = SECONDS) -> Checkpoint:
+        return Checkpoint(every=every, sink=self.write, state=state, seconds=seconds)
 
     def write(self, snap: Snapshot) -> None:
         tmp = self.folder / f"{LATEST}.tmp"
@@ -102,17 +134,28 @@ class RunCheckpoints:
 
     def finish(self) -> None:
         """The result is registered: the checkpoints are no longer needed."""
-        self.release()
         shutil.rmtree(self.folder, ignore_errors=True)
+        self.release()
         try:
             self.folder.parent.rmdir()  # only when no other run of this key has a folder
         except OSError:
             pass
 
     def release(self) -> None:
-        if self._fd is not None:
-            os.close(self._fd)
-            self._fd = None
+        """The run ended before its result was registered: its snapshot stays for a resume, its
+        lock goes (and the whole folder, when there is no snapshot to resume)."""
+        if self._fd is None:
+            return
+        if (self.folder / LATEST).exists():
+            (self.folder / LOCK).unlink(missing_ok=True)  # while held: a taker checks the inode
+        else:
+            shutil.rmtree(self.folder, ignore_errors=True)
+            try:
+                self.folder.parent.rmdir()
+            except OSError:
+                pass
+        os.close(self._fd)
+        self._fd = None
 
 
 def run_key(*, env: str, backend: str, method: str, seed: int, config_hash: str, demos_sha256: str | None) -> str:

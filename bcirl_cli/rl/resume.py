@@ -17,6 +17,7 @@ pipeline persists snapshots (``Checkpoint.sink``) and hands the last one back (`
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 from typing import Any, Callable
 
@@ -36,12 +37,17 @@ class Checkpoint:
     """Where a loop's snapshots go and which one it starts from.
 
     ``every``: iterations between snapshots (none is taken after the last iteration: the result is
-    registered then); ``sink(snapshot)`` persists one; ``state``: a snapshot to resume from."""
+    registered then); ``seconds``: also at the end of the first iteration this long after the last
+    snapshot (or the loop's start), so a kill loses about that much work at most; ``sink(snapshot)``
+    persists one; ``state``: a snapshot to resume from. A snapshot only reads the state, so when
+    they are taken never changes what the loop computes."""
 
     every: int
     sink: Callable[[Snapshot], None] | None = None
     state: Snapshot | None = None
     resumed_from: int | None = None  # set by ``resume``: the iteration the loop continued from
+    seconds: float | None = None
+    clock: float | None = None  # time.monotonic() of the last snapshot, or of the loop's start
 
 
 def _adam(s: AdamState) -> dict[str, Any]:
@@ -134,6 +140,8 @@ def snapshot(parts: dict[str, Any], iteration: int, counters: dict[str, Any]) ->
 def resume(checkpoint: Checkpoint | None, parts: dict[str, Any], **counters: Any) -> tuple[Any, ...]:
     """Load the checkpoint's snapshot (if any) into ``parts``; returns (first iteration, *counters)."""
     state = None if checkpoint is None else checkpoint.state
+    if checkpoint is not None:
+        checkpoint.clock = time.monotonic()  # the time between snapshots counts from here
     if state is None:
         return (0, *counters.values())
     if state.get("format") != FORMAT or set(state["parts"]) != set(parts) or set(state["counters"]) != set(counters):
@@ -146,7 +154,13 @@ def resume(checkpoint: Checkpoint | None, parts: dict[str, Any], **counters: Any
 
 
 def save(checkpoint: Checkpoint | None, parts: dict[str, Any], iteration: int, total: int, **counters: Any) -> None:
-    """Hand a snapshot to the sink every ``checkpoint.every`` iterations (never after the last)."""
-    if checkpoint is None or checkpoint.sink is None or iteration % checkpoint.every or iteration >= total:
+    """Hand a snapshot to the sink every ``checkpoint.every`` iterations and once ``seconds`` have
+    passed since the last (never after the last iteration)."""
+    if checkpoint is None or checkpoint.sink is None or iteration >= total:
+        return
+    seconds, clock = checkpoint.seconds, checkpoint.clock
+    late = seconds is not None and clock is not None and time.monotonic() - clock >= seconds
+    if iteration % checkpoint.every and not late:
         return
     checkpoint.sink(snapshot(parts, iteration, counters))
+    checkpoint.clock = time.monotonic()

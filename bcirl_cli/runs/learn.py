@@ -174,7 +174,8 @@ def learn_reward(
     alongside it as ``policy.pt``, if any) or, for pure imitation, a policy ``p<N>``.
 
     Snapshots go to a folder of this run alone every ``checkpoint_every`` iterations (default: the
-    config's ``checkpoint_every``, else its ``eval_every``); with ``resume`` the run continues from
+    config's ``checkpoint_every``, else its ``eval_every``) and at least every ``checkpoint_seconds``
+    of the config; with ``resume`` the run continues from
     the last snapshot a killed run of the same plan left, and ends with the same bytes."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
@@ -184,7 +185,7 @@ def learn_reward(
     env, eval_env = _learning_envs(plan, seeds)
     store, state = RunCheckpoints.open(ckpt_base, plan.key, resume=resume)
     every = checkpoint_every or cfg.checkpoint_interval
-    checkpoint = store.checkpoint(every, state)
+    checkpoint = store.checkpoint(every, state, seconds=cfg.checkpoint_seconds)
 
     start = time.perf_counter()
     probe = reward_probe(plan)

@@ -19,7 +19,7 @@ from bcirl_cli.registry.core import Registry
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "demos" / "pointmass.h5"
 TINY = ["ppo.num_envs=16", "eval_episodes=4"]
-STEPS = 120 * 80  # 120 outer iterations of 16 envs x 5 steps
+STEPS = 60 * 80  # 60 outer iterations of 16 envs x 5 steps
 
 
 def _args(*settings: str) -> list[str]:
@@ -55,19 +55,22 @@ def _command(stderr: str) -> list[str]:
 
 
 def test_sigint_says_which_checkpoint_and_its_command_resumes_to_the_same_bytes(tmp_path: Path) -> None:
+    """The checkpoint is one by time (every second, not every 1,000 iterations): the resumed run
+    has the bytes of one that took none, its info the wall time of both parts, and no lock stays."""
     with Registry(tmp_path / "a") as reg:  # the uninterrupted run
-        settings = TINY + ["checkpoint_every=10"]
+        settings = TINY + ["checkpoint_every=1000", "checkpoint_seconds=null"]
         run_learn(reg, env_id="pointmass", method="bcirl", steps=STEPS, overrides=settings, demos_path=SHIPPED, seed=4)
     registry = tmp_path / "b"
-    proc = _start(registry, _args("checkpoint_every=10"))
+    proc = _start(registry, _args("checkpoint_every=1000", "checkpoint_seconds=1"))
     _wait_for("checkpoints/*/*/latest.pt", registry, proc)
+    time.sleep(0.5)  # past the first iteration after it, so the run is further than its checkpoint
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
-    said = re.search(r"interrupted at iteration (\d+) of 120, .* the checkpoint of iteration (\d+) is on disk", stderr)
+    said = re.search(r"interrupted at iteration (\d+) of 60, .* the checkpoint of iteration (\d+) is on disk", stderr)
     assert said, stderr
     done, saved = int(said.group(1)), int(said.group(2))
-    assert saved % 10 == 0 and 10 <= saved <= done
+    assert 1 <= saved <= done < 60
     command = _command(stderr)
     assert command[-1] == "--resume" and "--steps" in command
 
@@ -77,17 +80,19 @@ def test_sigint_says_which_checkpoint_and_its_command_resumes_to_the_same_bytes(
     assert f"resumed from iteration {saved}" in again.stderr
     a, b = (tmp_path / d / "r1" / "reward.safetensors" for d in "ab")
     assert a.read_bytes() == b.read_bytes()
+    assert not list((registry / "checkpoints").iterdir())  # the folder, its snapshot and lock: gone
 
 
 def test_sigterm_before_a_checkpoint_says_there_is_none_and_when_the_first_comes(tmp_path: Path) -> None:
     registry = tmp_path / "r"
-    proc = _start(registry, _args("checkpoint_every=1000"))
+    proc = _start(registry, _args("checkpoint_every=1000", "checkpoint_seconds=600"))
     _wait_for("checkpoints/*/*/lock", registry, proc)
     time.sleep(1.0)
     proc.send_signal(signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 143, stderr
     assert "terminated " in stderr and "nothing was registered, and no checkpoint is on disk" in stderr, stderr
-    assert "checkpoints come every 1,000 iterations" in stderr
+    assert "checkpoints come every 1,000 iterations and every 600 s" in stderr
     command = _command(stderr)
-    assert command[3:] == ["--registry", str(registry), *_args("checkpoint_every=1000")]  # the same, to start again
+    assert command[3:] == ["--registry", str(registry), *_args("checkpoint_every=1000", "checkpoint_seconds=600")]
+    assert not (registry / "checkpoints").exists() or not list((registry / "checkpoints").iterdir())  # no lock stays

@@ -172,3 +172,49 @@ def test_killed_transfer_resumes_to_the_same_bytes(mode: str, tmp_path: Path, mo
             assert out.meta.curve == reg.get(out.meta.id).curve
     a, b = (torch.load(p, weights_only=True) for p in policies)
     assert all(torch.equal(a[k][n], b[k][n]) for k in a for n in a[k])
+
+
+def test_checkpoints_by_time_change_neither_the_bytes_nor_the_hashes(tmp_path: Path, monkeypatch) -> None:
+    """A checkpoint after every iteration by time (``checkpoint_seconds=0``, every=1000) gives the
+    bytes of a run that takes none, and the run's identity and checkpoint key are the same."""
+    from bcirl_cli.registry.artefacts import config_hash
+    from bcirl_cli.runs.learn import prepare_learn
+
+    written: list[int] = []
+    original = RunCheckpoints.write
+    monkeypatch.setattr(
+        RunCheckpoints, "write", lambda self, snap: (written.append(snap["iteration"]), original(self, snap))
+    )
+    got = {}
+    for name, seconds in (("timed", "0"), ("none", "null")):
+        settings = ["ppo.num_envs=16", "eval_episodes=4", "checkpoint_every=1000", f"checkpoint_seconds={seconds}"]
+        with Registry(tmp_path / name) as reg:
+            out = run_learn(reg, env_id="pointmass", method="bcirl", steps=240, overrides=settings, demos_path=SHIPPED)
+            got[name] = _result_bytes(reg, out.meta.id)
+        plan = prepare_learn(env_id="pointmass", method="bcirl", steps=240, overrides=settings, demos_path=SHIPPED)
+        got[name + "-hashes"] = (config_hash(plan.cfg), plan.key)
+    assert written == [1, 2]  # three iterations: a snapshot after each but the last, all by time
+    assert got["timed"] == got["none"]
+    assert got["timed-hashes"] == got["none-hashes"]
+    default = prepare_learn(env_id="pointmass", method="bcirl", steps=240, overrides=TINY[:2], demos_path=SHIPPED)
+    assert "checkpoint_seconds" not in default.cfg.model_dump()  # at its default: the dump (and hash) of before
+
+
+def test_a_run_that_ends_leaves_no_lock(tmp_path: Path) -> None:
+    """An ended run removes its lock (and its folder when there is no snapshot); a folder a
+    SIGKILLed run left without a snapshot goes at the next run of its key."""
+    empty, _ = RunCheckpoints.open(tmp_path, "key", resume=False)
+    empty.release()
+    assert not (tmp_path / "key").exists()
+    kept, _ = RunCheckpoints.open(tmp_path, "key", resume=False)
+    kept.write({"iteration": 3})
+    kept.release()
+    assert sorted(p.name for p in kept.folder.iterdir()) == ["latest.pt"]
+    killed = tmp_path / "key" / "deadbeef"
+    killed.mkdir()
+    (killed / "lock").touch()
+    os.utime(killed, (0, 0))  # old: not a run between its mkdir and its lock
+    again, state = RunCheckpoints.open(tmp_path, "key", resume=True)
+    assert state == {"iteration": 3} and again.folder == kept.folder and not killed.exists()
+    again.finish()
+    assert not (tmp_path / "key").exists()
