@@ -19,6 +19,7 @@ import shutil
 import time
 import uuid
 from pathlib import Path
+from typing import Any
 
 import torch
 
@@ -37,9 +38,17 @@ _STALE_SECONDS = 10.0
 class RunCheckpoints:
     """The checkpoint folder of one live run (see the module docstring)."""
 
-    def __init__(self, folder: Path, fd: int, key: str) -> None:
+    def __init__(self, folder: Path, fd: int, key: str, before: list[float] | None = None) -> None:
         self.folder, self.key = folder, key
         self._fd: int | None = fd
+        #: wall seconds of the killed runs this one continues, each up to its snapshot
+        self.before: list[float] = list(before or [])
+        self.started = time.perf_counter()
+
+    def wall_parts(self, seconds: float | None = None) -> list[float]:
+        """The wall seconds of every part of the run: the killed ones', then this one's so far
+        (or ``seconds``); their sum is what the result took, counting no redone work."""
+        return [*self.before, time.perf_counter() - self.started if seconds is None else seconds]
 
     @staticmethod
     def _lock(folder: Path) -> int | None:
@@ -83,10 +92,10 @@ class RunCheckpoints:
             parent.mkdir(parents=True, exist_ok=True)
             cls._sweep(parent)
             if resume:
-                for folder, state in cls._dead_runs(parent, key):
+                for folder, saved in cls._dead_runs(parent, key):
                     fd = cls._lock(folder)
                     if fd is not None:
-                        return cls(folder, fd, key), state
+                        return cls(folder, fd, key, saved.get("wall_parts")), saved["loop"]
             folder = parent / uuid.uuid4().hex
             folder.mkdir()
             fd = cls._lock(folder)
@@ -96,8 +105,8 @@ class RunCheckpoints:
         return cls(folder, fd, key), None
 
     @staticmethod
-    def _dead_runs(parent: Path, key: str) -> list[tuple[Path, Snapshot]]:
-        """Readable snapshots of this key, the furthest first."""
+    def _dead_runs(parent: Path, key: str) -> list[tuple[Path, dict[str, Any]]]:
+        """Readable snapshot files of this key (``write``'s dicts), the furthest first."""
         found = []
         for latest in parent.glob(f"*/{LATEST}"):
             try:
@@ -105,7 +114,7 @@ class RunCheckpoints:
             except Exception:  # noqa: BLE001 - a torn or foreign file is just not resumable
                 continue
             if isinstance(state, dict) and state.get("key") == key:
-                found.append((int(state["iteration"]), latest.parent, state["loop"]))
+                found.append((int(state["iteration"]), latest.parent, state))
         return [(f, s) for _, f, s in sorted(found, key=lambda x: -x[0])]
 
     @staticmethod
@@ -126,7 +135,8 @@ class RunCheckpoints:
 
     def write(self, snap: Snapshot) -> None:
         tmp = self.folder / f"{LATEST}.tmp"
-        torch.save({"key": self.key, "iteration": snap["iteration"], "loop": snap}, tmp)
+        saved = {"key": self.key, "iteration": snap["iteration"], "loop": snap, "wall_parts": self.wall_parts()}
+        torch.save(saved, tmp)
         with open(tmp, "rb") as f:
             os.fsync(f.fileno())
         os.replace(tmp, self.folder / LATEST)

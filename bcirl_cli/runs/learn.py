@@ -203,7 +203,8 @@ def learn_reward(
     except BaseException:
         store.release()  # the snapshots stay for --resume
         raise
-    meta = _register(plan, result, registry=registry, wall_seconds=time.perf_counter() - start)
+    parts = store.wall_parts(time.perf_counter() - start)  # a resumed run: the killed parts' too
+    meta = _register(plan, result, registry=registry, wall_seconds=sum(parts), wall_parts=parts)
     store.finish()
     return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
 
@@ -281,6 +282,7 @@ def _register(
     *,
     registry: Registry,
     wall_seconds: float,
+    wall_parts: list[float] | None = None,
     stacked_with: list[int] | None = None,
 ) -> ArtefactMeta:
     """Register what a run of ``plan`` produced: a reward (with its policy, if any) or a policy."""
@@ -295,6 +297,8 @@ def _register(
         "demo_transitions": len(plan.demos),
         **spec.info,
     }
+    if wall_parts is not None and len(wall_parts) > 1:  # resumed: each part's seconds, to its snapshot
+        info["wall_parts"] = [round(p, 1) for p in wall_parts]
     if stacked_with is not None:  # trained side by side with these seeds; wall_seconds is the stack's
         info["stacked_with"] = stacked_with
     common = dict(

@@ -81,6 +81,11 @@ def test_sigint_says_which_checkpoint_and_its_command_resumes_to_the_same_bytes(
     a, b = (tmp_path / d / "r1" / "reward.safetensors" for d in "ab")
     assert a.read_bytes() == b.read_bytes()
     assert not list((registry / "checkpoints").iterdir())  # the folder, its snapshot and lock: gone
+    with Registry(registry) as reg:
+        info = reg.get("r1").info
+    parts = info["wall_parts"]  # the killed part up to its checkpoint, then the resumed part
+    assert len(parts) == 2 and all(p > 0 for p in parts)
+    assert abs(info["wall_seconds"] - sum(parts)) <= 0.1
 
 
 def test_sigterm_before_a_checkpoint_says_there_is_none_and_when_the_first_comes(tmp_path: Path) -> None:
