@@ -28,6 +28,7 @@ from bcirl_cli.cli.common import (
     registry_root,
     shown,
 )
+from bcirl_cli.cli.metrics import say
 from bcirl_cli.cli.style import Command, Group
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import method_choices
@@ -210,6 +211,7 @@ def learn_reward_cmd(
             highlight=False,
             soft_wrap=True,
         )
+        say(err, env, outcome.metrics, episodes=getattr(plan.cfg, "eval_episodes", None))
 
 
 @app.command("transfer", cls=Command)
@@ -314,6 +316,8 @@ def transfer_cmd(
             f"registered {m.id}", {"id": m.id, "parent": m.parent or "-", "mode": mode, "dist": dist, **outcome.metrics}
         ),
     )
+    if not as_json:
+        say(err, m.env, outcome.metrics, dist=dist, episodes=episodes)
 
 
 def _add_table_commands() -> None:

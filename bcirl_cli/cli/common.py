@@ -45,32 +45,47 @@ def emit(as_json: bool, payload: dict[str, Any], table: Table | None = None) -> 
     if as_json:
         sys.stdout.write(json.dumps(payload, default=str) + "\n")
     elif table is not None:
-        out.print(table)
+        from bcirl_cli.cli.plain import print_table
+
+        print_table(out, table)
 
 
 @contextmanager
 def progress_bar(description: str, total: int, *, quiet: bool = False) -> Iterator[Any]:
-    """A rich progress bar on stderr; yields a callback(completed, fields, steps)."""
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=err,
-        disable=quiet,
-        transient=False,
+    """A rich progress bar on stderr (off a terminal: log lines, ``cli.plain``); yields a
+    callback(completed, fields, steps)."""
+    from bcirl_cli.cli.plain import LogProgress, plain
+
+    progress: Any = (
+        LogProgress(err)
+        if plain(err) and not quiet
+        else Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total}"),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=err,
+            disable=quiet,
+            transient=False,
+        )
     )
     with progress:
         task = progress.add_task(description, total=total, info="")
         start = time.perf_counter()
+        first: list[tuple[float, int]] = []  # (time, steps) of the first update: a resume's count starts there
         last: dict[str, float] = {}  # an evaluation's number stays shown until the next one
 
         def update(completed: int, info: dict[str, float], steps: int) -> None:
-            rate = steps / max(time.perf_counter() - start, 1e-9)
+            now = time.perf_counter()
+            if not first:
+                first.append((start, 0) if completed <= 1 else (now, steps))
+            t0, s0 = first[0]
             last.update(info)
-            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items()) + f"  {rate:,.0f} steps/s"
+            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items())
+            if now > t0:
+                text += f"  {(steps - s0) / (now - t0):,.0f} env steps/s"
             progress.update(task, completed=completed, info=text)
 
         yield update
@@ -122,6 +137,8 @@ def metrics_table(title: str, rows: dict[str, Any]) -> Table:
     table = Table(title=title)
     table.add_column("field")
     table.add_column("value")
+    from bcirl_cli.cli.metrics import value_text
+
     for k, v in rows.items():
-        table.add_row(k, f"{v:.4f}" if isinstance(v, float) else str(v))
+        table.add_row(k, value_text(k, v))
     return table

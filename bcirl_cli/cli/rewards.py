@@ -15,6 +15,8 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
+from bcirl_cli.cli.metrics import say, value_text
+from bcirl_cli.cli.plain import print_table
 from bcirl_cli.cli.style import Command, Group
 
 if TYPE_CHECKING:  # the registry (and torch behind it) loads when a command runs, not for --help
@@ -120,7 +122,7 @@ def list_cmd(
             m.created_at[:16].replace("T", " "),
             metrics,
         )
-    out.print(table)
+    print_table(out, table)
     if not metas:
         err.print("no artefacts match")
 
@@ -151,16 +153,18 @@ def show_cmd(ctx: typer.Context, artefact_id: str = typer.Argument(..., metavar=
         ("curve", f"{len(meta.curve)} points"),
     ]:
         head.add_row(f"[bold]{k}[/bold]", "-" if v is None else str(v))
-    out.print(head)
+    print_table(out, head)
     if meta.metrics:
         mt = Table("metric", "value", title="metrics")
         for k, v in meta.metrics.items():
-            mt.add_row(k, _fmt(v))
-        out.print(mt)
+            mt.add_row(k, value_text(k, v))
+        print_table(out, mt)
+        episodes = meta.metrics.get("episodes") or meta.config.get("eval_episodes")
+        say(out, meta.env, meta.metrics, dist=meta.info.get("dist", "train"), episodes=episodes and int(episodes))
     ft = Table("file", "sha256", title="files")
     for name, sha in sorted(meta.files.items()):
         ft.add_row(name, sha[:16])
-    out.print(ft)
+    print_table(out, ft)
 
 
 @rewards_app.command("export", cls=Command)

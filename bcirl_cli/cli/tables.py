@@ -64,6 +64,11 @@ def report_cmd(
 
             if fmt not in FORMATS:
                 raise BcirlError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}", field="format")
+            if fmt == "rich" and out_path is None:
+                from bcirl_cli.cli.common import out
+                from bcirl_cli.cli.plain import plain
+
+                fmt = "markdown" if plain(out) else fmt  # off a terminal: a line per claim, no width
             text = render_claims(check_claims(registry, table=table), fmt)
             if out_path is not None:
                 out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -171,14 +176,20 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
         elif env_kwargs or transfer_kwargs:
             raise BcirlError("--env-kwargs and --transfer-kwargs need --env gym:ID")
         wanted = [m.strip() for m in methods.split(",") if m.strip()] if methods is not None else None
-        progress = Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            TextColumn("{task.percentage:>5.1f}%"),
-            TextColumn("{task.fields[info]}"),
-            TimeElapsedColumn(),
-            TimeRemainingColumn(),
-            console=err,
+        from bcirl_cli.cli.plain import LogProgress, plain
+
+        progress: Any = (
+            LogProgress(err, unit="env step")
+            if plain(err)
+            else Progress(
+                TextColumn("[bold]{task.description}"),
+                BarColumn(),
+                TextColumn("{task.percentage:>5.1f}%"),
+                TextColumn("{task.fields[info]}"),
+                TimeElapsedColumn(),
+                TimeRemainingColumn(),
+                console=err,
+            )
         )
         task = progress.add_task(f"reproduce {table}", total=None, info="")
 
@@ -246,7 +257,11 @@ def _output_table(assembled: Any, fmt: str, out_path: Optional[Path], *, print_t
         err.print(f"wrote {out_path}", highlight=False)
         if not print_too:
             return
-    if fmt == "rich":
+    from bcirl_cli.cli.plain import plain
+
+    if fmt == "rich" and plain(out):  # off a terminal: one line per row, whatever the width
+        sys.stdout.write(render(assembled, "markdown"))
+    elif fmt == "rich":
         out.print(rich_table(assembled))
     else:
         sys.stdout.write(render(assembled, fmt))
