@@ -238,13 +238,14 @@ def build_table(
             base_hash = config_hash(preset(env, method))
         except BcirlError:
             base_hash = None
-        kept, dropped = _latest_per_seed(
-            (m for m in learned if m.method == method and named.get(m.id) not in taken), prefer=base_hash
-        )
+        candidates = [m for m in learned if m.method == method and named.get(m.id) not in taken]
+        kept, dropped = _latest_per_seed(candidates, prefer=base_hash)
         if dropped and not tdef.variants:  # in a study the runs of a seed are different variants
+            counted = {m.id for m in kept}
             notes.append(
-                f"{label}: {dropped} older reward run(s) of a seed already "
-                f"counted were left out (per seed: the latest run of the preset, else the latest run)"
+                f"{label}: {dropped} older reward run(s) of a seed already counted were left out "
+                f"({', '.join(m.id for m in candidates if m.id not in counted)}): per seed the table "
+                f"counts one run, the latest of the preset config, else the latest"
             )
         budgets = sorted({r.config.get("total_steps") for r in kept if r.config.get("total_steps")})
         if len({r.config_hash for r in kept}) > 1 and not tdef.variants:

@@ -103,6 +103,9 @@ def test_cells_are_mean_and_standard_error_over_seeds(root):
     assert t.cell("Eval (Test)", "airl").n == 0 and t.cell("Eval (Test)", "airl").mean is None
     assert t.cell("Train", "bcirl").paper == 0.03 and t.cell("Eval (Test)", "airl").paper == 0.53
     assert any("older reward run" in n for n in t.notes)  # the superseded seed-0 run (9.0) is left out
+    left = next(n for n in t.notes if "older reward run" in n)
+    assert "1 older reward run(s)" in left and "left out (r2)" in left  # which run: the 9.0 one
+    assert "the latest of the preset config" in left  # and the rule
 
 
 def test_columns_can_be_fixed_and_other_tables_are_separate(root):
