@@ -28,6 +28,7 @@ from bcirl_cli.cli.common import (
     registry_root,
     shown,
 )
+from bcirl_cli.cli.metrics import say
 from bcirl_cli.cli.style import Command, Group
 from bcirl_cli.cli.wording import click_exceptions, worded
 from bcirl_cli.errors import BcirlError
@@ -177,19 +178,17 @@ def learn_reward_cmd(
         registry.preflight()  # a damaged or read-only index fails here, not after the training
         if note is not None:
             err.print(note, highlight=False, soft_wrap=True)
-        if not resume:
-            left = learn.pending_checkpoint(registry, plan)
-            if left is not None:
-                err.print(
-                    f"note: a killed run of this same run left a checkpoint at iteration {left}; "
-                    "add --resume to continue it",
-                    highlight=False,
-                    soft_wrap=True,
-                )
-        with interrupted(resume_hint=True), progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
-            outcome = learn.learn_reward(
-                plan, registry=registry, resume=resume, progress=lambda it, n, s, st: bar(it + 1, shown(st), s)
-            )
+        from bcirl_cli.cli.interrupt import Pace, learn_start_note, learn_words
+
+        if (start_note := learn_start_note(registry, plan, resume=resume)) is not None:
+            err.print(start_note, highlight=False, soft_wrap=True)
+        pace = Pace()
+        with (
+            interrupted(resume_hint=True, words=lambda: learn_words(registry, plan, pace)),
+            progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar,
+        ):
+            progress = pace.feeding(lambda it, n, s, st: bar(it + 1, shown(st), s))
+            outcome = learn.learn_reward(plan, registry=registry, resume=resume, progress=progress)
     if resume:
         err.print(
             "resumed from iteration {}".format(outcome.resumed_from)
@@ -213,6 +212,7 @@ def learn_reward_cmd(
             highlight=False,
             soft_wrap=True,
         )
+        say(err, env, outcome.metrics, episodes=getattr(plan.cfg, "eval_episodes", None))
 
 
 @app.command("transfer", cls=Command)
@@ -318,6 +318,8 @@ def transfer_cmd(
             f"registered {m.id}", {"id": m.id, "parent": m.parent or "-", "mode": mode, "dist": dist, **outcome.metrics}
         ),
     )
+    if not as_json:
+        say(err, m.env, outcome.metrics, dist=dist, episodes=episodes)
 
 
 def _add_table_commands() -> None:

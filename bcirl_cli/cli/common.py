@@ -9,7 +9,7 @@ import sys
 import time
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Optional
+from typing import Any, Callable, Iterator, Optional
 
 import typer
 from rich.console import Console
@@ -45,32 +45,47 @@ def emit(as_json: bool, payload: dict[str, Any], table: Table | None = None) -> 
     if as_json:
         sys.stdout.write(json.dumps(payload, default=str) + "\n")
     elif table is not None:
-        out.print(table)
+        from bcirl_cli.cli.plain import print_table
+
+        print_table(out, table)
 
 
 @contextmanager
 def progress_bar(description: str, total: int, *, quiet: bool = False) -> Iterator[Any]:
-    """A rich progress bar on stderr; yields a callback(completed, fields, steps)."""
-    progress = Progress(
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.completed}/{task.total}"),
-        TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(),
-        TimeRemainingColumn(),
-        console=err,
-        disable=quiet,
-        transient=False,
+    """A rich progress bar on stderr (off a terminal: log lines, ``cli.plain``); yields a
+    callback(completed, fields, steps)."""
+    from bcirl_cli.cli.plain import LogProgress, plain
+
+    progress: Any = (
+        LogProgress(err)
+        if plain(err) and not quiet
+        else Progress(
+            TextColumn("[bold]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.completed}/{task.total}"),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            TimeRemainingColumn(),
+            console=err,
+            disable=quiet,
+            transient=False,
+        )
     )
     with progress:
         task = progress.add_task(description, total=total, info="")
         start = time.perf_counter()
+        first: list[tuple[float, int]] = []  # (time, steps) of the first update: a resume's count starts there
         last: dict[str, float] = {}  # an evaluation's number stays shown until the next one
 
         def update(completed: int, info: dict[str, float], steps: int) -> None:
-            rate = steps / max(time.perf_counter() - start, 1e-9)
+            now = time.perf_counter()
+            if not first:
+                first.append((start, 0) if completed <= 1 else (now, steps))
+            t0, s0 = first[0]
             last.update(info)
-            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items()) + f"  {rate:,.0f} steps/s"
+            text = "  ".join(f"{k} {v:.3f}" for k, v in last.items())
+            if now > t0:
+                text += f"  {(steps - s0) / (now - t0):,.0f} env steps/s"
             progress.update(task, completed=completed, info=text)
 
         yield update
@@ -95,24 +110,35 @@ def final_eval_words(plan: Any) -> str:
 
 
 @contextmanager
-def interrupted(*, resume_hint: bool) -> Iterator[None]:
-    """Ctrl-C: say what was kept (nothing half-registered; a resumable checkpoint if one was taken)."""
+def interrupted(*, resume_hint: bool, words: Callable[[], str] | None = None) -> Iterator[None]:
+    """Ctrl-C or SIGTERM: say what was kept (nothing half-registered; a resumable checkpoint if one
+    was taken). ``words()``: the command's own account of it (``cli.interrupt``), read then."""
+    from bcirl_cli.cli.interrupt import Terminated, sigterm_as_interrupt
+
     try:
-        yield
-    except KeyboardInterrupt:
-        how = (
-            "the last checkpoint is kept: rerun the same command with --resume to continue"
-            if resume_hint
-            else "rerun the same command to start it again"
-        )
-        err.print(f"interrupted: nothing was registered; {how}", highlight=False, soft_wrap=True)
-        raise typer.Exit(130) from None
+        with sigterm_as_interrupt():
+            yield
+    except KeyboardInterrupt as e:
+        verb = "terminated" if isinstance(e, Terminated) else "interrupted"
+        if words is not None:
+            text = f"{verb} {words()}"
+        else:
+            how = (
+                "the last checkpoint is kept: rerun the same command with --resume to continue"
+                if resume_hint
+                else "rerun the same command to start it again"
+            )
+            text = f"{verb}: nothing was registered; {how}"
+        err.print(text, highlight=False, soft_wrap=True)
+        raise typer.Exit(143 if isinstance(e, Terminated) else 130) from None
 
 
 def metrics_table(title: str, rows: dict[str, Any]) -> Table:
     table = Table(title=title)
     table.add_column("field")
     table.add_column("value")
+    from bcirl_cli.cli.metrics import value_text
+
     for k, v in rows.items():
-        table.add_row(k, f"{v:.4f}" if isinstance(v, float) else str(v))
+        table.add_row(k, value_text(k, v))
     return table

@@ -174,7 +174,8 @@ def learn_reward(
     alongside it as ``policy.pt``, if any) or, for pure imitation, a policy ``p<N>``.
 
     Snapshots go to a folder of this run alone every ``checkpoint_every`` iterations (default: the
-    config's ``checkpoint_every``, else its ``eval_every``); with ``resume`` the run continues from
+    config's ``checkpoint_every``, else its ``eval_every``) and at least every ``checkpoint_seconds``
+    of the config; with ``resume`` the run continues from
     the last snapshot a killed run of the same plan left, and ends with the same bytes."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
@@ -184,7 +185,7 @@ def learn_reward(
     env, eval_env = _learning_envs(plan, seeds)
     store, state = RunCheckpoints.open(ckpt_base, plan.key, resume=resume)
     every = checkpoint_every or cfg.checkpoint_interval
-    checkpoint = store.checkpoint(every, state)
+    checkpoint = store.checkpoint(every, state, seconds=cfg.checkpoint_seconds)
 
     start = time.perf_counter()
     probe = reward_probe(plan)
@@ -202,7 +203,8 @@ def learn_reward(
     except BaseException:
         store.release()  # the snapshots stay for --resume
         raise
-    meta = _register(plan, result, registry=registry, wall_seconds=time.perf_counter() - start)
+    parts = store.wall_parts(time.perf_counter() - start)  # a resumed run: the killed parts' too
+    meta = _register(plan, result, registry=registry, wall_seconds=sum(parts), wall_parts=parts)
     store.finish()
     return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
 
@@ -281,6 +283,7 @@ def _register(
     *,
     registry: Registry,
     wall_seconds: float,
+    wall_parts: list[float] | None = None,
     stacked_with: list[int] | None = None,
 ) -> ArtefactMeta:
     """Register what a run of ``plan`` produced: a reward (with its policy, if any) or a policy."""
@@ -295,6 +298,8 @@ def _register(
         "demo_transitions": len(plan.demos),
         **spec.info,
     }
+    if wall_parts is not None and len(wall_parts) > 1:  # resumed: each part's seconds, to its snapshot
+        info["wall_parts"] = [round(p, 1) for p in wall_parts]
     if stacked_with is not None:  # trained side by side with these seeds; wall_seconds is the stack's
         info["stacked_with"] = stacked_with
     common = dict(
@@ -322,6 +327,13 @@ def _register(
 
 def pending_checkpoint(registry: Registry, plan: LearnPlan) -> int | None:
     """The iteration a killed run of exactly this plan left a checkpoint at (for a --resume hint)."""
+    found = checkpoint_on_disk(registry, plan)
+    return None if found is None else found[0]
+
+
+def checkpoint_on_disk(registry: Registry, plan: LearnPlan) -> tuple[int, Path] | None:
+    """(iteration, file) of the checkpoint a resume of this plan would continue: what an
+    interrupted run tells its user is on disk."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
-    return RunCheckpoints.pending(registry.root / "checkpoints", plan.key)
+    return RunCheckpoints.furthest(registry.root / "checkpoints", plan.key)
