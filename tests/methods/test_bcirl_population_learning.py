@@ -53,6 +53,11 @@ def test_a_short_population_runs_probe_improves_on_its_first(env: str, tmp_path:
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured: the probes go -168.6, -947.0, -641.3, -186.5; the first is already the best "
+    "(docs/byo-env.md: the population does not hold on Pendulum)",
+)
 def test_a_short_population_runs_probe_improves_on_pendulum(tmp_path: Path) -> None:
     """docs/byo-env.md's Pendulum demos (its expert, 10 episodes), its policy settings."""
     from bcirl_cli.runs.collect import collect_demos, prepare_collect
