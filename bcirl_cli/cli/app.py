@@ -176,6 +176,14 @@ def learn_reward_cmd(
         registry.preflight()  # a damaged or read-only index fails here, not after the training
         if note is not None:
             err.print(note, highlight=False, soft_wrap=True)
+        done = learn.settle_run(registry, plan)  # a killed run that had registered: adopted, not retrained
+        if not resume and done is not None:
+            err.print(
+                f"note: a killed run of this same run had registered its result as {done.id}; "
+                "its leftover checkpoint is removed (this run trains another)",
+                highlight=False,
+                soft_wrap=True,
+            )
         if not resume:
             left = learn.pending_checkpoint(registry, plan)
             if left is not None:
@@ -185,16 +193,25 @@ def learn_reward_cmd(
                     highlight=False,
                     soft_wrap=True,
                 )
-        with interrupted(resume_hint=True), progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar:
-            outcome = learn.learn_reward(
-                plan, registry=registry, resume=resume, progress=lambda it, n, s, st: bar(it + 1, shown(st), s)
-            )
+        if resume and done is not None:
+            outcome = learn.adopted(done)
+        else:
+            with (
+                interrupted(resume_hint=True),
+                progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar,
+            ):
+                outcome = learn.learn_reward(
+                    plan, registry=registry, resume=resume, progress=lambda it, n, s, st: bar(it + 1, shown(st), s)
+                )
     if resume:
         err.print(
-            "resumed from iteration {}".format(outcome.resumed_from)
+            f"a killed run of this same run had registered {outcome.meta.id} before it died: adopted, nothing retrained"
+            if outcome.adopted
+            else "resumed from iteration {}".format(outcome.resumed_from)
             if outcome.resumed_from is not None
             else "no checkpoint to resume: ran from the start",
             highlight=False,
+            soft_wrap=True,
         )
     payload = {
         "id": outcome.meta.id,

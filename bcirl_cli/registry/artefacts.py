@@ -7,7 +7,8 @@ A registry is a directory::
     <root>/<id>/...             the files listed in ``meta.files`` (name -> sha256)
     <root>/.tmp-<uuid>/         a registration in progress (or interrupted: harmless, never indexed)
     <root>/.trash-<id>-<uuid>/  an artefact being deleted after its row left the index
-    <root>/.removing-<id>       marks a removal in progress (its folder must not be re-adopted)
+    <root>/.removing-<id>       marks a removal in progress: ``pending`` (the index row decides) or
+                                ``committed`` (its folder must not be re-adopted)
 
 Ids are a kind prefix and a per-kind counter that never goes back: ``r1, r2, ...`` for rewards,
 ``t1, ...`` for transfer runs (a policy trained from scratch on a reward), ``p1, ...`` for policies.
@@ -52,6 +53,9 @@ REWARD_WEIGHTS = "reward.safetensors"
 REWARD_SPEC = "spec.json"
 REWARD_PT2 = "reward.pt2"
 REWARD_FILES = (REWARD_WEIGHTS, REWARD_SPEC, REWARD_PT2)
+
+REMOVAL_PENDING = b"pending"
+REMOVAL_COMMITTED = b"committed"
 
 _SHA_RE = re.compile(r"^[0-9a-f]{64}$")
 

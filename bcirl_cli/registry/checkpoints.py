@@ -2,6 +2,11 @@
 
     <registry>/checkpoints/<key>/<run-uuid>/latest.pt   the last snapshot (``rl.resume``)
     <registry>/checkpoints/<key>/<run-uuid>/lock        flock'ed by the live run that owns it
+    <registry>/checkpoints/<key>/<run-uuid>/registered.json  the id and time its result was given
+
+``registered.json`` is written inside the registration's transaction, before the artefact's folder
+takes its id: a run killed at any later step (rename, insert, COMMIT, the folder's deletion) is
+found registered by ``settle`` (its folder adopted if need be) and never trained again.
 
 ``key`` names what determines the result (env, backend, method, seed, config hash, demos hash), so
 only a run that would compute the same thing may continue a checkpoint. A run takes a new folder,
@@ -12,19 +17,23 @@ snapshot. The folder is deleted once the result is registered: checkpoints are n
 from __future__ import annotations
 
 import fcntl
+import json
 import os
 import shutil
 import uuid
+from collections.abc import Callable
 from pathlib import Path
 
 import torch
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.faults import fault_point
+from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.rl.resume import Checkpoint, Snapshot
 
 LATEST = "latest.pt"
 LOCK = "lock"
+REGISTERED = "registered.json"
 
 
 class RunCheckpoints:
@@ -75,6 +84,47 @@ class RunCheckpoints:
             if isinstance(state, dict) and state.get("key") == key:
                 found.append((int(state["iteration"]), latest.parent, state["loop"]))
         return [(f, s) for _, f, s in sorted(found, key=lambda x: -x[0])]
+
+    @classmethod
+    def settle(cls, base: Path, key: str, registered: Callable[[str, str], ArtefactMeta | None]) -> list[ArtefactMeta]:
+        """The artefacts dead runs of ``key`` registered before they were killed (``registered``
+        tells, from the id and creation time each claimed); their folders are deleted. A claim
+        the registry does not hold (killed before the artefact's folder took the id) is dropped,
+        and that run's snapshots stay resumable."""
+        parent = base / key
+        found: list[ArtefactMeta] = []
+        for marker in sorted(parent.glob(f"*/{REGISTERED}")) if parent.is_dir() else []:
+            fd = cls._lock(marker.parent)
+            if fd is None:  # a live run, registering now
+                continue
+            try:
+                try:
+                    claim = json.loads(marker.read_text())
+                    meta = registered(str(claim["id"]), str(claim["created_at"]))
+                except (OSError, ValueError, KeyError, TypeError):
+                    meta = None
+                if meta is None:
+                    marker.unlink(missing_ok=True)
+                    continue
+                found.append(meta)
+                shutil.rmtree(marker.parent, ignore_errors=True)
+            finally:
+                os.close(fd)
+        try:
+            parent.rmdir()
+        except OSError:
+            pass
+        return found
+
+    def claim(self, meta: ArtefactMeta) -> None:
+        """Inside the registration's transaction: this run's result takes ``meta.id``."""
+        tmp = self.folder / f"{REGISTERED}.tmp"
+        with open(tmp, "w") as f:
+            json.dump({"id": meta.id, "created_at": meta.created_at}, f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.folder / REGISTERED)
+        fault_point("checkpoint-claimed")
 
     @staticmethod
     def pending(base: Path, key: str) -> int | None:

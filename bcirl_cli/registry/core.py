@@ -173,8 +173,11 @@ class Registry(Reading, Upkeep):
         info: Mapping[str, Any] | None = None,
         reward: RewardNet | None = None,  # required for (and only for) kind="reward"
         files: Mapping[str, FileSource] | None = None,
+        claim: Callable[[ArtefactMeta], None] | None = None,
     ) -> ArtefactMeta:
-        """Store a new artefact and return its metadata (with the allocated id)."""
+        """Store a new artefact and return its metadata (with the allocated id). ``claim`` is told
+        the id and creation time before the folder takes them (a run's checkpoint records them, so
+        a run killed at any later step is found registered, never trained again)."""
         if kind not in PREFIX:
             raise BcirlError(f"unknown artefact kind {kind!r}; choose one of {', '.join(PREFIX)}")
         if (kind == "reward") != (reward is not None):
@@ -222,7 +225,7 @@ class Registry(Reading, Upkeep):
             for name, source in files.items():
                 write_file(tmp / name, source, name)
 
-        return self._store(kind, fields, write)
+        return self._store(kind, fields, write, claim=claim)
 
     @sqlite_errors
     def ingest(self, meta: ArtefactMeta, files: Mapping[str, bytes], *, keep_id: bool = False) -> ArtefactMeta:
@@ -260,6 +263,7 @@ class Registry(Reading, Upkeep):
         *,
         num: int | None = None,
         created_at: str | None = None,
+        claim: Callable[[ArtefactMeta], None] | None = None,
     ) -> ArtefactMeta:
         """Write an artefact's files with ``write`` into a private folder, hash them, then allocate
         its id (or take ``num``), write meta.json, rename and index it in one transaction."""
@@ -292,6 +296,8 @@ class Registry(Reading, Upkeep):
                     meta = ArtefactMeta(
                         id=f"{PREFIX[kind]}{n}", created_at=created_at or utc_now(), files=hashes, **fields
                     )
+                    if claim is not None:
+                        claim(meta)
                     (tmp / META_FILE).write_text(meta.model_dump_json(indent=2) + "\n")
                     fsync(tmp / META_FILE)
                     meta_sha = sha256_file(tmp / META_FILE)

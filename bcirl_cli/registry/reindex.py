@@ -20,7 +20,7 @@ from pathlib import Path
 import sqlite_utils
 
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.artefacts import META_FILE, Problem, parse_id, sha256_file
+from bcirl_cli.registry.artefacts import META_FILE, REMOVAL_COMMITTED, Problem, parse_id, sha256_file
 from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, create_tables, index_row
 
 
@@ -43,6 +43,32 @@ def _old_counters(db_path: Path) -> dict[str, int]:
         return {}
 
 
+def _old_ids(db_path: Path) -> set[str] | None:
+    """The ids the old index lists, or None when it cannot be read."""
+    try:
+        conn = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
+        try:
+            return {str(r[0]) for r in conn.execute("SELECT id FROM artefacts")}
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return None
+
+
+def _removal_happened(root: Path, aid: str, old_ids: set[str] | None) -> bool | None:
+    """For a folder with a ``.removing-<id>`` marker: whether its removal committed (True), rolled
+    back (False: the old index still lists it), or cannot be told (None: no readable old index)."""
+    try:
+        state = (root / f".removing-{aid}").read_bytes()
+    except OSError:
+        return None
+    if state == REMOVAL_COMMITTED:
+        return True
+    if old_ids is None:
+        return None
+    return aid not in old_ids
+
+
 def reindex(root: Path) -> ReindexOutcome:
     root = Path(root)
     if not root.is_dir():
@@ -50,19 +76,23 @@ def reindex(root: Path) -> ReindexOutcome:
     out = ReindexOutcome()
     db_path = root / DB_FILE
     counters = _old_counters(db_path) if db_path.is_file() else {}
+    old_ids = _old_ids(db_path) if db_path.is_file() else None
     new_path = root / f".{DB_FILE}.reindex-{uuid.uuid4().hex}"
+    rolled_back: list[Path] = []
     try:
         db = sqlite_utils.Database(sqlite3.connect(new_path, isolation_level=None), execute_plugins=False)
         db.execute("BEGIN")
         create_tables(db)
         for folder in artefact_folders(root):
             aid = folder.name
-            if (root / f".removing-{aid}").exists():
+            removing = (root / f".removing-{aid}").exists()
+            happened = _removal_happened(root, aid, old_ids) if removing else False
+            if happened:
                 out.problems.append(
                     Problem(
                         severity="warning",
                         id=aid,
-                        message=("an interrupted removal: not indexed (`rewards verify --clean` finishes it)"),
+                        message="removed by an interrupted `rewards rm`: not indexed (`verify --clean` finishes it)",
                     )
                 )
                 continue
@@ -70,6 +100,19 @@ def reindex(root: Path) -> ReindexOutcome:
             if meta is None:
                 out.problems.append(Problem(severity="error", id=aid, message=f"not indexed: {why}"))
                 continue
+            if removing:  # a rolled-back (or untellable) removal is never a deletion: kept
+                rolled_back.append(root / f".removing-{aid}")
+                out.problems.append(
+                    Problem(
+                        severity="warning",
+                        id=aid,
+                        message=(
+                            "an interrupted `rewards rm` that never committed: kept"
+                            if happened is False
+                            else "an interrupted `rewards rm` the old index cannot confirm: kept (remove it again)"
+                        ),
+                    )
+                )
             db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
             kind, num = parse_id(aid)  # type: ignore[misc]
             counters[kind] = max(counters.get(kind, 0), num)
@@ -89,6 +132,8 @@ def reindex(root: Path) -> ReindexOutcome:
                 if side.exists():
                     os.rename(side, Path(f"{out.previous}{suffix}"))
         os.rename(new_path, db_path)
+        for marker in rolled_back:  # the new index lists them: their removal is over
+            marker.unlink(missing_ok=True)
     except (OSError, sqlite3.Error) as e:
         raise BcirlError(f"registry {root}: cannot rebuild the index: {e}") from None
     finally:

@@ -16,7 +16,17 @@ from typing import Any
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.faults import fault_point
-from bcirl_cli.registry.artefacts import META_FILE, REWARD_PT2, Problem, parse_id, sha256_file
+from bcirl_cli.registry.artefacts import (
+    META_FILE,
+    REMOVAL_COMMITTED,
+    REMOVAL_PENDING,
+    REWARD_PT2,
+    ArtefactMeta,
+    Problem,
+    fsync,
+    parse_id,
+    sha256_file,
+)
 from bcirl_cli.registry.index import artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
 
 log = logging.getLogger("bcirl.registry")
@@ -62,6 +72,19 @@ class Upkeep:
                 marker.unlink(missing_ok=True)
         return adopted, problems
 
+    def _mark_removal(self, aid: str, state: bytes) -> None:
+        """``.removing-<id>`` says ``pending`` (written inside the removal's transaction: the index
+        row decides) or ``committed`` (after its COMMIT: the removal happened, whatever the index).
+        ``reindex``, which replaces the index, reads it so a rolled-back removal is never a deletion."""
+        marker = self.root / f".removing-{aid}"
+        tmp = self.root / f".removing-{aid}.tmp"
+        with open(tmp, "wb") as f:
+            f.write(state)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, marker)
+        fsync(self.root)
+
     def _trash(self, aid: str, folder: Path) -> None:
         trash = self.root / f".trash-{aid}-{uuid.uuid4().hex}"
         try:
@@ -74,21 +97,37 @@ class Upkeep:
         shutil.rmtree(trash, ignore_errors=True)
 
     @sqlite_errors
+    def registered_as(self, artefact_id: str, created_at: str) -> ArtefactMeta | None:
+        """The artefact a registration that claimed ``artefact_id`` at ``created_at`` made, if it
+        holds that id now; a complete folder it left without a row is adopted first."""
+        if parse_id(artefact_id) is None:
+            return None
+        if self._row(artefact_id) is None and (self.root / artefact_id).is_dir():
+            with self._transaction():
+                self._adopt_orphans()
+        if self._row(artefact_id) is None:
+            return None
+        meta = self.get(artefact_id)
+        return meta if meta.created_at == created_at else None
+
+    @sqlite_errors
     def remove(self, artefact_id: str, *, force: bool = False) -> list[str]:
         """Delete an artefact; refuses one that has children unless ``force``. Returns the children.
 
-        A marker ``.removing-<id>`` is written before the row goes, so a kill after the COMMIT
-        leaves a folder that is finished off (not re-adopted) by the next write."""
+        A marker ``.removing-<id>`` (``pending``) is written before the row goes and turned
+        ``committed`` after the COMMIT, so a kill after the COMMIT leaves a folder that is finished
+        off (not re-adopted) by the next write, and a kill before it leaves the artefact as it was."""
         marker = self.root / f".removing-{artefact_id}"
         with self._transaction():
             row = self._require_row(artefact_id)
             kids = self.children(artefact_id)
             if kids and not force:
                 raise BcirlError(f"{artefact_id} has children {', '.join(kids)}; remove them first or use --force")
-            marker.write_bytes(b"")
+            self._mark_removal(artefact_id, REMOVAL_PENDING)
             fault_point("remove-marked")
             self.db["artefacts"].delete(artefact_id)
         fault_point("remove-committed")
+        self._mark_removal(artefact_id, REMOVAL_COMMITTED)
         folder = self.root / row["path"]  # the row is gone: the folder is now just garbage
         if folder.exists():
             self._trash(artefact_id, folder)

@@ -58,6 +58,7 @@ class LearnOutcome:
     metrics: dict[str, float | None]
     result: MethodResult  # the in-memory reward / policy that was registered
     resumed_from: int | None = None  # the iteration a killed run's checkpoint continued from
+    adopted: bool = False  # a killed run had registered this result already: nothing was trained
 
 
 @dataclass(frozen=True)
@@ -175,12 +176,15 @@ def learn_reward(
 
     Snapshots go to a folder of this run alone every ``checkpoint_every`` iterations (default: the
     config's ``checkpoint_every``, else its ``eval_every``); with ``resume`` the run continues from
-    the last snapshot a killed run of the same plan left, and ends with the same bytes."""
+    the last snapshot a killed run of the same plan left, and ends with the same bytes; when that
+    run had registered its result before it was killed, the result is adopted, not trained again."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
     spec, cfg, seeds = plan.method, plan.cfg, Seeds(plan.seed)
     ckpt_base = registry.root / "checkpoints"
     registry.preflight(also_writable=[ckpt_base])  # before any training: a bad index costs nothing
+    if resume and (done := settle_run(registry, plan)) is not None:
+        return adopted(done)
     env, eval_env = _learning_envs(plan, seeds)
     store, state = RunCheckpoints.open(ckpt_base, plan.key, resume=resume)
     every = checkpoint_every or cfg.checkpoint_interval
@@ -202,7 +206,7 @@ def learn_reward(
     except BaseException:
         store.release()  # the snapshots stay for --resume
         raise
-    meta = _register(plan, result, registry=registry, wall_seconds=time.perf_counter() - start)
+    meta = _register(plan, result, registry=registry, wall_seconds=time.perf_counter() - start, claim=store.claim)
     store.finish()
     return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
 
@@ -281,6 +285,7 @@ def _register(
     registry: Registry,
     wall_seconds: float,
     stacked_with: list[int] | None = None,
+    claim: Any = None,
 ) -> ArtefactMeta:
     """Register what a run of ``plan`` produced: a reward (with its policy, if any) or a policy."""
     spec, cfg = plan.method, plan.cfg
@@ -307,6 +312,7 @@ def _register(
         demos_sha256=plan.demo_set.sha256,
         files=files,
         info=info,
+        claim=claim,
     )
     from bcirl_cli.runs.variants import identify
 
@@ -317,6 +323,22 @@ def _register(
         return registry.register("policy", **common)
     assert result.reward is not None
     return registry.register("reward", reward=result.reward, **common)
+
+
+def settle_run(registry: Registry, plan: LearnPlan) -> ArtefactMeta | None:
+    """The artefact a killed run of exactly this plan registered before it died (its leftover
+    checkpoint folder is removed), if any: such a run is adopted, never trained twice."""
+    from bcirl_cli.registry.checkpoints import RunCheckpoints
+
+    found = RunCheckpoints.settle(registry.root / "checkpoints", plan.key, registry.registered_as)
+    return found[-1] if found else None
+
+
+def adopted(meta: ArtefactMeta) -> LearnOutcome:
+    """The outcome of a run a killed run of the same plan had registered as ``meta``."""
+    env_steps = int(meta.info.get("env_steps", 0))
+    kept = MethodResult(reward=None, agent=None, curve=meta.curve, metrics=meta.metrics, env_steps=env_steps)
+    return LearnOutcome(meta=meta, metrics=meta.metrics, result=kept, adopted=True)
 
 
 def pending_checkpoint(registry: Registry, plan: LearnPlan) -> int | None:

@@ -353,6 +353,12 @@ def transfer(
             config_hash=config_hash(config),
             demos_sha256=plan.reward_id,
         )
+        if resume and (done := RunCheckpoints.settle(registry.root / "checkpoints", key, registry.registered_as)):
+            # a killed run had registered this transfer already: adopted, never trained twice
+            meta = done[-1]
+            return TransferOutcome(
+                meta=meta, metrics=meta.metrics, curve=meta.curve, agent=load_policy(registry, meta.id)
+            )
         store, state = RunCheckpoints.open(registry.root / "checkpoints", key, resume=resume)
         try:
             result = train_ppo(
@@ -384,6 +390,7 @@ def transfer(
         env_steps=env_steps,
         wall_seconds=time.perf_counter() - start,
         trained=trained,
+        claim=None if store is None else store.claim,
     )
     if store is not None:  # registered: the run's snapshots are no longer needed
         store.finish()
@@ -505,6 +512,7 @@ def _register(
     wall_seconds: float,
     trained: ArtefactMeta | None = None,
     stacked_with: list[int] | None = None,
+    claim: Any = None,
 ) -> TransferOutcome:
     """Evaluate the final policy on the transfer's own episodes and register the run as ``t<N>``."""
     assert agent is not None and run.agent_ppo is not None
@@ -543,6 +551,7 @@ def _register(
         parent=None if plan.parent is None else plan.parent.id,
         info=info,
         files=files,
+        claim=claim,
     )
     return TransferOutcome(meta=meta, metrics=meta.metrics, curve=curve, agent=agent)
 
