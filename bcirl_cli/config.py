@@ -11,11 +11,17 @@ from typing import Any, ClassVar, Literal, Sequence
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_serializer, model_validator
 
+from bcirl_cli.bounds import ceiling, plain_value
 from bcirl_cli.errors import BcirlError
 
 
 class _Config(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _plain_values(cls, v: Any, info: Any) -> Any:
+        return plain_value(v, info.field_name, cls.model_fields[info.field_name].annotation)
 
     #: settings added after runs were registered: left out of the dump (so of the config's hash)
     #: while at these defaults, so those runs keep their hashes and are still found and reused
@@ -94,20 +100,20 @@ class PPOConfig(_Config):
     lr_decay: bool = True  # linear to 0 over the run
     epochs: int = Field(4, ge=1)
     minibatches: int = Field(4, ge=1)
-    gamma: float = 0.99
-    gae_lambda: float = 0.95
-    clip: float = 0.2
-    ent_coef: float = 1e-4
-    vf_coef: float = 0.5
-    max_grad_norm: float | None = 0.5
+    gamma: float = Field(0.99, gt=0, le=1)
+    gae_lambda: float = Field(0.95, ge=0, le=1)
+    clip: float = Field(0.2, gt=0)
+    ent_coef: float = Field(1e-4, ge=0)
+    vf_coef: float = Field(0.5, ge=0)
+    max_grad_norm: float | None = Field(0.5, gt=0)
     norm_adv: bool = True
     hidden: tuple[int, ...] = (128, 128)
-    init_log_std: float = 0.0
+    init_log_std: float = Field(0.0, ge=-20, le=5)
     squash_mean: bool = False  # tanh on the Gaussian's mean (the release: unsquashed)
     # Gain of the critic's output layer at init (CleanRL: 1.0). A learned reward starts near
     # zero, and a critic whose random values dwarf it makes the first advantages pure noise.
     critic_init_gain: float = Field(1.0, gt=0)
-    adam_eps: float = 1e-5
+    adam_eps: float = Field(1e-5, gt=0)
 
     @property
     def batch_size(self) -> int:
@@ -115,6 +121,8 @@ class PPOConfig(_Config):
 
     @model_validator(mode="after")
     def _divisible(self) -> "PPOConfig":
+        if self.batch_size > ceiling("batch"):
+            raise ValueError(f"batch num_envs * num_steps = {self.batch_size:,} is past {ceiling('batch'):,}")
         if self.batch_size % self.minibatches:
             raise ValueError(f"batch {self.batch_size} is not divisible into {self.minibatches} minibatches")
         return self
@@ -324,6 +332,16 @@ class BCIRLMPCConfig(_Probed):
     plan_lr: float = Field(0.5, gt=0)
     eval_every: int = Field(100, ge=1)
     eval_episodes: int = Field(100, ge=1)
+
+
+def checked(cfg: _Config, field: str) -> _Config:
+    """``cfg`` validated again (after a ``model_copy(update=...)``, which skips validation); a
+    value past its bounds is a BcirlError naming ``field``."""
+    try:
+        return type(cfg).model_validate(cfg.model_dump(mode="json"))
+    except ValidationError as e:
+        err = e.errors()[0]
+        raise BcirlError(f"{err['msg']} (got {err.get('input')!r})", field=field) from None
 
 
 def with_overrides(cfg: _Config, items: Sequence[str]) -> _Config:

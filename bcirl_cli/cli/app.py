@@ -193,6 +193,8 @@ def learn_reward_cmd(
                     highlight=False,
                     soft_wrap=True,
                 )
+        if resume and done is None:
+            learn.pending_checkpoint(registry, plan, strict=True)  # a damaged checkpoint: refused before any work
         if resume and done is not None:
             outcome = learn.adopted(done)
         else:

@@ -180,7 +180,7 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
             TimeRemainingColumn(),
             console=err,
         )
-        task = progress.add_task(f"reproduce {table}", total=None, info="")
+        tasks: list[Any] = []  # the bar appears with the first run: a refusal before it prints one line only
 
         def on_event(ev: ReproduceEvent) -> None:
             if ev.event == "demos":
@@ -195,8 +195,10 @@ def reproduce_command(*, env_kwargs_opt: Any) -> Any:
                 )
             elif "train_distance" in ev.stats:
                 info += f"  dist {ev.stats['train_distance']:.3f}"
+            if not tasks:
+                tasks.append(progress.add_task(f"reproduce {table}", total=None, info=""))
             progress.update(
-                task, total=max(ev.steps_total, 1), completed=ev.steps_done, info=info, description=ev.run.label
+                tasks[0], total=max(ev.steps_total, 1), completed=ev.steps_done, info=info, description=ev.run.label
             )
 
         display, events = progress, on_event

@@ -17,6 +17,8 @@ snapshot. The folder is deleted once the result is registered: checkpoints are n
 from __future__ import annotations
 
 import fcntl
+import hashlib
+import io
 import json
 import os
 import shutil
@@ -33,6 +35,7 @@ from bcirl_cli.rl.resume import Checkpoint, Snapshot
 
 LATEST = "latest.pt"
 LOCK = "lock"
+MAGIC = b"bcirl-checkpoint sha256="
 REGISTERED = "registered.json"
 
 
@@ -73,16 +76,19 @@ class RunCheckpoints:
         return cls(folder, fd, key), None
 
     @staticmethod
-    def _dead_runs(parent: Path, key: str) -> list[tuple[Path, Snapshot]]:
-        """Readable snapshots of this key, the furthest first."""
+    def _dead_runs(parent: Path, key: str, *, strict: bool = True) -> list[tuple[Path, Snapshot]]:
+        """Snapshots of this key, the furthest first. A damaged one (its sha256 does not match,
+        it is cut short, or it is of another run) is a one-line BcirlError naming it (``strict``:
+        a resume never continues, nor silently skips, a damaged snapshot), else left out."""
         found = []
         for latest in parent.glob(f"*/{LATEST}"):
             try:
-                state = torch.load(latest, weights_only=True)
-            except Exception:  # noqa: BLE001 - a torn or foreign file is just not resumable
+                state = read_snapshot(latest, key)
+            except BcirlError:
+                if strict:
+                    raise
                 continue
-            if isinstance(state, dict) and state.get("key") == key:
-                found.append((int(state["iteration"]), latest.parent, state["loop"]))
+            found.append((int(state["iteration"]), latest.parent, state["loop"]))
         return [(f, s) for _, f, s in sorted(found, key=lambda x: -x[0])]
 
     @classmethod
@@ -127,21 +133,42 @@ class RunCheckpoints:
         fault_point("checkpoint-claimed")
 
     @staticmethod
-    def pending(base: Path, key: str) -> int | None:
-        """The iteration of the furthest snapshot a killed run of ``key`` left, if any."""
+    def pending(base: Path, key: str, *, strict: bool = False) -> int | None:
+        """The iteration of the furthest snapshot a killed run of ``key`` left, if any (``strict``:
+        a damaged one is a BcirlError naming it)."""
         parent = base / key
         if not parent.is_dir():
             return None
-        runs = RunCheckpoints._dead_runs(parent, key)
+        runs = RunCheckpoints._dead_runs(parent, key, strict=strict)
         return int(runs[0][1]["iteration"]) if runs else None
+
+    @classmethod
+    def stale(cls, base: Path) -> list[Path]:
+        """Checkpoint folders of dead runs that hold no snapshot (killed before their first, or
+        left by a failed one): nothing to resume, safe to delete."""
+        found = []
+        for folder in sorted(base.glob("*/*")) if base.is_dir() else []:
+            if not folder.is_dir() or (folder / LATEST).exists() or (folder / REGISTERED).exists():
+                continue
+            fd = cls._lock(folder) if (folder / LOCK).exists() else None
+            if (folder / LOCK).exists() and fd is None:  # its run is alive
+                continue
+            if fd is not None:
+                os.close(fd)
+            found.append(folder)
+        return found
 
     def checkpoint(self, every: int, state: Snapshot | None) -> Checkpoint:
         return Checkpoint(every=every, sink=self.write, state=state)
 
     def write(self, snap: Snapshot) -> None:
         tmp = self.folder / f"{LATEST}.tmp"
-        torch.save({"key": self.key, "iteration": snap["iteration"], "loop": snap}, tmp)
-        with open(tmp, "rb") as f:
+        buf = io.BytesIO()
+        torch.save({"key": self.key, "iteration": snap["iteration"], "loop": snap}, buf)
+        body = buf.getvalue()
+        with open(tmp, "wb") as f:  # its own sha256 first: a flipped byte or a cut is seen on reading
+            f.write(MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + body)
+            f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, self.folder / LATEST)
         fault_point("checkpoint-written")
@@ -159,6 +186,34 @@ class RunCheckpoints:
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
+
+
+def read_snapshot(path: Path, key: str) -> dict:
+    """A checkpoint file checked against the sha256 it carries and the run it belongs to."""
+    try:
+        data = path.read_bytes()
+    except OSError as e:
+        raise BcirlError(
+            f"checkpoint {path} cannot be read ({e.strerror or e}); {_FRESH.format(path.parent)}"
+        ) from None
+    head, body = data[: len(MAGIC) + 65], data[len(MAGIC) + 65 :]
+    if not head.startswith(MAGIC) or not head.endswith(b"\n"):
+        why = "it is not a bcirl checkpoint with a sha256 (cut short, or from an older version)"
+    elif hashlib.sha256(body).hexdigest().encode() != head[len(MAGIC) : -1]:
+        why = "it is damaged (sha256 mismatch)"
+    else:
+        try:
+            state = torch.load(io.BytesIO(body), weights_only=True)
+        except Exception as e:  # noqa: BLE001 - its hash matched: written so by a broken run
+            why = f"it does not load ({type(e).__name__})"
+        else:
+            if isinstance(state, dict) and state.get("key") == key and "iteration" in state:
+                return state
+            why = "it belongs to another run"
+    raise BcirlError(f"checkpoint {path}: {why}; nothing was run: {_FRESH.format(path.parent)}")
+
+
+_FRESH = "delete {} to run from the start"
 
 
 def run_key(*, env: str, backend: str, method: str, seed: int, config_hash: str, demos_sha256: str | None) -> str:

@@ -58,7 +58,15 @@ from bcirl_cli.registry.artefacts import (
     write_file,
     write_reward,
 )
-from bcirl_cli.registry.index import DB_FILE, artefact_folders, create_tables, index_row, sqlite_advice, sqlite_errors  # noqa: F401 - DB_FILE is part of this module's interface
+from bcirl_cli.registry.index import (  # noqa: F401 - DB_FILE is part of this module's interface
+    DB_FILE,
+    artefact_folders,
+    create_tables,
+    index_row,
+    shipped_layer,
+    sqlite_advice,
+    sqlite_errors,
+)
 from bcirl_cli.registry.reading import Reading
 from bcirl_cli.registry.upkeep import Upkeep
 from bcirl_cli.rl.nets import RewardNet
@@ -81,7 +89,9 @@ class Registry(Reading, Upkeep):
         db_path = self.root / DB_FILE
         has_index = db_path.is_file() and db_path.stat().st_size > 0
         if not has_index and artefact_folders(self.root):
-            self._refuse_missing_index("missing" if not db_path.exists() else "empty")
+            self._refuse_missing_index(
+                "missing" if not db_path.exists() else "a folder" if db_path.is_dir() else "empty"
+            )
         if not create and not db_path.is_file():
             raise BcirlError(f"no registry at {self.root} (nothing registered yet? use --registry DIR or BCIRL_HOME)")
         try:
@@ -99,6 +109,15 @@ class Registry(Reading, Upkeep):
         except OSError as e:
             raise BcirlError(f"registry {self.root} cannot be created: {e}") from None
 
+    def _check_writable(self) -> None:
+        """Every write starts here: a shipped layer (``rewards/study/*``, ``$BCIRL_SHIPPED``) is
+        read-only however it is opened, by path included."""
+        if shipped_layer(self.root):
+            raise BcirlError(
+                f"registry {self.root} is a shipped one and read-only; nothing was changed: "
+                "your runs go to --registry DIR (its artefacts are read as LAYER:ID)"
+            )
+
     def _refuse_missing_index(self, state: str) -> None:
         n = len(artefact_folders(self.root))
         raise BcirlError(
@@ -110,6 +129,7 @@ class Registry(Reading, Upkeep):
     def preflight(self, *, also_writable: Sequence[Path] = ()) -> None:
         """Before a long run: the index passes ``PRAGMA quick_check`` and takes a write (rolled
         back), and the registry folder (and ``also_writable``) accept a new file."""
+        self._check_writable()
         check = self.db.execute("PRAGMA quick_check").fetchone()[0]
         if check != "ok":
             raise BcirlError(
@@ -136,6 +156,7 @@ class Registry(Reading, Upkeep):
     @contextmanager
     def _transaction(self) -> Iterator[None]:
         """A write transaction holding SQLite's write lock from the start (BEGIN IMMEDIATE)."""
+        self._check_writable()
         try:
             self.db.execute("BEGIN IMMEDIATE")
         except sqlite3.OperationalError as e:
@@ -267,6 +288,7 @@ class Registry(Reading, Upkeep):
     ) -> ArtefactMeta:
         """Write an artefact's files with ``write`` into a private folder, hash them, then allocate
         its id (or take ``num``), write meta.json, rename and index it in one transaction."""
+        self._check_writable()
         tmp = self.root / f".tmp-{uuid.uuid4().hex}"
         tmp.mkdir()
         owner = os.open(tmp, os.O_RDONLY)  # held while this process lives: verify leaves it alone

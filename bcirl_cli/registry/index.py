@@ -39,6 +39,21 @@ def sqlite_advice(root: Path, e: BaseException) -> str:
     return f"registry {root}: index {root / DB_FILE} failed ({text}); {todo}"
 
 
+def shipped_layer(root: Path) -> bool:
+    """Whether ``root`` is (inside) a shipped registry: the package's study, or ``$BCIRL_SHIPPED``.
+    ``BCIRL_SHIPPED_WRITABLE=1`` lets a maintainer rebuild one."""
+    if os.environ.get("BCIRL_SHIPPED_WRITABLE") == "1":
+        return False
+    from bcirl_cli.util import shipped_data
+
+    bases = [shipped_data("study")]
+    env = os.environ.get("BCIRL_SHIPPED")
+    if env is not None and env.strip().lower() not in ("", "none"):
+        bases.append(Path(env))
+    here = Path(root).resolve()
+    return any(here == b.resolve() or b.resolve() in here.parents for b in bases if b.is_dir())
+
+
 def artefact_folders(root: Path) -> list[Path]:
     """Folders under ``root`` named like an artefact id, in (kind, number) order."""
     if not root.is_dir():
@@ -108,7 +123,8 @@ def owner_alive(folder: Path) -> bool:
 
 
 def sqlite_errors(fn: Any) -> Any:
-    """Turn any SQLite error inside a registry method into a one-line BcirlError."""
+    """Turn any SQLite error, or a file the disk refuses (a read-only or full file system), inside
+    a registry method into a one-line BcirlError naming the file and the cause."""
 
     @functools.wraps(fn)
     def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
@@ -116,5 +132,11 @@ def sqlite_errors(fn: Any) -> Any:
             return fn(self, *args, **kwargs)
         except sqlite3.Error as e:
             raise BcirlError(sqlite_advice(self.root, e)) from None
+        except OSError as e:
+            where = f"{e.filename}: " if e.filename else ""
+            raise BcirlError(
+                f"registry {self.root}: {where}{e.strerror or e}; check the disk and its permissions, "
+                f"then `bcirl --registry {self.root} rewards verify`"
+            ) from None
 
     return wrapper

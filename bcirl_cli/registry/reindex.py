@@ -21,7 +21,7 @@ import sqlite_utils
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.artefacts import META_FILE, REMOVAL_COMMITTED, Problem, parse_id, sha256_file
-from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, create_tables, index_row
+from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, create_tables, index_row, shipped_layer
 
 
 @dataclass
@@ -43,19 +43,20 @@ def _old_counters(db_path: Path) -> dict[str, int]:
         return {}
 
 
-def _old_ids(db_path: Path) -> set[str] | None:
-    """The ids the old index lists, or None when it cannot be read."""
+def _old_ids(db_path: Path) -> dict[str, str] | None:
+    """The ids the old index lists, each with the sha256 of its meta.json, or None when it
+    cannot be read."""
     try:
         conn = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
         try:
-            return {str(r[0]) for r in conn.execute("SELECT id FROM artefacts")}
+            return {str(r[0]): str(r[1]) for r in conn.execute("SELECT id, meta_sha256 FROM artefacts")}
         finally:
             conn.close()
     except sqlite3.Error:
         return None
 
 
-def _removal_happened(root: Path, aid: str, old_ids: set[str] | None) -> bool | None:
+def _removal_happened(root: Path, aid: str, old_ids: dict[str, str] | None) -> bool | None:
     """For a folder with a ``.removing-<id>`` marker: whether its removal committed (True), rolled
     back (False: the old index still lists it), or cannot be told (None: no readable old index)."""
     try:
@@ -73,10 +74,14 @@ def reindex(root: Path) -> ReindexOutcome:
     root = Path(root)
     if not root.is_dir():
         raise BcirlError(f"no registry at {root}")
+    if shipped_layer(root):
+        raise BcirlError(f"registry {root} is a shipped one and read-only; nothing was changed")
     out = ReindexOutcome()
     db_path = root / DB_FILE
     counters = _old_counters(db_path) if db_path.is_file() else {}
     old_ids = _old_ids(db_path) if db_path.is_file() else None
+    for left in root.glob(f".{DB_FILE}.reindex-*"):  # a killed reindex's half-built index: never kept
+        left.unlink(missing_ok=True)
     new_path = root / f".{DB_FILE}.reindex-{uuid.uuid4().hex}"
     rolled_back: list[Path] = []
     try:
@@ -97,6 +102,9 @@ def reindex(root: Path) -> ReindexOutcome:
                 )
                 continue
             meta, why = check_folder(root, aid)
+            meta_sha = sha256_file(folder / META_FILE) if meta is not None else ""
+            if meta is not None and old_ids and aid in old_ids and old_ids[aid] != meta_sha:
+                meta, why = None, f"its {META_FILE} is not the one registered (sha256 differs from the old index's)"
             if meta is None:
                 out.problems.append(Problem(severity="error", id=aid, message=f"not indexed: {why}"))
                 continue
@@ -113,7 +121,7 @@ def reindex(root: Path) -> ReindexOutcome:
                         ),
                     )
                 )
-            db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
+            db["artefacts"].insert(index_row(meta, meta_sha))
             kind, num = parse_id(aid)  # type: ignore[misc]
             counters[kind] = max(counters.get(kind, 0), num)
             out.indexed.append(aid)

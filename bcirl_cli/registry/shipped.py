@@ -24,7 +24,7 @@ import sqlite_utils
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.registry.index import DB_FILE
+from bcirl_cli.registry.index import DB_FILE, artefact_folders
 from bcirl_cli.util import shipped_data
 
 SHIPPED = shipped_data("study")
@@ -185,7 +185,7 @@ def open_layered(root: Path, *, create: bool) -> LayeredRegistry:
     the shipped ones (except ``root`` itself, when it is one of them)."""
     layers = {name: ReadOnlyRegistry(p) for name, p in shipped_roots().items() if p.resolve() != Path(root).resolve()}
     if not create and not (Path(root) / DB_FILE).is_file():
-        if not layers:
+        if not layers or artefact_folders(Path(root)):  # artefacts without an index: refused, naming reindex
             Registry(root, create=False)  # the usual one-line error
         return LayeredRegistry(None, layers)
     return LayeredRegistry(Registry(root, create=create), layers)

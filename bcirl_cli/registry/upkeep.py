@@ -7,6 +7,7 @@ it keeps are listed there.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import shutil
@@ -27,7 +28,7 @@ from bcirl_cli.registry.artefacts import (
     parse_id,
     sha256_file,
 )
-from bcirl_cli.registry.index import artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
+from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
 
 log = logging.getLogger("bcirl.registry")
 
@@ -61,6 +62,8 @@ class Upkeep:
                     )
                 )
                 continue
+            if not self._unallocated(aid):  # not a killed registration's: verify reports it, nobody adopts it
+                continue
             num = parse_id(aid)[1]
             self.db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
             last = list(self.db["counters"].rows_where("kind = ?", [meta.kind]))
@@ -71,6 +74,13 @@ class Upkeep:
             if not (self.root / marker.name.removeprefix(".removing-")).exists():
                 marker.unlink(missing_ok=True)
         return adopted, problems
+
+    def _unallocated(self, aid: str) -> bool:
+        """Whether ``aid`` is past its kind's counter: a registration killed before its COMMIT
+        leaves such a folder; one the index had given (and ``reindex`` refused) is not one."""
+        kind, num = parse_id(aid)  # type: ignore[misc]
+        last = list(self.db["counters"].rows_where("kind = ?", [kind]))
+        return num > (last[0]["last"] if last else 0)
 
     def _mark_removal(self, aid: str, state: bytes) -> None:
         """``.removing-<id>`` says ``pending`` (written inside the removal's transaction: the index
@@ -117,6 +127,8 @@ class Upkeep:
         A marker ``.removing-<id>`` (``pending``) is written before the row goes and turned
         ``committed`` after the COMMIT, so a kill after the COMMIT leaves a folder that is finished
         off (not re-adopted) by the next write, and a kill before it leaves the artefact as it was."""
+        if ":" in artefact_id and parse_id(artefact_id.rpartition(":")[2]) is not None:
+            raise BcirlError(f"{artefact_id} is a shipped artefact and read-only; nothing was changed")
         marker = self.root / f".removing-{artefact_id}"
         with self._transaction():
             row = self._require_row(artefact_id)
@@ -177,6 +189,18 @@ class Upkeep:
         folders, folders without rows and abandoned temporary folders. With ``clean``: adopt the
         complete folders without rows, delete incomplete ones and the abandoned temporary folders."""
         problems: list[Problem] = []
+        damage = [str(r[0]) for r in self.db.execute("PRAGMA integrity_check").fetchall()]
+        if damage != ["ok"]:  # reported before anything else is read or cleaned
+            return [
+                Problem(
+                    severity="error",
+                    file=DB_FILE,
+                    message=(
+                        f"the index is damaged (integrity_check: {'; '.join(damage[:2])}); nothing was cleaned: "
+                        f"rebuild it from the artefacts with `bcirl --registry {self.root} rewards reindex`"
+                    ),
+                )
+            ]
         if clean:
             with self._transaction():
                 adopted, broken = self._adopt_orphans()
@@ -227,6 +251,16 @@ class Upkeep:
                     )
                     continue
                 meta, why = check_folder(self.root, entry.name)
+                if meta is not None and not self._unallocated(entry.name):
+                    problems.append(
+                        Problem(
+                            severity="error",
+                            id=entry.name,
+                            message="folder without an index row whose id the index had given (`rewards reindex` "
+                            "refused it: its meta.json is not the one registered); kept, never adopted: check it",
+                        )
+                    )
+                    continue
                 problems.append(
                     Problem(
                         severity="warning",
@@ -237,6 +271,21 @@ class Upkeep:
                             if meta is not None
                             else f"folder without an index row that is not a complete artefact ({why}); "
                             "`rewards verify --clean` deletes it"
+                        ),
+                    )
+                )
+            elif entry.name.startswith(f".{DB_FILE}.reindex-"):  # a killed reindex's half-built index
+                if clean:
+                    entry.unlink(missing_ok=True)
+                problems.append(
+                    Problem(
+                        severity="warning",
+                        file=entry.name,
+                        message="left by an interrupted `rewards reindex` "
+                        + (
+                            "; deleted"
+                            if clean
+                            else "(harmless; `rewards verify --clean` or the next reindex deletes it)"
                         ),
                     )
                 )
@@ -256,4 +305,24 @@ class Upkeep:
                         ),
                     )
                 )
-        return problems
+        return problems + self._stale_checkpoints(clean)
+
+    def _stale_checkpoints(self, clean: bool) -> list[Problem]:
+        """Checkpoint folders of dead runs without a snapshot (``checkpoints.RunCheckpoints.stale``)."""
+        from bcirl_cli.registry.checkpoints import RunCheckpoints
+
+        out = []
+        for folder in RunCheckpoints.stale(self.root / "checkpoints"):
+            if clean:
+                shutil.rmtree(folder, ignore_errors=True)
+                with contextlib.suppress(OSError):
+                    folder.parent.rmdir()
+            out.append(
+                Problem(
+                    severity="warning",
+                    file=str(folder.relative_to(self.root)),
+                    message="checkpoint folder of a killed run with no snapshot (nothing to resume) "
+                    + ("; deleted" if clean else "(`rewards verify --clean` deletes it)"),
+                )
+            )
+        return out

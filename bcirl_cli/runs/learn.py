@@ -110,7 +110,7 @@ def prepare_learn(
     """Check a learning request and build its config: ``cfg`` or the preset, with the KEY=VALUE
     ``overrides``, then K (``inner_updates``) and ``steps`` as the env-step budget; the demos are
     read and checked against the env. BcirlError naming the field when anything is wrong."""
-    from bcirl_cli.config import with_overrides
+    from bcirl_cli.config import checked, with_overrides
     from bcirl_cli.methods import method_spec
     from bcirl_cli.rl.reward_inputs import check_reward_input
 
@@ -147,6 +147,7 @@ def prepare_learn(
         if steps < per_iteration:
             raise BcirlError(f"{steps} is less than one iteration ({per_iteration} env steps)", field="steps")
         cfg = cfg.model_copy(update={"total_steps": steps})
+    cfg = checked(cfg, "steps" if steps is not None else "inner_updates")  # model_copy skips the bounds
     demos_path = Path(demos_path) if demos_path is not None else default_demos(env_id)
     if not check_demos:  # the caller makes the demos next (from a Minari dataset) and plans again
         return None  # type: ignore[return-value]
@@ -341,8 +342,9 @@ def adopted(meta: ArtefactMeta) -> LearnOutcome:
     return LearnOutcome(meta=meta, metrics=meta.metrics, result=kept, adopted=True)
 
 
-def pending_checkpoint(registry: Registry, plan: LearnPlan) -> int | None:
-    """The iteration a killed run of exactly this plan left a checkpoint at (for a --resume hint)."""
+def pending_checkpoint(registry: Registry, plan: LearnPlan, *, strict: bool = False) -> int | None:
+    """The iteration a killed run of exactly this plan left a checkpoint at (for a --resume hint;
+    ``strict``, before a resume: a damaged checkpoint is a BcirlError naming it)."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
-    return RunCheckpoints.pending(registry.root / "checkpoints", plan.key)
+    return RunCheckpoints.pending(registry.root / "checkpoints", plan.key, strict=strict)

@@ -93,6 +93,10 @@ class ReproduceOutcome:
     reused: list[str] = field(default_factory=list)
 
 
+#: the largest --steps-scale: the paper's budgets times this stay below the steps ceiling (bounds.py)
+MAX_STEPS_SCALE = 1000.0
+
+
 def scaled(cfg: Any, scale: float, minimum: int, field: str = "total_steps") -> Any:
     """``cfg`` with its budget ``field`` scaled (at least ``minimum``); unchanged at scale 1."""
     if scale == 1.0:
@@ -129,8 +133,8 @@ def reproduce(
     tdef = table_def(table)
     if seeds < 1:
         raise BcirlError(f"must be at least 1, got {seeds}", field="seeds")
-    if not steps_scale > 0:
-        raise BcirlError(f"must be positive, got {steps_scale}", field="steps_scale")
+    if not 0 < steps_scale <= MAX_STEPS_SCALE:  # inf and nan too: a budget is a whole number of steps
+        raise BcirlError(f"must be a number in (0, {MAX_STEPS_SCALE:g}], got {steps_scale}", field="steps_scale")
     env = tdef.env
     if tdef.columns is not None:  # a fixed table: its columns' methods
         known = set(tdef.methods)

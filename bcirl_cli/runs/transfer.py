@@ -25,6 +25,7 @@ from typing import Any, Sequence
 
 import torch
 
+from bcirl_cli.bounds import ceiling
 from bcirl_cli.config import PPOConfig, TrainConfig, outer_iterations
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
@@ -170,10 +171,10 @@ def prepare_transfer(
     """Check a transfer request (ids, mode, distribution, backends, budget); BcirlError when bad."""
     if mode not in MODES:
         raise BcirlError(f"unknown mode {mode!r}; choose one of {', '.join(MODES)}", field="mode")
-    if episodes < 1:
-        raise BcirlError(f"must be at least 1, got {episodes}", field="episodes")
-    if steps is not None and steps < 1:
-        raise BcirlError(f"must be a positive number of env steps, got {steps}", field="steps")
+    if not 1 <= episodes <= ceiling("episodes"):
+        raise BcirlError(f"must be 1 .. {ceiling('episodes'):,}, got {episodes}", field="episodes")
+    if steps is not None and not 1 <= steps <= ceiling("steps"):
+        raise BcirlError(f"must be 1 .. {ceiling('steps'):,} env steps, got {steps}", field="steps")
     parent: ArtefactMeta | None = None
     registry = with_shipped(registry, reward_id)  # reach:r1 with a plain Registry too
     if reward_id in GT_REWARDS:
