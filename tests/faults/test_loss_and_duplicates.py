@@ -5,11 +5,14 @@ registration is registered once: ``--resume`` adopts it, never trains it again."
 from __future__ import annotations
 
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 from cli_helpers import cli, tiny_registry
-from fault_helpers import LEARN, kill_at, snapshot
+from fault_helpers import LEARN, ROOT, kill_at, snapshot
 
 from bcirl_cli.registry.core import Registry
 
@@ -93,3 +96,32 @@ def test_run_killed_while_registering_is_registered_once(tmp_path: Path, point: 
         assert "resumed from iteration" in err, err  # its last checkpoint: nothing lost either
     assert _only_reward(root) == straight  # the same bytes as the run never killed
     assert not list((root / "checkpoints").glob("*/*"))  # the leftover checkpoint is gone
+
+
+#: a transfer of the ground-truth reward, two PPO updates, a checkpoint after each
+TRANSFER = (
+    "import sys; from bcirl_cli.registry.core import Registry; from bcirl_cli.runs import checks\n"
+    "from bcirl_cli.runs.transfer import prepare_transfer, transfer\n"
+    "checks.set_determinism()\n"
+    "with Registry(sys.argv[1]) as reg:\n"
+    "    plan = prepare_transfer(registry=reg, reward_id='gt-dense', env='pointmass', dist='train',"
+    " steps=2 * 1280, episodes=4)\n"
+    "    print(transfer(plan, registry=reg, seed=1, resume=True, checkpoint_every=1).meta.id)\n"
+)
+
+
+def test_transfer_killed_after_its_commit_is_adopted_on_resume(tmp_path: Path) -> None:
+    root = tmp_path / "reg"
+
+    def run(fault: str | None) -> subprocess.CompletedProcess:
+        env = {k: v for k, v in os.environ.items() if k != "BCIRL_FAULT"}
+        env.update({"BCIRL_FAULT": fault} if fault else {})
+        return subprocess.run(
+            [sys.executable, "-c", TRANSFER, str(root)], capture_output=True, text=True, env=env, cwd=ROOT, timeout=300
+        )
+
+    assert run("register-committed").returncode < 0  # SIGKILLed, its checkpoint folder left behind
+    assert list((root / "checkpoints").glob("*/*/registered.json"))
+    again = run(None)
+    assert again.returncode == 0 and again.stdout.strip() == "t1", again.stderr
+    assert ids(root) == ["t1"] and not list((root / "checkpoints").glob("*/*"))  # adopted, not a t2
