@@ -84,6 +84,7 @@ def reindex(root: Path) -> ReindexOutcome:
         left.unlink(missing_ok=True)
     new_path = root / f".{DB_FILE}.reindex-{uuid.uuid4().hex}"
     rolled_back: list[Path] = []
+    refused: list[Path] = []
     try:
         db = sqlite_utils.Database(sqlite3.connect(new_path, isolation_level=None), execute_plugins=False)
         db.execute("BEGIN")
@@ -105,6 +106,7 @@ def reindex(root: Path) -> ReindexOutcome:
             meta_sha = sha256_file(folder / META_FILE) if meta is not None else ""
             if meta is not None and old_ids and aid in old_ids and old_ids[aid] != meta_sha:
                 meta, why = None, f"its {META_FILE} is not the one registered (sha256 differs from the old index's)"
+                refused.append(root / f".refused-{aid}")  # never adopted by verify --clean either
             if meta is None:
                 out.problems.append(Problem(severity="error", id=aid, message=f"not indexed: {why}"))
                 continue
@@ -142,6 +144,8 @@ def reindex(root: Path) -> ReindexOutcome:
         os.rename(new_path, db_path)
         for marker in rolled_back:  # the new index lists them: their removal is over
             marker.unlink(missing_ok=True)
+        for marker in refused:
+            marker.write_bytes(b"")
     except (OSError, sqlite3.Error) as e:
         raise BcirlError(f"registry {root}: cannot rebuild the index: {e}") from None
     finally:

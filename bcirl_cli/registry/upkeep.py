@@ -76,11 +76,9 @@ class Upkeep:
         return adopted, problems
 
     def _unallocated(self, aid: str) -> bool:
-        """Whether ``aid`` is past its kind's counter: a registration killed before its COMMIT
-        leaves such a folder; one the index had given (and ``reindex`` refused) is not one."""
-        kind, num = parse_id(aid)  # type: ignore[misc]
-        last = list(self.db["counters"].rows_where("kind = ?", [kind]))
-        return num > (last[0]["last"] if last else 0)
+        """Whether ``aid``'s folder may be adopted: not one ``reindex`` refused (``.refused-<id>``:
+        its meta.json is not the one the old index registered)."""
+        return not (self.root / f".refused-{aid}").exists()
 
     def _mark_removal(self, aid: str, state: bytes) -> None:
         """``.removing-<id>`` says ``pending`` (written inside the removal's transaction: the index
