@@ -178,23 +178,39 @@ def learn_reward_cmd(
         registry.preflight()  # a damaged or read-only index fails here, not after the training
         if note is not None:
             err.print(note, highlight=False, soft_wrap=True)
-        from bcirl_cli.cli.interrupt import Pace, learn_start_note, learn_words
+        done = learn.settle_run(registry, plan)  # a killed run that had registered: adopted, not retrained
+        if not resume and done is not None:
+            err.print(
+                f"note: a killed run of this same run had registered its result as {done.id}; "
+                "its leftover checkpoint is removed (this run trains another)",
+                highlight=False,
+                soft_wrap=True,
+            )
+        if resume and done is None:
+            learn.pending_checkpoint(registry, plan, strict=True)  # a damaged checkpoint: refused before any work
+        if resume and done is not None:
+            outcome = learn.adopted(done)
+        else:
+            from bcirl_cli.cli.interrupt import Pace, learn_start_note, learn_words
 
-        if (start_note := learn_start_note(registry, plan, resume=resume)) is not None:
-            err.print(start_note, highlight=False, soft_wrap=True)
-        pace = Pace()
-        with (
-            interrupted(resume_hint=True, words=lambda: learn_words(registry, plan, pace)),
-            progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar,
-        ):
-            progress = pace.feeding(lambda it, n, s, st: bar(it + 1, shown(st), s))
-            outcome = learn.learn_reward(plan, registry=registry, resume=resume, progress=progress)
+            if (start_note := learn_start_note(registry, plan, resume=resume)) is not None:
+                err.print(start_note, highlight=False, soft_wrap=True)
+            pace = Pace()
+            with (
+                interrupted(resume_hint=True, words=lambda: learn_words(registry, plan, pace)),
+                progress_bar(f"{method} on {env}", plan.iterations, quiet=as_json) as bar,
+            ):
+                progress = pace.feeding(lambda it, n, s, st: bar(it + 1, shown(st), s))
+                outcome = learn.learn_reward(plan, registry=registry, resume=resume, progress=progress)
     if resume:
         err.print(
-            "resumed from iteration {}".format(outcome.resumed_from)
+            f"a killed run of this same run had registered {outcome.meta.id} before it died: adopted, nothing retrained"
+            if outcome.adopted
+            else "resumed from iteration {}".format(outcome.resumed_from)
             if outcome.resumed_from is not None
             else "no checkpoint to resume: ran from the start",
             highlight=False,
+            soft_wrap=True,
         )
     payload = {
         "id": outcome.meta.id,

@@ -20,8 +20,8 @@ from pathlib import Path
 import sqlite_utils
 
 from bcirl_cli.errors import BcirlError
-from bcirl_cli.registry.artefacts import META_FILE, Problem, parse_id, sha256_file
-from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, create_tables, index_row
+from bcirl_cli.registry.artefacts import META_FILE, REMOVAL_COMMITTED, Problem, parse_id, sha256_file
+from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, create_tables, index_row, shipped_layer
 
 
 @dataclass
@@ -43,34 +43,87 @@ def _old_counters(db_path: Path) -> dict[str, int]:
         return {}
 
 
+def _old_ids(db_path: Path) -> dict[str, str] | None:
+    """The ids the old index lists, each with the sha256 of its meta.json, or None when it
+    cannot be read."""
+    try:
+        conn = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
+        try:
+            return {str(r[0]): str(r[1]) for r in conn.execute("SELECT id, meta_sha256 FROM artefacts")}
+        finally:
+            conn.close()
+    except sqlite3.Error:
+        return None
+
+
+def _removal_happened(root: Path, aid: str, old_ids: dict[str, str] | None) -> bool | None:
+    """For a folder with a ``.removing-<id>`` marker: whether its removal committed (True), rolled
+    back (False: the old index still lists it), or cannot be told (None: no readable old index)."""
+    try:
+        state = (root / f".removing-{aid}").read_bytes()
+    except OSError:
+        return None
+    if state == REMOVAL_COMMITTED:
+        return True
+    if old_ids is None:
+        return None
+    return aid not in old_ids
+
+
 def reindex(root: Path) -> ReindexOutcome:
     root = Path(root)
     if not root.is_dir():
         raise BcirlError(f"no registry at {root}")
+    if shipped_layer(root):
+        raise BcirlError(f"registry {root} is a shipped one and read-only; nothing was changed")
     out = ReindexOutcome()
     db_path = root / DB_FILE
     counters = _old_counters(db_path) if db_path.is_file() else {}
+    old_ids = _old_ids(db_path) if db_path.is_file() else None
+    for left in root.glob(f".{DB_FILE}.reindex-*"):  # a killed reindex's half-built index: never kept
+        left.unlink(missing_ok=True)
     new_path = root / f".{DB_FILE}.reindex-{uuid.uuid4().hex}"
+    rolled_back: list[Path] = []
+    refused: list[Path] = []
     try:
         db = sqlite_utils.Database(sqlite3.connect(new_path, isolation_level=None), execute_plugins=False)
         db.execute("BEGIN")
         create_tables(db)
         for folder in artefact_folders(root):
             aid = folder.name
-            if (root / f".removing-{aid}").exists():
+            removing = (root / f".removing-{aid}").exists()
+            happened = _removal_happened(root, aid, old_ids) if removing else False
+            if happened:
                 out.problems.append(
                     Problem(
                         severity="warning",
                         id=aid,
-                        message=("an interrupted removal: not indexed (`rewards verify --clean` finishes it)"),
+                        message="removed by an interrupted `rewards rm`: not indexed (`verify --clean` finishes it)",
                     )
                 )
                 continue
             meta, why = check_folder(root, aid)
+            meta_sha = sha256_file(folder / META_FILE) if meta is not None else ""
+            if meta is not None and old_ids and aid in old_ids and old_ids[aid] != meta_sha:
+                meta, why = None, f"its {META_FILE} is not the one registered (sha256 differs from the old index's)"
+                refused.append(root / f".refused-{aid}")  # never adopted by verify --clean either
             if meta is None:
                 out.problems.append(Problem(severity="error", id=aid, message=f"not indexed: {why}"))
                 continue
-            db.table("artefacts").insert(index_row(meta, sha256_file(folder / META_FILE)))
+            if removing:  # a rolled-back (or untellable) removal is never a deletion: kept
+                rolled_back.append(root / f".removing-{aid}")
+                out.problems.append(
+                    Problem(
+                        severity="warning",
+                        id=aid,
+                        message=(
+                            "an interrupted `rewards rm` that never committed: kept"
+                            if happened is False
+                            else "an interrupted `rewards rm` the old index cannot confirm: kept (remove it again)"
+                        ),
+                    )
+                )
+            db.table("artefacts").insert(index_row(meta, meta_sha))
             parsed = parse_id(aid)
             assert parsed is not None  # artefact_folders yields id-named folders only
             kind, num = parsed
@@ -91,6 +144,10 @@ def reindex(root: Path) -> ReindexOutcome:
                 if side.exists():
                     os.rename(side, Path(f"{out.previous}{suffix}"))
         os.rename(new_path, db_path)
+        for marker in rolled_back:  # the new index lists them: their removal is over
+            marker.unlink(missing_ok=True)
+        for marker in refused:
+            marker.write_bytes(b"")
     except (OSError, sqlite3.Error) as e:
         raise BcirlError(f"registry {root}: cannot rebuild the index: {e}") from None
     finally:

@@ -7,6 +7,7 @@ it keeps are listed there.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import shutil
@@ -17,8 +18,19 @@ from typing import TYPE_CHECKING, Any
 
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.faults import fault_point
-from bcirl_cli.registry.artefacts import META_FILE, REWARD_PT2, ArtefactMeta, Problem, id_number, parse_id, sha256_file
-from bcirl_cli.registry.index import artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
+from bcirl_cli.registry.artefacts import (
+    META_FILE,
+    REMOVAL_COMMITTED,
+    REMOVAL_PENDING,
+    REWARD_PT2,
+    ArtefactMeta,
+    Problem,
+    fsync,
+    id_number,
+    parse_id,
+    sha256_file,
+)
+from bcirl_cli.registry.index import DB_FILE, artefact_folders, check_folder, index_row, owner_alive, sqlite_errors
 
 log = logging.getLogger("bcirl.registry")
 
@@ -61,6 +73,8 @@ class Upkeep:
                     )
                 )
                 continue
+            if not self._unallocated(aid):  # not a killed registration's: verify reports it, nobody adopts it
+                continue
             num = id_number(aid)
             self.db["artefacts"].insert(index_row(meta, sha256_file(folder / META_FILE)))
             last = list(self.db["counters"].rows_where("kind = ?", [meta.kind]))
@@ -71,6 +85,24 @@ class Upkeep:
             if not (self.root / marker.name.removeprefix(".removing-")).exists():
                 marker.unlink(missing_ok=True)
         return adopted, problems
+
+    def _unallocated(self, aid: str) -> bool:
+        """Whether ``aid``'s folder may be adopted: not one ``reindex`` refused (``.refused-<id>``:
+        its meta.json is not the one the old index registered)."""
+        return not (self.root / f".refused-{aid}").exists()
+
+    def _mark_removal(self, aid: str, state: bytes) -> None:
+        """``.removing-<id>`` says ``pending`` (written inside the removal's transaction: the index
+        row decides) or ``committed`` (after its COMMIT: the removal happened, whatever the index).
+        ``reindex``, which replaces the index, reads it so a rolled-back removal is never a deletion."""
+        marker = self.root / f".removing-{aid}"
+        tmp = self.root / f".removing-{aid}.tmp"
+        with open(tmp, "wb") as f:
+            f.write(state)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, marker)
+        fsync(self.root)
 
     def _trash(self, aid: str, folder: Path) -> None:
         trash = self.root / f".trash-{aid}-{uuid.uuid4().hex}"
@@ -84,21 +116,39 @@ class Upkeep:
         shutil.rmtree(trash, ignore_errors=True)
 
     @sqlite_errors
+    def registered_as(self, artefact_id: str, created_at: str) -> ArtefactMeta | None:
+        """The artefact a registration that claimed ``artefact_id`` at ``created_at`` made, if it
+        holds that id now; a complete folder it left without a row is adopted first."""
+        if parse_id(artefact_id) is None:
+            return None
+        if self._row(artefact_id) is None and (self.root / artefact_id).is_dir():
+            with self._transaction():
+                self._adopt_orphans()
+        if self._row(artefact_id) is None:
+            return None
+        meta = self.get(artefact_id)
+        return meta if meta.created_at == created_at else None
+
+    @sqlite_errors
     def remove(self, artefact_id: str, *, force: bool = False) -> list[str]:
         """Delete an artefact; refuses one that has children unless ``force``. Returns the children.
 
-        A marker ``.removing-<id>`` is written before the row goes, so a kill after the COMMIT
-        leaves a folder that is finished off (not re-adopted) by the next write."""
+        A marker ``.removing-<id>`` (``pending``) is written before the row goes and turned
+        ``committed`` after the COMMIT, so a kill after the COMMIT leaves a folder that is finished
+        off (not re-adopted) by the next write, and a kill before it leaves the artefact as it was."""
+        if ":" in artefact_id and parse_id(artefact_id.rpartition(":")[2]) is not None:
+            raise BcirlError(f"{artefact_id} is a shipped artefact and read-only; nothing was changed")
         marker = self.root / f".removing-{artefact_id}"
         with self._transaction():
             row = self._require_row(artefact_id)
             kids = self.children(artefact_id)
             if kids and not force:
                 raise BcirlError(f"{artefact_id} has children {', '.join(kids)}; remove them first or use --force")
-            marker.write_bytes(b"")
+            self._mark_removal(artefact_id, REMOVAL_PENDING)
             fault_point("remove-marked")
             self.db["artefacts"].delete(artefact_id)
         fault_point("remove-committed")
+        self._mark_removal(artefact_id, REMOVAL_COMMITTED)
         folder = self.root / row["path"]  # the row is gone: the folder is now just garbage
         if folder.exists():
             self._trash(artefact_id, folder)
@@ -148,6 +198,18 @@ class Upkeep:
         folders, folders without rows and abandoned temporary folders. With ``clean``: adopt the
         complete folders without rows, delete incomplete ones and the abandoned temporary folders."""
         problems: list[Problem] = []
+        damage = [str(r[0]) for r in self.db.execute("PRAGMA integrity_check").fetchall()]
+        if damage != ["ok"]:  # reported before anything else is read or cleaned
+            return [
+                Problem(
+                    severity="error",
+                    file=DB_FILE,
+                    message=(
+                        f"the index is damaged (integrity_check: {'; '.join(damage[:2])}); nothing was cleaned: "
+                        f"rebuild it from the artefacts with `bcirl --registry {self.root} rewards reindex`"
+                    ),
+                )
+            ]
         if clean:
             with self._transaction():
                 adopted, broken = self._adopt_orphans()
@@ -198,6 +260,16 @@ class Upkeep:
                     )
                     continue
                 adoptable, why = check_folder(self.root, entry.name)
+                if adoptable is not None and not self._unallocated(entry.name):
+                    problems.append(
+                        Problem(
+                            severity="error",
+                            id=entry.name,
+                            message="folder without an index row whose id the index had given (`rewards reindex` "
+                            "refused it: its meta.json is not the one registered); kept, never adopted: check it",
+                        )
+                    )
+                    continue
                 problems.append(
                     Problem(
                         severity="warning",
@@ -208,6 +280,21 @@ class Upkeep:
                             if adoptable is not None
                             else f"folder without an index row that is not a complete artefact ({why}); "
                             "`rewards verify --clean` deletes it"
+                        ),
+                    )
+                )
+            elif entry.name.startswith(f".{DB_FILE}.reindex-"):  # a killed reindex's half-built index
+                if clean:
+                    entry.unlink(missing_ok=True)
+                problems.append(
+                    Problem(
+                        severity="warning",
+                        file=entry.name,
+                        message="left by an interrupted `rewards reindex` "
+                        + (
+                            "; deleted"
+                            if clean
+                            else "(harmless; `rewards verify --clean` or the next reindex deletes it)"
                         ),
                     )
                 )
@@ -227,4 +314,24 @@ class Upkeep:
                         ),
                     )
                 )
-        return problems
+        return problems + self._stale_checkpoints(clean)
+
+    def _stale_checkpoints(self, clean: bool) -> list[Problem]:
+        """Checkpoint folders of dead runs without a snapshot (``checkpoints.RunCheckpoints.stale``)."""
+        from bcirl_cli.registry.checkpoints import RunCheckpoints
+
+        out = []
+        for folder in RunCheckpoints.stale(self.root / "checkpoints"):
+            if clean:
+                shutil.rmtree(folder, ignore_errors=True)
+                with contextlib.suppress(OSError):
+                    folder.parent.rmdir()
+            out.append(
+                Problem(
+                    severity="warning",
+                    file=str(folder.relative_to(self.root)),
+                    message="checkpoint folder of a killed run with no snapshot (nothing to resume) "
+                    + ("; deleted" if clean else "(`rewards verify --clean` deletes it)"),
+                )
+            )
+        return out

@@ -58,6 +58,7 @@ class LearnOutcome:
     metrics: dict[str, float | None]
     result: MethodResult  # the in-memory reward / policy that was registered
     resumed_from: int | None = None  # the iteration a killed run's checkpoint continued from
+    adopted: bool = False  # a killed run had registered this result already: nothing was trained
 
 
 @dataclass(frozen=True)
@@ -109,7 +110,7 @@ def prepare_learn(
     """Check a learning request and build its config: ``cfg`` or the preset, with the KEY=VALUE
     ``overrides``, then K (``inner_updates``) and ``steps`` as the env-step budget; the demos are
     read and checked against the env. BcirlError naming the field when anything is wrong."""
-    from bcirl_cli.config import with_overrides
+    from bcirl_cli.config import checked, with_overrides
     from bcirl_cli.methods import method_spec
     from bcirl_cli.rl.reward_inputs import check_reward_input
 
@@ -146,6 +147,7 @@ def prepare_learn(
         if steps < per_iteration:
             raise BcirlError(f"{steps} is less than one iteration ({per_iteration} env steps)", field="steps")
         cfg = cfg.model_copy(update={"total_steps": steps})
+    cfg = checked(cfg, "steps" if steps is not None else "inner_updates")  # model_copy skips the bounds
     demos_path = Path(demos_path) if demos_path is not None else default_demos(env_id)
     if not check_demos:  # the caller makes the demos next (from a Minari dataset) and plans again
         return None  # type: ignore[return-value]  # a check-only call: its caller plans again
@@ -175,13 +177,16 @@ def learn_reward(
 
     Snapshots go to a folder of this run alone every ``checkpoint_every`` iterations (default: the
     config's ``checkpoint_every``, else its ``eval_every``) and at least every ``checkpoint_seconds``
-    of the config; with ``resume`` the run continues from
-    the last snapshot a killed run of the same plan left, and ends with the same bytes."""
+    of the config; with ``resume`` the run continues from the last snapshot a killed run of the
+    same plan left, and ends with the same bytes; when that run had registered its result before
+    it was killed, the result is adopted, not trained again."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
     spec, cfg, seeds = plan.method, plan.cfg, Seeds(plan.seed)
     ckpt_base = registry.root / "checkpoints"
     registry.preflight(also_writable=[ckpt_base])  # before any training: a bad index costs nothing
+    if resume and (done := settle_run(registry, plan)) is not None:
+        return adopted(done)
     env, eval_env = _learning_envs(plan, seeds)
     store, state = RunCheckpoints.open(ckpt_base, plan.key, resume=resume)
     every = checkpoint_every or cfg.checkpoint_interval
@@ -204,7 +209,7 @@ def learn_reward(
         store.release()  # the snapshots stay for --resume
         raise
     parts = store.wall_parts(time.perf_counter() - start)  # a resumed run: the killed parts' too
-    meta = _register(plan, result, registry=registry, wall_seconds=sum(parts), wall_parts=parts)
+    meta = _register(plan, result, registry=registry, wall_seconds=sum(parts), wall_parts=parts, claim=store.claim)
     store.finish()
     return LearnOutcome(meta=meta, metrics=result.metrics, result=result, resumed_from=checkpoint.resumed_from)
 
@@ -285,6 +290,7 @@ def _register(
     wall_seconds: float,
     wall_parts: list[float] | None = None,
     stacked_with: list[int] | None = None,
+    claim: Any = None,
 ) -> ArtefactMeta:
     """Register what a run of ``plan`` produced: a reward (with its policy, if any) or a policy."""
     spec, cfg = plan.method, plan.cfg
@@ -313,6 +319,7 @@ def _register(
         demos_sha256=plan.demo_set.sha256,
         files=files,
         info=info,
+        claim=claim,
     )
     from bcirl_cli.runs.variants import identify
 
@@ -325,15 +332,32 @@ def _register(
     return registry.register("reward", reward=result.reward, **common)
 
 
-def pending_checkpoint(registry: Registry, plan: LearnPlan) -> int | None:
-    """The iteration a killed run of exactly this plan left a checkpoint at (for a --resume hint)."""
-    found = checkpoint_on_disk(registry, plan)
+def settle_run(registry: Registry, plan: LearnPlan) -> ArtefactMeta | None:
+    """The artefact a killed run of exactly this plan registered before it died (its leftover
+    checkpoint folder is removed), if any: such a run is adopted, never trained twice."""
+    from bcirl_cli.registry.checkpoints import RunCheckpoints
+
+    found = RunCheckpoints.settle(registry.root / "checkpoints", plan.key, registry.registered_as)
+    return found[-1] if found else None
+
+
+def adopted(meta: ArtefactMeta) -> LearnOutcome:
+    """The outcome of a run a killed run of the same plan had registered as ``meta``."""
+    env_steps = int(meta.info.get("env_steps", 0))
+    kept = MethodResult(reward=None, agent=None, curve=meta.curve, metrics=meta.metrics, env_steps=env_steps)
+    return LearnOutcome(meta=meta, metrics=meta.metrics, result=kept, adopted=True)
+
+
+def pending_checkpoint(registry: Registry, plan: LearnPlan, *, strict: bool = False) -> int | None:
+    """The iteration a killed run of exactly this plan left a checkpoint at (for a --resume hint;
+    ``strict``, before a resume: a damaged checkpoint is a BcirlError naming it)."""
+    found = checkpoint_on_disk(registry, plan, strict=strict)
     return None if found is None else found[0]
 
 
-def checkpoint_on_disk(registry: Registry, plan: LearnPlan) -> tuple[int, Path] | None:
+def checkpoint_on_disk(registry: Registry, plan: LearnPlan, *, strict: bool = False) -> tuple[int, Path] | None:
     """(iteration, file) of the checkpoint a resume of this plan would continue: what an
     interrupted run tells its user is on disk."""
     from bcirl_cli.registry.checkpoints import RunCheckpoints
 
-    return RunCheckpoints.furthest(registry.root / "checkpoints", plan.key)
+    return RunCheckpoints.furthest(registry.root / "checkpoints", plan.key, strict=strict)
