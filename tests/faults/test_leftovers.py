@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 from cli_helpers import cli, tiny_registry
@@ -18,7 +19,11 @@ def test_verify_reports_and_cleans_stale_leftovers(tmp_path: Path, capsys) -> No
     root = tiny_registry(tmp_path / "reg")
     before = snapshot(root)
     dead, _ = RunCheckpoints.open(root / "checkpoints", "pointmass-key", resume=False)
-    dead.release()  # its run died before its first checkpoint: a folder holding only its lock
+    # its run was SIGKILLed before its first checkpoint: a folder holding only its (free) lock
+    # (a run that ends any other way removes such a folder itself: RunCheckpoints.release)
+    assert dead._fd is not None
+    os.close(dead._fd)
+    dead._fd = None
     live, _ = RunCheckpoints.open(root / "checkpoints", "pointmass-key", resume=False)  # alive: left alone
     for name in (".registry.db.reindex-0123abcd", ".registry.db.reindex-0123abcd-journal"):
         (root / name).write_bytes(b"half an index")

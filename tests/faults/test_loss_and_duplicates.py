@@ -101,7 +101,7 @@ def test_run_killed_while_registering_is_registered_once(tmp_path: Path, point: 
 #: a transfer of the ground-truth reward, two PPO updates, a checkpoint after each
 TRANSFER = (
     "import sys; from bcirl_cli.registry.core import Registry; from bcirl_cli.runs import checks\n"
-    "from bcirl_cli.runs.transfer import prepare_transfer, transfer\n"
+    "from bcirl_cli.runs.transfer import transfer; from bcirl_cli.runs.transfer_plan import prepare_transfer\n"
     "checks.set_determinism()\n"
     "with Registry(sys.argv[1]) as reg:\n"
     "    plan = prepare_transfer(registry=reg, reward_id='gt-dense', env='pointmass', dist='train',"
