@@ -391,16 +391,3 @@ def with_overrides(cfg: _Config, items: Sequence[str]) -> _Config:
         where = ".".join(str(x) for x in err["loc"]) or type(cfg).__name__
         got = "" if isinstance(err.get("input"), dict) else f" (got {err.get('input')!r})"
         raise BcirlError(f"{where}: {err['msg']}{got}", field="overrides") from None
-
-
-def config_changes(base: dict[str, Any], other: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """The dotted settings where the JSON config ``other`` differs from ``base``, with other's
-    values (a setting ``other`` lacks, e.g. from an older version, shows as None)."""
-    out: dict[str, Any] = {}
-    for key in sorted(set(base) | set(other)):
-        a, b = base.get(key), other.get(key)
-        if isinstance(a, dict) and isinstance(b, dict):
-            out.update(config_changes(a, b, f"{prefix}{key}."))
-        elif a != b:
-            out[f"{prefix}{key}"] = b
-    return out

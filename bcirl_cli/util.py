@@ -6,6 +6,7 @@ import hashlib
 from datetime import datetime, timezone
 from functools import lru_cache
 from pathlib import Path
+from typing import Any
 
 
 def sha256_file(path: Path | str) -> str:
@@ -53,3 +54,16 @@ GYM_PREFIX = "gym:"
 def is_gym(name: object) -> bool:
     """Whether ``name`` names a gymnasium env (``gym:ID``, with or without kwargs)."""
     return isinstance(name, str) and name.startswith(GYM_PREFIX)
+
+
+def config_changes(base: dict[str, Any], other: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """The dotted settings where the JSON config ``other`` differs from ``base``, with other's
+    values (a setting ``other`` lacks, e.g. from an older version, shows as None)."""
+    out: dict[str, Any] = {}
+    for key in sorted(set(base) | set(other)):
+        a, b = base.get(key), other.get(key)
+        if isinstance(a, dict) and isinstance(b, dict):
+            out.update(config_changes(a, b, f"{prefix}{key}."))
+        elif a != b:
+            out[f"{prefix}{key}"] = b
+    return out

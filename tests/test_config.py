@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-from bcirl_cli.config import AIRLConfig, config_changes, with_overrides
+from bcirl_cli.config import AIRLConfig, with_overrides
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
+from bcirl_cli.util import config_changes
 
 
 def test_overrides_reach_nested_settings_and_keep_their_types():

@@ -29,7 +29,7 @@ import uuid
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import sqlite_utils
 from pydantic import BaseModel, ValidationError
@@ -70,7 +70,9 @@ from bcirl_cli.registry.index import (  # noqa: F401 - DB_FILE is part of this m
 )
 from bcirl_cli.registry.reading import Reading
 from bcirl_cli.registry.upkeep import Upkeep
-from bcirl_cli.rl.nets import RewardNet
+
+if TYPE_CHECKING:  # torch comes in only when a reward is written or read
+    from bcirl_cli.rl.nets import RewardNet
 
 log = logging.getLogger("bcirl.registry")
 

@@ -8,7 +8,7 @@ import builtins  # a class here has a method named list: its annotations name th
 import logging
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pydantic import BaseModel, ValidationError
 
@@ -27,7 +27,9 @@ from bcirl_cli.registry.artefacts import (
     sha256_file,
 )
 from bcirl_cli.registry.index import artefact_folders, sqlite_errors
-from bcirl_cli.rl.nets import RewardNet, RewardSpec
+
+if TYPE_CHECKING:  # torch comes in only when a reward is read: listing and reporting stay light
+    from bcirl_cli.rl.nets import RewardNet
 
 log = logging.getLogger("bcirl.registry")
 
@@ -166,6 +168,8 @@ class Reading:
     def load_reward(self, artefact_id: str) -> RewardNet:
         """Rebuild the ``RewardNet`` of a reward artefact, verifying the files it reads."""
         from safetensors.torch import load_file
+
+        from bcirl_cli.rl.nets import RewardNet, RewardSpec
 
         meta = self.get(artefact_id)
         if meta.kind != "reward":

@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 from typing import Any, Iterable
 
-from bcirl_cli.config import OBSERVING_KEYS, config_changes
+from bcirl_cli.config import OBSERVING_KEYS
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.methods import METHODS
 from bcirl_cli.presets import preset
@@ -28,6 +28,7 @@ from bcirl_cli.report.table_cells import METHOD_LABELS, ROWS, Cell, PaperTable
 from bcirl_cli.report.table_text import FORMATS, cell_text, render, rich_table
 from bcirl_cli.runs.studies import PAPER_ORDER, TABLE_DEFS, Column, Row, TableDef, table_def, variant_config
 from bcirl_cli.runs.variants import describe, identify
+from bcirl_cli.util import config_changes
 
 #: the transfer distribution of each evaluation row of the point-mass tables
 ROW_DIST = {r.label: r.dist for r in TABLE_DEFS["pointmass"].rows if not r.learning}

@@ -121,8 +121,8 @@ IGNORED_KEYS = BUDGET_KEYS | frozenset(OBSERVING_KEYS)
 
 
 def _changes(env: str, method: str, config: Any) -> dict[str, Any] | None:
-    from bcirl_cli.config import config_changes
     from bcirl_cli.presets import preset
+    from bcirl_cli.util import config_changes
 
     try:
         base = preset(env, method).model_dump(mode="json")
@@ -148,8 +148,8 @@ def identify(env: str, method: str, config: Any) -> str | None:
 
 def describe(env: str, method: str, name: str) -> str:
     """``executed-logprob: logprob=executed (preset: logprob=raw)`` for a report's notes."""
-    from bcirl_cli.config import config_changes
     from bcirl_cli.presets import preset
+    from bcirl_cli.util import config_changes
 
     base = preset(env, method)
     changes = config_changes(base.model_dump(mode="json"), variant_config(env, method, name).model_dump(mode="json"))
