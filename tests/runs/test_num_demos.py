@@ -43,7 +43,7 @@ def bcirl(*args: str, registry: Path) -> subprocess.CompletedProcess:
         ("0", "greater than or equal to 1"),
         ("2.5", "valid integer"),
         ("abc", "valid integer"),
-        ("true", "valid integer"),
+        ("true", "must be a number, not true"),
     ],
 )
 def test_bad_values_are_rejected_by_the_config(value, needle):

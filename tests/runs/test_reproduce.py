@@ -200,7 +200,7 @@ def test_cli_reproduce_prints_the_table(interrupted):
     [
         ({"table": "fetch"}, "unknown table"),
         ({"seeds": 0}, "^seeds: must be at least 1"),
-        ({"steps_scale": 0.0}, "^steps_scale: must be positive"),
+        ({"steps_scale": 0.0}, r"^steps_scale: must be a number in \(0, 1000\]"),
         ({"methods": ["bcril"]}, "unknown method"),
         ({"methods": ["bc"]}, "unknown method"),  # a policy, no reward: not a column of these tables
     ],
