@@ -81,6 +81,22 @@ def demo_paths(meta: ArtefactMeta) -> list[np.ndarray]:
     return [np.concatenate([ep.observations.numpy(), ep.next_observations[-1:].numpy()]) for ep in ds.episodes]
 
 
+def draw_demos(ax: Any, meta: ArtefactMeta, *, ms: float = 3, lw: float = 1.2) -> None:
+    """The demos of ``meta``'s run as white paths over a heatmap (labelled once, for a legend)."""
+    for k, path in enumerate(demo_paths(meta)):
+        ax.plot(
+            path[:, 0],
+            path[:, 1],
+            "-o",
+            color="white",
+            mec="black",
+            ms=ms,
+            lw=lw,
+            zorder=3,
+            label="demos" if k == 0 else None,
+        )
+
+
 def draw_arena(ax: Any, meta: ArtefactMeta, *, starts: bool = True) -> None:
     cls = env_class(meta.env)
     if meta.env == "pointmass-obstacle":

@@ -28,7 +28,7 @@ from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
-from bcirl_cli.report.arena import demo_paths, draw_arena, draw_rollouts, heatmap, policy_rollouts, require_pointmass
+from bcirl_cli.report.arena import draw_arena, draw_demos, draw_rollouts, heatmap, policy_rollouts, require_pointmass
 from bcirl_cli.report.names import FIGURES
 
 DPI = 120
@@ -52,18 +52,7 @@ def reward_figure(registry: Registry, reward_id: str, out_dir: Path) -> list[Pat
     fig = Figure(figsize=(5.6, 5))
     ax = fig.add_subplot()
     heatmap(ax, fig, registry, meta)
-    for k, path in enumerate(demo_paths(meta)):
-        ax.plot(
-            path[:, 0],
-            path[:, 1],
-            "-o",
-            color="white",
-            mec="black",
-            ms=3,
-            lw=1.2,
-            zorder=3,
-            label="demos" if k == 0 else None,
-        )
+    draw_demos(ax, meta)
     draw_arena(ax, meta)
     ax.set_title(f"{meta.id}: {meta.method} reward on {meta.env} (seed {meta.seed})")
     ax.legend(loc="lower left", fontsize=7, framealpha=0.8)

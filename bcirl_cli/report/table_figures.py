@@ -28,8 +28,8 @@ from bcirl_cli.registry.core import Registry
 from bcirl_cli.report.arena import (
     POINTMASS_ENVS,
     colormap,
-    demo_paths,
     draw_arena,
+    draw_demos,
     draw_rollouts,
     heatmap,
     policy_rollouts,
@@ -137,18 +137,7 @@ def reward_panels(registry: Registry, table: str, out_dir: Path, *, seed: int = 
             continue
         meta = registry.get(col.rewards[s])
         heatmap(ax, fig, registry, meta)
-        for k, path in enumerate(demo_paths(meta)):
-            ax.plot(
-                path[:, 0],
-                path[:, 1],
-                "-o",
-                color="white",
-                mec="black",
-                ms=2.5,
-                lw=1.0,
-                zorder=3,
-                label="demos" if k == 0 else None,
-            )
+        draw_demos(ax, meta, ms=2.5, lw=1.0)
         draw_arena(ax, meta)
         ax.set_title(f"{col.label}\n{meta.id}", fontsize=9)
     _legend_below(fig, axes, 5)

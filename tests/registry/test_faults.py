@@ -174,23 +174,15 @@ def _corrupt_page(db: Path) -> None:
     db.write_bytes(bytes(data))
 
 
+#: a learn-reward that would train (1 outer iteration) if its registry let it start
+TINY_LEARN = ("learn-reward", "--env", "pointmass", "--steps", "1280", "--demos", str(ROOT / "demos" / "pointmass.h5"))
+
+
 def test_corrupt_index_fails_before_training(filled: Path, capsys) -> None:
     before = snapshot(filled)
     db = filled / "registry.db"
     _corrupt_page(db)
-    demos = ROOT / "demos" / "pointmass.h5"
-    code, _, err = cli(
-        capsys,
-        "--registry",
-        str(filled),
-        "learn-reward",
-        "--env",
-        "pointmass",
-        "--steps",
-        "1280",
-        "--demos",
-        str(demos),
-    )
+    code, _, err = cli(capsys, "--registry", str(filled), *TINY_LEARN)
     line = one_line(err)
     assert code == 2 and str(filled) in line and "reindex" in line, err
     assert not list((filled / "checkpoints").glob("*/*/latest.pt"))  # no training happened
@@ -204,18 +196,7 @@ def test_immutable_index_fails_before_training(filled: Path, capsys) -> None:
     if shutil.which("chattr") is None or subprocess.run(["chattr", "+i", str(db)], capture_output=True).returncode:
         pytest.skip("chattr +i is not permitted here")
     try:
-        code, _, err = cli(
-            capsys,
-            "--registry",
-            str(filled),
-            "learn-reward",
-            "--env",
-            "pointmass",
-            "--steps",
-            "1280",
-            "--demos",
-            str(ROOT / "demos" / "pointmass.h5"),
-        )
+        code, _, err = cli(capsys, "--registry", str(filled), *TINY_LEARN)
     finally:
         subprocess.run(["chattr", "-i", str(db)], check=True)
     line = one_line(err)

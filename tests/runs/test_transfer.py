@@ -266,20 +266,20 @@ def test_gt_dense_transfer_solves_the_test_distribution(tmp_path):
     assert out.metrics["distance"] < 0.1, out.metrics
 
 
-def test_zero_shot_on_pybullet_matches_the_torch_model(tmp_path):
-    """Train-side torch, evaluation on pybullet physics: the same policy lands in the same place."""
+def _fetch_reward_with_policy(reg: Registry) -> str:
+    """A Fetch reward artefact (an untrained net) with a fresh policy beside it."""
     cfg = preset("fetch", "bcirl")
     agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
+    reward = RewardNet(RewardSpec(obs_dim=16))
+    return reg.register(
+        "reward", env="fetch", method="bcirl", config=cfg, seed=0, reward=reward, files={"policy.pt": agent.to_bytes()}
+    ).id
+
+
+def test_zero_shot_on_pybullet_matches_the_torch_model(tmp_path):
+    """Train-side torch, evaluation on pybullet physics: the same policy lands in the same place."""
     with Registry(tmp_path / "reg") as reg:
-        rid = reg.register(
-            "reward",
-            env="fetch",
-            method="bcirl",
-            config=cfg,
-            seed=0,
-            reward=RewardNet(RewardSpec(obs_dim=16)),
-            files={"policy.pt": agent.to_bytes()},
-        ).id
+        rid = _fetch_reward_with_policy(reg)
         on_torch = run_transfer(reg, reward_id=rid, dist="train", mode="policy", episodes=4, seed=0)
         on_bullet = run_transfer(
             reg,
@@ -298,18 +298,8 @@ def test_zero_shot_on_pybullet_matches_the_torch_model(tmp_path):
 def test_a_reward_run_evaluated_elsewhere_reuses_the_policy_trained_on_torch(tmp_path):
     """Training never reads the evaluation backend: the pybullet-evaluated run of a reward-mode
     transfer takes the torch-evaluated twin's policy (same bytes) and only evaluates it."""
-    cfg = preset("fetch", "bcirl")
-    agent = Agent.create(obs_dim=16, act_dim=7, cfg=cfg.ppo, seed=0)
     with Registry(tmp_path / "reg") as reg:
-        rid = reg.register(
-            "reward",
-            env="fetch",
-            method="bcirl",
-            config=cfg,
-            seed=0,
-            reward=RewardNet(RewardSpec(obs_dim=16)),
-            files={"policy.pt": agent.to_bytes()},
-        ).id
+        rid = _fetch_reward_with_policy(reg)
         first = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=20, seed=0)
         second = run_transfer(reg, reward_id=rid, dist="easy", steps=4100, episodes=20, seed=0, eval_backend="pybullet")
         assert second.meta.info["policy_from"] == first.meta.id and "policy_from" not in first.meta.info
