@@ -90,10 +90,14 @@ class _Probed(_Learner):
     probe_episodes: int = Field(100, ge=1, description="evaluation episodes of each probe")
 
 
-def _known_reward_input(name: str) -> str:
-    from bcirl_cli.rl.reward_inputs import reward_input
+#: the reward input maps' names (``rl/reward_inputs.py`` defines them; a test keeps the two equal),
+#: here so that validating a config does not import torch (``report`` stays instant)
+REWARD_INPUT_NAMES = ("obs", "fetch-relative", "fetch-offset", "trifinger-centred")
 
-    reward_input(name)  # ValueError naming the choices
+
+def _known_reward_input(name: str) -> str:
+    if name not in REWARD_INPUT_NAMES:
+        raise ValueError(f"unknown reward input {name!r}; choose one of {', '.join(REWARD_INPUT_NAMES)}")
     return name
 
 

@@ -39,6 +39,13 @@ def cli(capsys, *args: str) -> tuple[int, str, str]:
     return code, cap.out, cap.err
 
 
+def bcirl_here(capsys, *args: str, registry: Path) -> subprocess.CompletedProcess:
+    """``bcirl --registry REGISTRY ARGS`` in this process, shaped as ``bcirl``'s result: for the
+    refusals that end before any work, where an interpreter's start-up is most of the cost."""
+    code, out, err = cli(capsys, "--registry", str(registry), *args)
+    return subprocess.CompletedProcess(["bcirl", *args], code, out, err)
+
+
 def one_line(text: str) -> str:
     lines = [ln for ln in text.strip().splitlines() if ln.strip()]
     assert len(lines) == 1, text

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 import typer
-from cli_helpers import bcirl, one_line
+from cli_helpers import bcirl_here, one_line
 from typer.testing import CliRunner
 
 import bcirl_cli
@@ -139,8 +139,8 @@ def test_a_plain_registry_takes_a_shipped_id_in_the_plan_functions(shipped_only:
 
 
 @pytest.mark.parametrize("bad", ["nope:r1", "reach:r99999", "reach:x", "r1"])
-def test_the_library_says_what_the_cli_says(shipped_only: Path, bad: str) -> None:
-    res = bcirl("transfer", "--reward", bad, "--dist", "hard", registry=shipped_only / "rewards", cwd=shipped_only)
+def test_the_library_says_what_the_cli_says(shipped_only: Path, bad: str, capsys) -> None:
+    res = bcirl_here(capsys, "transfer", "--reward", bad, "--dist", "hard", registry=shipped_only / "rewards")
     line = one_line(res.stderr)
     assert res.returncode == 2 and line.startswith("error: ")
     calls = [

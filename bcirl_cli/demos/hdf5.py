@@ -18,6 +18,7 @@ action outside [-1, 1].
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import tempfile
@@ -33,6 +34,8 @@ from bcirl_cli.demos.layout import (
     FORMAT,
     FORMAT_VERSION,
     MAX_ABS_VALUE,
+    MAX_ATTR_BYTES,
+    MAX_ATTRS,
     MAX_EPISODES,
     DemoAttrs,
     DemoSet,
@@ -99,8 +102,26 @@ def _plain(value: Any) -> Any:
     return value
 
 
+def _read_attr(f: Any, key: str, where: str) -> Any:
+    """One attribute, bounded: a fixed-size one by its stored size before it is read, a string
+    (variable-length: its size is known only once read) before it is parsed."""
+    import h5py
+
+    size = h5py.h5a.open(f.id, key.encode()).get_storage_size()
+    value = _plain(f.attrs[key]) if size <= MAX_ATTR_BYTES else None
+    if value is None or (isinstance(value, str) and len(value.encode()) > MAX_ATTR_BYTES):
+        size = size if value is None else len(value.encode())
+        raise BcirlError(
+            f"{where} is malformed: attribute {key!r} holds {size:,} bytes, more than the {MAX_ATTR_BYTES:,} allowed"
+        )
+    return value
+
+
 def _read_attrs(f: Any, where: str) -> DemoAttrs:
-    raw = {key: _plain(f.attrs[key]) for key in f.attrs.keys()}
+    keys = list(f.attrs.keys())
+    if len(keys) > MAX_ATTRS:
+        raise BcirlError(f"{where} is malformed: {len(keys)} attributes, more than the {MAX_ATTRS} allowed")
+    raw = {key: _read_attr(f, key, where) for key in keys}
     fmt = raw.get("format")
     if fmt is None:
         raise BcirlError(f"{where} is not a bcirl demos file: it has no 'format' attribute")
@@ -126,35 +147,45 @@ def _read_attrs(f: Any, where: str) -> DemoAttrs:
         raise BcirlError(f"{where} is malformed: attribute {loc}: {err['msg']}") from None
 
 
-def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: int | None) -> tuple[Episode, ...]:
-    """Every episode, after checking each dataset's shape and type against the layout (and the env's
-    horizon) from its header alone: nothing is read that the layout does not allow."""
+def _open(gid: Any, name: str, kind: type, what: str, where: str) -> Any:
+    """The object ``name`` of the group ``gid`` (low-level h5py: no high-level wrapper per dataset,
+    which cost half the reading time of a many-episode file), refused unless it is a ``kind``."""
     import h5py
 
-    group = f.get("episodes")
-    if group is None:
+    key = name.encode()
+    obj = h5py.h5o.open(gid, key) if key in gid else None
+    if not isinstance(obj, kind):
+        raise BcirlError(f"{where} is malformed: {what}")
+    return obj
+
+
+def _read_episodes(
+    f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: int | None, obs_bound: float | None
+) -> tuple[Episode, ...]:
+    """Every episode, after checking each dataset's shape and type against the layout (and the env's
+    horizon) from its header alone: nothing is read that the layout does not allow. The datasets'
+    types are exactly the layout's (float32, bool): another type is a writer the layout does not know."""
+    import h5py
+
+    if b"episodes" not in f.id:
         raise BcirlError(f"{where} is malformed: it has no 'episodes' group")
-    if not isinstance(group, h5py.Group):
-        raise BcirlError(f"{where} is malformed: 'episodes' is not a group")
-    if len(group) > MAX_EPISODES:
-        raise BcirlError(f"{where} is malformed: {len(group)} episodes, more than the {MAX_EPISODES} allowed")
-    names = sorted(group.keys())
+    group = _open(f.id, "episodes", h5py.h5g.GroupID, "'episodes' is not a group", where)
+    count = group.get_num_objs()
+    if count > MAX_EPISODES:
+        raise BcirlError(f"{where} is malformed: {count} episodes, more than the {MAX_EPISODES} allowed")
+    names = sorted(group.get_objname_by_idx(i).decode("utf-8", errors="replace") for i in range(count))
     expected = [episode_name(i) for i in range(len(names))]
     if names != expected:
         odd = next(n for n, e in zip(names, expected) if n != e)
         raise BcirlError(f"{where} is malformed: episode groups must be named 000000, 000001, ...; found {odd!r}")
     episodes = []
     for name in names:
-        g = group[name]
-        if not isinstance(g, h5py.Group):
-            raise BcirlError(f"{where} is malformed: episodes/{name} is not a group")
+        g = _open(group, name, h5py.h5g.GroupID, f"episodes/{name} is not a group", where)
         arrays: dict[str, np.ndarray] = {}
-        for ds_name, (kind, _) in EPISODE_DATASETS.items():
-            ds = g.get(ds_name)
-            if ds is None or not isinstance(ds, h5py.Dataset):
-                raise BcirlError(f"{where} is malformed: episode {name} has no dataset {ds_name!r}")
-            dim = EPISODE_DATASETS[ds_name][1]
-            length = ds.shape[0] if len(ds.shape) >= 1 else None
+        for ds_name, (kind, dim) in EPISODE_DATASETS.items():
+            ds = _open(g, ds_name, h5py.h5d.DatasetID, f"episode {name} has no dataset {ds_name!r}", where)
+            shape = tuple(ds.shape)
+            length = shape[0] if len(shape) >= 1 else None
             if horizon is not None and length != horizon:
                 got = "a scalar" if length is None else f"{length} steps"
                 raise BcirlError(
@@ -164,38 +195,35 @@ def _read_episodes(f: Any, where: str, *, obs_dim: int, act_dim: int, horizon: i
             want: tuple[int | None, ...] = (
                 (length,) if dim is None else (length, obs_dim if dim == "obs_dim" else act_dim)
             )
-            if len(ds.shape) == 2 and dim is not None and ds.shape[0] == length and ds.shape != want:
+            if len(shape) == 2 and dim is not None and shape[0] == length and shape != want:
                 noun = "observation" if dim == "obs_dim" else "action"
                 raise BcirlError(
-                    f"{where} is malformed: episode {name} {ds_name} have {noun} size {ds.shape[1]}, expected {want[1]}"
+                    f"{where} is malformed: episode {name} {ds_name} have {noun} size {shape[1]}, expected {want[1]}"
                 )
-            if ds.shape != want or length is None or not 1 <= length <= 1_000_000:
+            if shape != want or length is None or not 1 <= length <= 1_000_000:
+                raise BcirlError(f"{where} is malformed: episode {name} {ds_name} has shape {shape}, expected {want}")
+            dtype = ds.dtype
+            layout = np.dtype(np.bool_) if kind == "bool" else np.dtype(np.float32)
+            if dtype.kind != layout.kind or dtype.itemsize != layout.itemsize:  # any byte order
                 raise BcirlError(
-                    f"{where} is malformed: episode {name} {ds_name} has shape {ds.shape}, expected {want}"
+                    f"{where} is malformed: episode {name} {ds_name} has type {dtype}, expected {layout} "
+                    "(the layout's type; write demo files with bcirl collect-demos or write_demos)"
                 )
-            if kind == "float" and (ds.dtype.kind != "f" or ds.dtype.itemsize > 8):
-                raise BcirlError(
-                    f"{where} is malformed: episode {name} {ds_name} has type {ds.dtype}, "
-                    "expected float32 (the layout's float type)"
-                )
-            data = np.asarray(ds[()])
-            if kind == "bool":
-                if data.dtype.kind not in "biu" or (data.dtype.kind != "b" and not np.isin(data, (0, 1)).all()):
-                    raise BcirlError(f"{where} is malformed: episode {name} {ds_name} must be boolean")
-                data = data.astype(np.bool_)
-            else:
-                if data.dtype.kind not in "fiu":
-                    raise BcirlError(
-                        f"{where} is malformed: episode {name} {ds_name} has non-numeric type {data.dtype}"
-                    )
+            data = np.empty(shape, dtype=layout)
+            ds.read(h5py.h5s.ALL, h5py.h5s.ALL, data)
+            if kind == "float":
+                bound = obs_bound if ds_name.endswith("observations") and obs_bound is not None else MAX_ABS_VALUE
                 with np.errstate(all="ignore"):
-                    big = np.isfinite(data) & (np.abs(data) > MAX_ABS_VALUE)
+                    big = np.isfinite(data) & (np.abs(data) > bound)
                 if big.any():
-                    raise BcirlError(
-                        f"{where} is malformed: episode {name} {ds_name} holds {data[big].flat[0]:.3g}; "
-                        f"values beyond +-{MAX_ABS_VALUE:g} are not plausible for any task here"
+                    why = (
+                        f"outside the env's observations (+-{bound:g})"
+                        if bound != MAX_ABS_VALUE
+                        else f"values beyond +-{MAX_ABS_VALUE:g} are not plausible for any task here"
                     )
-                data = data.astype(np.float32)
+                    raise BcirlError(
+                        f"{where} is malformed: episode {name} {ds_name} holds {data[big].flat[0]:.3g}; {why}"
+                    )
             arrays[ds_name] = data
         episodes.append(Episode.of(**arrays))
     return tuple(episodes)
@@ -210,8 +238,14 @@ def read_demos(path: Path, *, env: str | None = None) -> DemoSet:
 
     path = Path(path)
     where = f"demos file {path}"
-    if not path.exists():
-        raise BcirlError(f"{where} does not exist")
+    try:
+        path.stat()
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            raise BcirlError(f"{where} is a loop of symbolic links") from None
+        if path.is_symlink():
+            raise BcirlError(f"{where} is a symbolic link to {os.readlink(path)}, which does not exist") from None
+        raise BcirlError(f"{where} does not exist") from None
     if not path.is_file():
         raise BcirlError(f"{where} is not a file")
     from bcirl_cli.envs import ENVS, env_class
@@ -242,6 +276,7 @@ def read_demos(path: Path, *, env: str | None = None) -> DemoSet:
                 obs_dim=cls.obs_dim if cls else attrs.obs_dim,
                 act_dim=cls.act_dim if cls else attrs.act_dim,
                 horizon=cls.horizon if cls and not cls.variable_length else None,
+                obs_bound=cls.obs_bound if cls else None,
             )
     except BcirlError:
         raise

@@ -24,10 +24,16 @@ FORMAT: Final = "bcirl-demos"
 FORMAT_VERSION: Final = 1
 ACTION_HANDLING = "clipped-to-action-space"
 ACTION_LOW, ACTION_HIGH = -1.0, 1.0
-#: bounds checked before any dataset is read, so a file's size claims cannot exhaust memory
-MAX_EPISODES = 100_000
-#: no state, reward or action of these tasks comes near this; larger values are damage
+#: bounds checked before any dataset is read, so a file's size claims cannot exhaust memory; reading
+#: is linear in the episodes (bench/demos_read.py: under 2 ms each, so the largest file in under a minute)
+MAX_EPISODES = 20_000
+#: no state, reward or action of these tasks comes near this; larger values are damage (an env
+#: with bounded observations, ``obs_bound``, bounds its own more tightly)
 MAX_ABS_VALUE = 1e6
+#: a file's attributes, in number and in bytes each (the expert's training config is the largest,
+#: under 2 KB); bounded so that a file cannot make its reader parse megabytes
+MAX_ATTRS = 64
+MAX_ATTR_BYTES = 64 * 1024
 
 #: per-episode datasets: name -> (kind, trailing shape key); kind "float" is stored as float32
 EPISODE_DATASETS: dict[str, tuple[str, str | None]] = {
@@ -196,7 +202,7 @@ def find_problem(episodes: tuple[Episode, ...], attrs: DemoAttrs, obs_dim: int, 
         if bool(((a < ACTION_LOW) | (a > ACTION_HIGH)).any()):
             return (
                 f"{where}: actions must lie in the action space [{ACTION_LOW:g}, {ACTION_HIGH:g}] "
-                f"(found {float(a.min()):.4g} .. {float(a.max()):.4g}); store the clipped actions "
+                f"(found {float(a.min()):.6g} .. {float(a.max()):.6g}); store the clipped actions "
                 "the env executed, not the raw policy means"
             )
     return None

@@ -41,6 +41,8 @@ class BatchedEnv(gym.vector.VectorEnv):
     backends: ClassVar[tuple[str, ...]] = ("torch",)
     #: name of the metric in tables ("final distance" or "success rate")
     metric_name: ClassVar[str] = "final distance"
+    #: no observation's entry lies beyond +-obs_bound (None: no such bound); demo files past it are damage
+    obs_bound: ClassVar[float | None] = None
     #: distance under which an episode counts as a success (for the sparse reward)
     success_threshold: ClassVar[float] = 0.05
     #: envs whose start distribution has several modes (pointmass's angles) use them in turn

@@ -26,6 +26,7 @@ class PointMassEnv(BatchedEnv):
     env_id = "pointmass"
     gym_id = "bcirl/PointMass-v0"
     obs_dim = 2
+    obs_bound = ARENA
     act_dim = 2
     horizon = 5
     dt = 0.25

@@ -18,6 +18,7 @@ SIGKILLed run's snapshot-less folder goes at the next run of its key.
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import hashlib
 import io
@@ -213,11 +214,20 @@ class RunCheckpoints:
         buf = io.BytesIO()
         torch.save(saved, buf)
         body = buf.getvalue()
-        with open(tmp, "wb") as f:  # its own sha256 first: a flipped byte or a cut is seen on reading
-            f.write(MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + body)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.folder / LATEST)
+        try:
+            with open(tmp, "wb") as f:  # its own sha256 first: a flipped byte or a cut is seen on reading
+                f.write(MAGIC + hashlib.sha256(body).hexdigest().encode() + b"\n" + body)
+                f.flush()
+                os.fsync(f.fileno())
+            os.replace(tmp, self.folder / LATEST)
+        except OSError as e:  # a full disk: the last whole checkpoint stays, this one goes
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+            kept = "the one before it is kept for --resume" if (self.folder / LATEST).exists() else "none is on disk"
+            raise BcirlError(
+                f"checkpoint {tmp}: {e.strerror or e} (iteration {snap['iteration']}); the run stopped and "
+                f"nothing was registered; {kept}"
+            ) from None
         fault_point("checkpoint-written")
 
     def finish(self) -> None:

@@ -129,9 +129,10 @@ class Registry(Reading, Upkeep):
         )
 
     @sqlite_errors
-    def preflight(self, *, also_writable: Sequence[Path] = ()) -> None:
+    def preflight(self, *, also_writable: Sequence[Path] = (), need_bytes: int = 0) -> None:
         """Before a long run: the index passes ``PRAGMA quick_check`` and takes a write (rolled
-        back), and the registry folder (and ``also_writable``) accept a new file."""
+        back), the registry folder (and ``also_writable``) accept a new file, and its disk has
+        ``need_bytes`` free (what the run is expected to write)."""
         self._check_writable()
         check = self.db.execute("PRAGMA quick_check").fetchone()[0]
         if check != "ok":
@@ -142,9 +143,17 @@ class Registry(Reading, Upkeep):
         try:
             self.db.execute("INSERT OR REPLACE INTO counters (kind, last) VALUES ('.preflight', 0)")
         finally:
-            self.db.execute("ROLLBACK")
+            if self.db.conn.in_transaction:  # a full disk rolls it back itself: its error is the one to tell
+                self.db.execute("ROLLBACK")
         for folder in (self.root, *also_writable):
             check_writable(folder, f"registry {self.root}")
+        free = shutil.disk_usage(self.root).free
+        if free < need_bytes:
+            raise BcirlError(
+                f"registry {self.root}: its disk has {free / 1e6:.2f} MB free and this run writes up to about "
+                f"{need_bytes / 1e6:.1f} MB (its artefact and checkpoints); nothing was run: free some space "
+                "or use a registry on another disk"
+            )
 
     def close(self) -> None:
         self.db.close()
@@ -163,12 +172,15 @@ class Registry(Reading, Upkeep):
         try:
             self.db.execute("BEGIN IMMEDIATE")
         except sqlite3.OperationalError as e:
+            if "full" in str(e):
+                raise BcirlError(sqlite_advice(self.root, e)) from None
             raise BcirlError(f"registry {self.root} is busy or read-only: {e}") from None
         try:
             yield
             self.db.execute("COMMIT")
         except BaseException:
-            self.db.rollback()
+            if self.db.conn.in_transaction:  # a full disk may have rolled it back already
+                self.db.execute("ROLLBACK")
             raise
 
     def _next_num(self, kind: str) -> int:

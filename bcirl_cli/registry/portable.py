@@ -16,6 +16,7 @@ and the size check is an assertion inside the graph with its own message.
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import torch
@@ -54,4 +55,6 @@ def export_reward(net: nn.Module, *, obs_dim: int, path: Path) -> None:
     example = torch.zeros(3, 2 * obs_dim)
     with torch.no_grad():
         program = torch.export.export(module, (example,), dynamic_shapes={"obs": {0: Dim.DYNAMIC, 1: Dim.DYNAMIC}})
-    torch.export.save(program, str(path))
+    buf = io.BytesIO()  # written by Python: a full disk is an OSError, not a C++ abort inside the writer
+    torch.export.save(program, buf)
+    path.write_bytes(buf.getvalue())

@@ -5,15 +5,17 @@ seeds and backends named correctly."""
 from __future__ import annotations
 
 import os
-from typing import TYPE_CHECKING
 
 import torch
+from pydantic import BaseModel
 
 from bcirl_cli.envs import env_class
 from bcirl_cli.errors import BcirlError
 
-if TYPE_CHECKING:
-    pass
+#: float32 copies of every parameter a run writes: the artefact's weights and exported program,
+#: the policy, and a checkpoint's weights with Adam's two moments beside the one it replaces
+_COPIES = 16
+_OTHER_BYTES = 1 << 20  # meta.json with the curve, the program's code, the index's growth
 
 
 def set_determinism(threads: int = 1) -> None:
@@ -53,3 +55,29 @@ def parse_seeds(text: str, field: str = "seeds") -> list[int]:
 
 def check_backend(env_id: str, backend: str, field: str = "backend") -> None:
     env_class(env_id).check_backend(backend, field)  # and the env: a clear error before any work
+
+
+def _mlp(sizes: list[int]) -> int:
+    return sum(a * b + b for a, b in zip(sizes, sizes[1:]))
+
+
+def _params(cfg: BaseModel, *, obs_dim: int, act_dim: int, members: int = 1) -> int:
+    params = 0
+    for name in type(cfg).model_fields:
+        value = getattr(cfg, name)
+        if isinstance(value, BaseModel):  # a sub-config: ppo's policies, one per learner
+            params += _params(value, obs_dim=obs_dim, act_dim=act_dim, members=members)
+        elif name == "hidden" and isinstance(value, tuple):
+            params += members * (_mlp([obs_dim, *value, act_dim]) + _mlp([obs_dim, *value, 1]) + act_dim)
+        elif name.endswith("hidden") and isinstance(value, tuple):
+            params += _mlp([obs_dim + act_dim, *value, 1])
+    return params
+
+
+def disk_need(cfg: BaseModel, *, obs_dim: int, act_dim: int) -> int:
+    """About the bytes a run writes (``_COPIES`` float32 copies of its parameters, plus
+    ``_OTHER_BYTES``), so that a disk too full for them refuses before training, not after. The
+    networks are read off the config: each ``*hidden`` field an MLP from the observation (and
+    action) to one output, PPO's ``hidden`` an actor and a critic for each of a population's learners."""
+    members = int(getattr(cfg, "population", 1) or 1)
+    return 4 * _COPIES * _params(cfg, obs_dim=obs_dim, act_dim=act_dim, members=members) + _OTHER_BYTES

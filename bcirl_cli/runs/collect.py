@@ -12,7 +12,7 @@ import torch
 
 from bcirl_cli.config import TrainConfig
 from bcirl_cli.demos.hdf5 import read_demos, write_demos
-from bcirl_cli.demos.layout import DemoSet, Episode
+from bcirl_cli.demos.layout import MAX_EPISODES, DemoSet, Episode
 from bcirl_cli.envs import env_class, make_env
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.presets import preset
@@ -140,8 +140,8 @@ def prepare_collect(
 ) -> CollectPlan:
     from bcirl_cli.registry.artefacts import check_writable
 
-    if num < 1:
-        raise BcirlError(f"must be at least 1, got {num}", field="num")
+    if not 1 <= num <= MAX_EPISODES:  # a file beyond the bound would not read back
+        raise BcirlError(f"must be between 1 and {MAX_EPISODES:,} episodes, got {num}", field="num")
     check_seed(seed)
     check_backend(env_id, backend)  # and the env: clear errors before any training
     out = Path(out) if out is not None else demos_out(env_id)

@@ -20,7 +20,7 @@ from bcirl_cli.registry.artefacts import ArtefactMeta
 from bcirl_cli.registry.core import Registry
 from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.seeds import Seeds
-from bcirl_cli.runs.checks import check_backend, check_seed
+from bcirl_cli.runs.checks import check_backend, check_seed, disk_need
 from bcirl_cli.runs.collect import default_demos
 
 if TYPE_CHECKING:
@@ -164,6 +164,11 @@ def prepare_learn(
     )
 
 
+def _disk_need(plan: LearnPlan) -> int:
+    attrs = plan.demo_set.attrs  # the env's sizes, as the demos (checked against it) hold them
+    return disk_need(plan.cfg, obs_dim=attrs.obs_dim, act_dim=attrs.act_dim)
+
+
 def learn_reward(
     plan: LearnPlan,
     *,
@@ -184,7 +189,7 @@ def learn_reward(
 
     spec, cfg, seeds = plan.method, plan.cfg, Seeds(plan.seed)
     ckpt_base = registry.root / "checkpoints"
-    registry.preflight(also_writable=[ckpt_base])  # before any training: a bad index costs nothing
+    registry.preflight(also_writable=[ckpt_base], need_bytes=_disk_need(plan))  # a bad index costs nothing
     if resume and (done := settle_run(registry, plan)) is not None:
         return adopted(done)
     env, eval_env = _learning_envs(plan, seeds)
@@ -232,7 +237,7 @@ def learn_rewards(
     spec = first.method
     if not spec.stacks(first.cfg) or len(plans) == 1:
         return [learn_reward(p, registry=registry, progress=progress) for p in plans]
-    registry.preflight()
+    registry.preflight(need_bytes=len(plans) * _disk_need(first))
     seeds = [Seeds(p.seed) for p in plans]
     pairs = [_learning_envs(p, s) for p, s in zip(plans, seeds)]
     start = time.perf_counter()

@@ -39,6 +39,7 @@ from bcirl_cli.rl.loop import Progress
 from bcirl_cli.rl.ppo import RewardFn
 from bcirl_cli.rl.seeds import Seeds
 from bcirl_cli.rl.train import train_ppo, train_ppo_seeds
+from bcirl_cli.runs.checks import disk_need
 from bcirl_cli.runs.transfer_plan import GT_REWARDS, TransferPlan, method_ppo
 
 
@@ -127,7 +128,9 @@ def transfer(
     from bcirl_cli.registry.checkpoints import RunCheckpoints, run_key
 
     env_id, cfg, config, registry = plan.env_id, plan.cfg, plan.config, with_shipped(registry, plan.reward_id)
-    registry.preflight(also_writable=[registry.root / "checkpoints"])
+    env = env_class(env_id)
+    need = disk_need(plan.cfg, obs_dim=env.obs_dim, act_dim=env.act_dim) if plan.cfg is not None else 0
+    registry.preflight(also_writable=[registry.root / "checkpoints"], need_bytes=need)
     run = _start(plan, registry, seed)
     seeds, agent = run.seeds, run.agent
 

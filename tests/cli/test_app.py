@@ -8,7 +8,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-from cli_helpers import bcirl
+from cli_helpers import bcirl, bcirl_here
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "demos" / "pointmass.h5"
@@ -48,10 +48,12 @@ def _bad_demos(tmp_path: Path) -> dict[str, Path]:
 
 
 @pytest.mark.parametrize("case", ["missing", "not-hdf5", "nan", "wrong-size"])
-def test_bad_demos_give_one_line_exit_2_and_registry_intact(tmp_path, case):
+def test_bad_demos_give_one_line_exit_2_and_registry_intact(tmp_path, case, capsys):
     registry = tmp_path / "reg"
     path = _bad_demos(tmp_path)[case]
-    res = bcirl("learn-reward", "--env", "pointmass", "--demos", str(path), "--steps", "1280", registry=registry)
+    res = bcirl_here(
+        capsys, "learn-reward", "--env", "pointmass", "--demos", str(path), "--steps", "1280", registry=registry
+    )
     assert res.returncode == 2, res.stderr
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and "Traceback" not in res.stderr, res.stderr
@@ -67,8 +69,8 @@ def test_bad_demos_give_one_line_exit_2_and_registry_intact(tmp_path, case):
         (["learn-reward", "--env", "pointmass", "--method", "sorcery"], "sorcery"),
     ],
 )
-def test_bad_options_are_one_line_errors(tmp_path, args, needle):
-    res = bcirl(*args, registry=tmp_path / "reg")
+def test_bad_options_are_one_line_errors(tmp_path, args, needle, capsys):
+    res = bcirl_here(capsys, *args, registry=tmp_path / "reg")
     assert res.returncode == 2
     assert needle in res.stderr and "Traceback" not in res.stderr
 
@@ -82,8 +84,8 @@ def test_bad_options_are_one_line_errors(tmp_path, args, needle):
         (["transfer"], "--reward"),
     ],
 )
-def test_usage_errors_are_one_line_exit_2(tmp_path, args, needle):
-    res = bcirl(*args, registry=tmp_path / "reg")
+def test_usage_errors_are_one_line_exit_2(tmp_path, args, needle, capsys):
+    res = bcirl_here(capsys, *args, registry=tmp_path / "reg")
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
     assert res.returncode == 2, res.stderr
     assert len(lines) == 1 and needle in lines[0] and "--help" in lines[0], res.stderr
@@ -133,10 +135,10 @@ def test_learn_reward_runs_on_the_obstacle_task(tmp_path):
         (["--env", "trifinger", "--method", "airl", "--set", "reward_inputs=centred"], "unknown reward input"),
     ],
 )
-def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle):
+def test_baseline_option_errors_are_one_line_exit_2(tmp_path, args, needle, capsys):
     registry = tmp_path / "reg"
     env = [] if "--env" in args else ["--env", "pointmass"]
-    res = bcirl("learn-reward", *env, *args, registry=registry)
+    res = bcirl_here(capsys, "learn-reward", *env, *args, registry=registry)
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
     assert res.returncode == 2 and len(lines) == 1 and needle in lines[0], res.stderr
     assert not (registry / "r1").exists()

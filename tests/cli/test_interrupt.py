@@ -19,7 +19,8 @@ from bcirl_cli.registry.core import Registry
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = ROOT / "demos" / "pointmass.h5"
 TINY = ["ppo.num_envs=16", "eval_episodes=4"]
-STEPS = 60 * 80  # 60 outer iterations of 16 envs x 5 steps
+ITERATIONS = 100  # long enough (about 7 s) that the signal lands in training even on a loaded machine
+STEPS = ITERATIONS * 80  # outer iterations of 16 envs x 5 steps
 
 
 def _args(*settings: str) -> list[str]:
@@ -67,10 +68,12 @@ def test_sigint_says_which_checkpoint_and_its_command_resumes_to_the_same_bytes(
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 130, stderr
-    said = re.search(r"interrupted at iteration (\d+) of 60, .* the checkpoint of iteration (\d+) is on disk", stderr)
+    said = re.search(
+        rf"interrupted at iteration (\d+) of {ITERATIONS}, .* the checkpoint of iteration (\d+) is on disk", stderr
+    )
     assert said, stderr
     done, saved = int(said.group(1)), int(said.group(2))
-    assert 1 <= saved <= done < 60
+    assert 1 <= saved <= done < ITERATIONS
     command = _command(stderr)
     assert command[-1] == "--resume" and "--steps" in command
 
@@ -85,7 +88,7 @@ def test_sigint_says_which_checkpoint_and_its_command_resumes_to_the_same_bytes(
         info = reg.get("r1").info
     parts = info["wall_parts"]  # the killed part up to its checkpoint, then the resumed part
     assert len(parts) == 2 and all(p > 0 for p in parts)
-    assert abs(info["wall_seconds"] - sum(parts)) <= 0.1
+    assert abs(info["wall_seconds"] - sum(parts)) <= 0.15 + 1e-9  # each of the three rounded to 0.1 s
 
 
 def test_sigterm_before_a_checkpoint_says_there_is_none_and_when_the_first_comes(tmp_path: Path) -> None:

@@ -16,7 +16,7 @@ SHIPPED = ROOT / "demos" / "pointmass.h5"
 
 def _bcirl(registry: Path, *args: str, **env: str) -> subprocess.CompletedProcess:
     env = {**os.environ, "COLUMNS": "80", **env}
-    for k in ("FORCE_TERMINAL", "TTY_COMPATIBLE"):
+    for k in ("FORCE_TERMINAL", "TTY_COMPATIBLE", "BCIRL_SHIPPED"):
         env.pop(k, None)
     cmd = [sys.executable, "-m", "bcirl_cli.cli", "--registry", str(registry), *args]
     return subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=env, timeout=600)
@@ -46,7 +46,7 @@ def test_learn_reward_through_a_pipe_logs_lines_and_prints_a_line_per_field(tmp_
 
 
 def test_report_through_a_pipe_is_one_line_per_row_at_80_columns(tmp_path: Path) -> None:
-    run = _bcirl(tmp_path / "empty", "report", "--table", "reach", BCIRL_SHIPPED=str(ROOT / "rewards" / "study"))
+    run = _bcirl(tmp_path / "empty", "report", "--table", "reach")  # the shipped study the install finds
     assert run.returncode == 0, run.stderr
     lines = run.stdout.splitlines()
     rows = [ln for ln in lines if ln.startswith("| ")]

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_helpers import bcirl_here
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = ["--steps", "1280", "--set", "ppo.num_envs=16", "--set", "eval_episodes=4"]
@@ -83,10 +84,10 @@ def test_transfer_seeds_pairs_rewards_with_seeds(stacked_and_single) -> None:
         (["transfer", "--reward", "r1,r2,r1", "--seeds", "0,1", "--dist", "test"], "--reward: names 3 rewards for 2"),
     ],
 )
-def test_bad_seeds_are_one_line_and_change_nothing(stacked_and_single, args: list[str], message: str) -> None:
+def test_bad_seeds_are_one_line_and_change_nothing(stacked_and_single, args: list[str], message: str, capsys) -> None:
     a, _ = stacked_and_single
     before = {p: p.read_bytes() for p in sorted(a.rglob("*")) if p.is_file()}
-    res = bcirl(*args, registry=a)
+    res = bcirl_here(capsys, *args, registry=a)
     assert res.returncode == 2 and res.stderr.strip().startswith(f"error: {message}"), res.stderr
     assert len(res.stderr.strip().splitlines()) == 1
     assert {p: p.read_bytes() for p in sorted(a.rglob("*")) if p.is_file()} == before

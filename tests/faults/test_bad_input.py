@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 from cli_helpers import cli, one_line, tiny_registry
-from fault_helpers import SHIPPED, snapshot
+from fault_helpers import SHIPPED, small_disk, snapshot
 
 LEARN = ["learn-reward", "--env", "pointmass", "--demos", str(SHIPPED), "--steps", "2560"]
 
@@ -64,20 +64,10 @@ def test_bad_budget_is_one_line(tmp_path: Path, args: list[str], word: str, caps
 @pytest.fixture
 def read_only_registry(tmp_path: Path):
     """A registry of r1, t1, t2 on a tmpfs remounted read-only (EROFS: root's permissions do not help)."""
-    mnt = tmp_path / "mnt"
-    mnt.mkdir()
-    try:
-        mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=4m", "tmpfs", str(mnt)], capture_output=True)
-    except FileNotFoundError:
-        pytest.skip("no mount command here")
-    if mounted.returncode:
-        pytest.skip("cannot mount a tmpfs here (needs root and CAP_SYS_ADMIN)")
-    try:
+    with small_disk(tmp_path / "mnt", "4m") as mnt:
         root = tiny_registry(mnt / "reg")
         subprocess.run(["mount", "-o", "remount,ro", str(mnt)], check=True)
         yield root
-    finally:
-        subprocess.run(["umount", "-l", str(mnt)], capture_output=True)
 
 
 @pytest.mark.parametrize("args", [("rewards", "rm", "t2"), ("rewards", "verify", "--clean"), ("rewards", "reindex")])

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 import torch
-from cli_helpers import bcirl
+from cli_helpers import bcirl, bcirl_here
 from demo_helpers import write_proportional_demos
 from hand_made import add_learned
 from matplotlib.image import imread
@@ -132,8 +132,8 @@ def test_rollouts_of_a_shipped_transfer_read_its_policy_through_the_layer(root, 
         (["--figure", "frames", "--table", "pointmass"], "exactly one of"),
     ],
 )
-def test_cli_table_figure_errors(root, tmp_path, args, message):
-    res = bcirl("report", *args, "--out", str(tmp_path / "f"), registry=root)
+def test_cli_table_figure_errors(root, tmp_path, args, message, capsys):
+    res = bcirl_here(capsys, "report", *args, "--out", str(tmp_path / "f"), registry=root)
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "f").exists()

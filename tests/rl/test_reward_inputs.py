@@ -3,14 +3,17 @@ carrying one is rebuilt (registry) and checked against the env (pipeline) with a
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import pytest
 import torch
 
-from bcirl_cli.config import AIRLConfig, BCIRLConfig, with_overrides
+from bcirl_cli.config import REWARD_INPUT_NAMES, AIRLConfig, BCIRLConfig, with_overrides
 from bcirl_cli.envs.fetch import HOME, JOINT_STEP, FetchReachEnv
 from bcirl_cli.errors import BcirlError
 from bcirl_cli.rl.nets import RewardNet, RewardSpec
-from bcirl_cli.rl.reward_inputs import JOINT_RANGE, OFFSET_SCALE, check_reward_input, reward_input
+from bcirl_cli.rl.reward_inputs import JOINT_RANGE, NAMES, OFFSET_SCALE, check_reward_input, reward_input
 from bcirl_cli.runs.learn import prepare_learn
 
 
@@ -91,6 +94,12 @@ def test_configs_validate_the_name_and_pipeline_checks_the_env():
     assert with_overrides(AIRLConfig(), ["reward_inputs=fetch-offset"]).reward_inputs == "fetch-offset"
     with pytest.raises(BcirlError, match="reward_inputs: reward input 'fetch-relative' reads fetch's"):
         prepare_learn(env_id="pointmass", method="bcirl", overrides=["reward_inputs=fetch-relative"])
+
+
+def test_configs_know_the_maps_by_their_names_without_importing_them():
+    assert REWARD_INPUT_NAMES == NAMES  # the config's torch-free copy of the names is whole
+    code = "import sys, bcirl_cli.config, bcirl_cli.presets; print('torch' in sys.modules)"
+    assert subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.strip() == "False"
 
 
 def test_trifinger_centred_is_the_joint_offset_from_the_demo_start_in_tenths_of_a_radian():

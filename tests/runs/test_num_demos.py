@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from cli_helpers import bcirl_here
 
 from bcirl_cli.config import with_overrides
 from bcirl_cli.demos.hdf5 import DemoSet, read_demos, write_demos
@@ -84,9 +85,12 @@ def test_a_run_records_its_subset(tmp_path):
     assert again.info["demo_transitions"] == 2 * 5 and again.demos_sha256 == read_demos(POINTMASS).sha256
 
 
-def test_cli_subset_past_the_file_is_one_line_exit_2(tmp_path):
+def test_cli_subset_past_the_file_is_one_line_exit_2(tmp_path, capsys, monkeypatch):
     registry = tmp_path / "reg"
-    res = bcirl("learn-reward", "--env", "pointmass", "--steps", "1280", "--set", "num_demos=5", registry=registry)
+    monkeypatch.chdir(ROOT)  # the working folder's demos/pointmass.h5, as the command line would find
+    res = bcirl_here(
+        capsys, "learn-reward", "--env", "pointmass", "--steps", "1280", "--set", "num_demos=5", registry=registry
+    )
     lines = [ln for ln in res.stderr.strip().splitlines() if ln.strip()]
     assert res.returncode == 2 and len(lines) == 1, res.stderr
     assert "num_demos: 5 is more than the 4 episode(s)" in lines[0] and "pointmass.h5" in lines[0]

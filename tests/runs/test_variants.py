@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 import pytest
-from cli_helpers import bcirl
+from cli_helpers import bcirl, bcirl_here
 
 from bcirl_cli.config import with_overrides
 from bcirl_cli.errors import BcirlError
@@ -81,8 +81,10 @@ def test_cli_variant_records_its_name_and_the_report_puts_the_run_in_its_column(
     assert any("variant executed-logprob: logprob=executed (preset: logprob=raw)" in n for n in data["notes"])
 
 
-def test_cli_bad_variant_is_exit_2_before_anything_runs(tmp_path):
+def test_cli_bad_variant_is_exit_2_before_anything_runs(tmp_path, capsys):
     reg = tmp_path / "reg"
-    res = bcirl("learn-reward", "--env", "pointmass", "--method", "gcl", "--variant", "raw-logprob", registry=reg)
+    res = bcirl_here(
+        capsys, "learn-reward", "--env", "pointmass", "--method", "gcl", "--variant", "raw-logprob", registry=reg
+    )
     assert res.returncode == 2 and "--variant" in res.stderr and len(res.stderr.strip().splitlines()) == 1
     assert not (reg / "r1").exists()
