@@ -223,7 +223,7 @@ class RunCheckpoints:
         except OSError as e:  # a full disk: the last whole checkpoint stays, this one goes
             with contextlib.suppress(OSError):
                 tmp.unlink()
-            kept = "the one before it is kept for --resume" if (self.folder / LATEST).exists() else "none is on disk"
+            kept = "the one before it is kept to resume from" if (self.folder / LATEST).exists() else "none is on disk"
             raise BcirlError(
                 f"checkpoint {tmp}: {e.strerror or e} (iteration {snap['iteration']}); the run stopped and "
                 f"nothing was registered; {kept}"

@@ -14,6 +14,7 @@ from run_helpers import run_learn
 
 import bcirl_cli.runs.learn as learn
 from bcirl_cli.errors import BcirlError
+from bcirl_cli.registry.checkpoints import RunCheckpoints
 from bcirl_cli.registry.core import Registry
 
 TINY = ["ppo.num_envs=16", "eval_episodes=4"]
@@ -25,6 +26,10 @@ def full(tmp_path: Path):
     """A registry of r1, t1, t2 on a 3 MiB tmpfs; the test fills it to what it leaves free."""
     with small_disk(tmp_path / "mnt", "3m") as mnt:
         yield tiny_registry(mnt / "R")
+
+
+def _size(folder: Path) -> int:
+    return sum(p.stat().st_size for p in folder.rglob("*") if p.is_file())
 
 
 def _intact(registry: Path, before: dict[str, bytes], capsys) -> None:
@@ -67,3 +72,31 @@ def test_a_disk_that_fills_during_a_run_stops_it_in_one_line(
     message = str(info.value)
     assert where in message and "No space left on device" in message and "\n" not in message, message
     _intact(full, before, capsys)
+
+
+@pytest.mark.parametrize("extra", [[], ["population=2"]], ids=["one learner", "a population of 2"])
+def test_the_estimate_covers_what_a_run_writes(tmp_path: Path, extra: list[str], monkeypatch) -> None:
+    """(No tmpfs needed.) The preflight's figure is at least the artefact plus two checkpoints
+    (the one written beside the one it replaces), measured on a real run."""
+    from bcirl_cli.runs.checks import disk_need
+
+    sizes: list[int] = []
+    write = RunCheckpoints.write
+    monkeypatch.setattr(
+        RunCheckpoints, "write", lambda self, snap: (write(self, snap), sizes.append(_size(self.folder)))
+    )
+    with Registry(tmp_path / "R") as reg:
+        out = run_learn(
+            reg,
+            env_id="pointmass",
+            method="bcirl",
+            steps=240,
+            overrides=TINY + ["checkpoint_every=1", *extra],
+            demos_path=SHIPPED,
+        )
+        written = _size(reg.root / out.meta.id) + 2 * max(sizes)
+    plan = learn.prepare_learn(
+        env_id="pointmass", method="bcirl", steps=240, overrides=TINY + extra, demos_path=SHIPPED
+    )
+    need = disk_need(plan.cfg, obs_dim=2, act_dim=2)
+    assert written <= need < 10 * written + (1 << 20), (written, need)  # covers it, and not wildly
