@@ -148,8 +148,8 @@ def _read_attrs(f: Any, where: str) -> DemoAttrs:
 
 
 def _open(gid: Any, name: str, kind: type, what: str, where: str) -> Any:
-    """The object ``name`` of the group ``gid`` (low-level h5py: no high-level wrapper per dataset,
-    which cost half the reading time of a many-episode file), refused unless it is a ``kind``."""
+    """The object ``name`` of the group ``gid``, refused unless it is a ``kind`` (low-level h5py: no
+    high-level wrapper object for each of a many-episode file's datasets)."""
     import h5py
 
     key = name.encode()
@@ -207,7 +207,7 @@ def _read_episodes(
             if dtype.kind != layout.kind or dtype.itemsize != layout.itemsize:  # any byte order
                 raise BcirlError(
                     f"{where} is malformed: episode {name} {ds_name} has type {dtype}, expected {layout} "
-                    "(the layout's type; write demo files with bcirl collect-demos or write_demos)"
+                    "(the layout's type, as write_demos writes it)"
                 )
             data = np.empty(shape, dtype=layout)
             ds.read(h5py.h5s.ALL, h5py.h5s.ALL, data)
