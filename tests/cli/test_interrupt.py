@@ -36,6 +36,9 @@ def _start(registry: Path, args: list[str]) -> subprocess.Popen:
         text=True,
         cwd=ROOT,
         env={**os.environ, "COLUMNS": "200"},
+        # SIGINT as a terminal would deliver it, whatever this process inherited (a shell's
+        # background job starts with it ignored, and Python then never raises KeyboardInterrupt)
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
 
 
