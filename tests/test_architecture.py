@@ -8,8 +8,12 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-PKG = ROOT / "bcirl_cli"
+import bcirl_cli
+
+#: the package as installed (a clone's folder, or site-packages in the image), so the checks
+#: always have files to read
+PKG = Path(bcirl_cli.__file__).resolve().parent
+ROOT = PKG.parent
 
 
 def _module(path: Path) -> str:
@@ -38,6 +42,12 @@ def _targets(module: str, names: list[str]) -> set[str]:
 
 
 GRAPH = {m: {t for mod, names in _imports(p) for t in _targets(mod, names)} - {m} for m, p in MODULES.items()}
+
+
+def test_the_checks_read_the_whole_package() -> None:
+    for m in ("bcirl_cli.cli.app", "bcirl_cli.registry", "bcirl_cli.runs.learn", "bcirl_cli.methods.bcirl"):
+        assert m in MODULES, m
+    assert len(MODULES) > 60
 
 
 def test_no_module_imports_one_that_imports_it_back() -> None:
