@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 from pathlib import Path
 from typing import Any, Callable, Hashable, Optional
@@ -13,6 +14,7 @@ from rich.progress_bar import ProgressBar
 from rich.table import Table
 from rich.text import Text
 
+from bcirl_cli.cli.plain import EVERY_ENV
 from bcirl_cli.methods import method_choices
 
 BackendOpt = typer.Option("serial", "--backend", help="where the runs execute: serial (this process) | ray")
@@ -36,10 +38,12 @@ _STATE_STYLE = {"queued": "dim", "running": "yellow", "done": "green", "reused":
 
 class RunBoard:
     """Every run's state (queued / running / done / reused / failed), env steps, elapsed time and
-    latest stats, as a live table; rows appear with a backend's ``queued`` events."""
+    latest stats, as a live table; rows appear with a backend's ``queued`` events. A file gets a
+    line per start, finish or failure, and a running run's line every ``BCIRL_PROGRESS_SECONDS``."""
 
-    def __init__(self, console: Console, title: str, *, quiet: bool = False) -> None:
+    def __init__(self, console: Console, title: str, *, quiet: bool = False, every: float | None = None) -> None:
         self.console, self.title, self.quiet = console, title, quiet
+        self.every = float(os.environ.get(EVERY_ENV, "30")) if every is None else every
         self.rows: dict[Hashable, dict[str, Any]] = {}
         self.start = time.perf_counter()
         self._live = Live(get_renderable=self._render, console=console, refresh_per_second=2, transient=False)
@@ -61,6 +65,7 @@ class RunBoard:
             ev.key,
             {"label": ev.label, "state": "queued", "steps": 0, "total": ev.total, "info": "", "t0": None, "t1": None},
         )
+        row.setdefault("said", -float("inf"))
         now = time.perf_counter()
         if ev.event in ("start", "progress") and row["t0"] is None:
             row["state"], row["t0"] = "running", now
@@ -71,7 +76,9 @@ class RunBoard:
             row.update(state="reused" if ev.reused else "done", steps=ev.total, info=ev.artefact_id or "", t1=now)
         elif ev.event == "failed":
             row.update(state="failed", info=ev.error, t1=now)
-        if ev.event in ("start", "done", "failed") and not self.quiet and not self.console.is_terminal:
+        due = ev.event in ("start", "done", "failed") or (ev.event == "progress" and now - row["said"] >= self.every)
+        if due and not self.quiet and not self.console.is_terminal:
+            row["said"] = now
             parts = (f"{row['steps']:,}/{row['total']:,} env steps", self._elapsed(row, now), row["info"])
             self.console.print(
                 f"{row['state']:7} {row['label']}: " + ", ".join(p for p in parts if p), highlight=False, soft_wrap=True

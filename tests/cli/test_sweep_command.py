@@ -41,7 +41,7 @@ def test_the_live_table_has_a_row_per_run_with_its_state():
 
 def test_a_file_gets_a_line_per_start_finish_or_failure():
     console = Console(file=io.StringIO(), force_terminal=False, width=150)
-    with RunBoard(console, "sweep") as board:
+    with RunBoard(console, "sweep", every=3600) as board:  # no progress line falls due
         for ev in _events():
             board(ev)
     lines = console.file.getvalue().splitlines()
@@ -50,6 +50,19 @@ def test_a_file_gets_a_line_per_start_finish_or_failure():
         "r7"
     )
     assert lines[-1].startswith("sweep: 1 running, 1 reused, 1 failed")
+
+
+def test_a_file_gets_a_running_runs_progress_every_so_often():
+    console = Console(file=io.StringIO(), force_terminal=False, width=150)
+    label = "bcirl seed 0: reward_lr=1e-3"
+    with RunBoard(console, "sweep", every=0) as board:
+        board(RunEvent("start", 0, label, total=1280))
+        for steps in (320, 640):
+            board(RunEvent("progress", 0, label, steps=steps, total=1280, stats={"bc_loss": 0.25}))
+    lines = console.file.getvalue().splitlines()
+    assert lines[0].startswith(f"running {label}: 0/1,280 env steps")
+    assert lines[1].startswith(f"running {label}: 320/1,280 env steps") and lines[1].endswith("bc_loss 0.250")
+    assert lines[2].startswith(f"running {label}: 640/1,280 env steps")
 
 
 def test_quiet_prints_nothing():
